@@ -1,0 +1,163 @@
+"""Validation helpers used once at every public entry point.
+
+Each helper returns a float64 array (a copy) and raises a :mod:`uavtrack.errors` exception whose
+message names the argument, the expected shape in problem terms and what was found.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .conventions import DEFINITENESS_RTOL, SYMMETRY_RTOL
+from .errors import DimensionError, InvalidValueError
+
+FloatArray = NDArray[np.float64]
+
+
+def _to_float(name: str, value: ArrayLike) -> FloatArray:
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"{name} must be a numeric array; got {value!r}") from exc
+    return array
+
+
+def _require_finite(name: str, array: FloatArray) -> None:
+    if not np.all(np.isfinite(array)):
+        bad = np.argwhere(~np.isfinite(array))[0]
+        raise InvalidValueError(
+            f"{name} must have only finite entries; entry {tuple(int(i) for i in bad)} "
+            f"is {array[tuple(bad)]}"
+        )
+
+
+def as_vector(name: str, value: ArrayLike, size: int | None = None, meaning: str = "") -> FloatArray:
+    """Return ``value`` as a finite 1-D float array, optionally of a given ``size``.
+
+    Scalars are accepted when ``size`` is 1 or ``None``.
+    """
+    array = np.atleast_1d(_to_float(name, value))
+    if array.ndim != 1 or (size is not None and array.shape[0] != size):
+        expected = f"({size},)" if size is not None else "1-D"
+        detail = f" {meaning}" if meaning else ""
+        raise DimensionError(f"{name} must be {expected}{detail}; got shape {array.shape}")
+    _require_finite(name, array)
+    return array
+
+
+def as_matrix(
+    name: str,
+    value: ArrayLike,
+    shape: tuple[int | None, int | None] | None = None,
+    meaning: str = "",
+) -> FloatArray:
+    """Return ``value`` as a finite 2-D float array with the given ``shape`` (``None`` = any).
+
+    ``meaning`` explains the expected shape in problem terms, e.g. ``"(n, m) = (8, 2)"``.
+    """
+    array = _to_float(name, value)
+    if array.ndim != 2:
+        raise DimensionError(
+            f"{name} must be a 2-D matrix{_describe(shape, meaning)}; got {array.ndim}-D array "
+            f"of shape {array.shape}"
+        )
+    if shape is not None:
+        for axis, expected in enumerate(shape):
+            if expected is not None and array.shape[axis] != expected:
+                raise DimensionError(
+                    f"{name} must be {_describe(shape, meaning).strip()}; got {array.shape}"
+                )
+    _require_finite(name, array)
+    return array
+
+
+def _describe(shape: tuple[int | None, int | None] | None, meaning: str) -> str:
+    if meaning:
+        return f" {meaning}"
+    if shape is None:
+        return ""
+    dims = ", ".join("any" if s is None else str(s) for s in shape)
+    return f" ({dims})"
+
+
+def as_square(name: str, value: ArrayLike, size: int | None = None, meaning: str = "") -> FloatArray:
+    """Return a finite square matrix, of ``size`` x ``size`` when ``size`` is given."""
+    array = as_matrix(name, value, (size, size), meaning)
+    if array.shape[0] != array.shape[1]:
+        raise DimensionError(f"{name} must be square{_describe(None, meaning)}; got {array.shape}")
+    return array
+
+
+def check_symmetric(name: str, matrix: FloatArray) -> FloatArray:
+    """Raise unless ``matrix`` is symmetric to a tolerance relative to its norm; return it symmetrized."""
+    scale = max(float(np.linalg.norm(matrix)), np.finfo(float).tiny)
+    asymmetry = float(np.linalg.norm(matrix - matrix.T))
+    if asymmetry > SYMMETRY_RTOL * scale:
+        raise InvalidValueError(
+            f"{name} must be symmetric; ||{name} - {name}^T|| / ||{name}|| = {asymmetry / scale:.3g}"
+        )
+    return 0.5 * (matrix + matrix.T)
+
+
+def weight_matrix(
+    name: str,
+    value: ArrayLike,
+    size: int,
+    meaning: str,
+    *,
+    definite: bool,
+) -> FloatArray:
+    """Validate a weight: square ``size`` x ``size``, finite, symmetric, and PD or PSD.
+
+    A 1-D ``value`` of length ``size`` is taken as the diagonal. ``definite=True`` requires a
+    positive definite matrix, otherwise positive semidefinite; both relative to the norm.
+    """
+    raw = _to_float(name, value)
+    if raw.ndim == 1 and raw.shape[0] == size:
+        raw = np.diag(raw)
+    elif raw.ndim == 0 and size == 1:
+        raw = raw.reshape(1, 1)
+    matrix = check_symmetric(name, as_square(name, raw, size, meaning))
+    eigenvalues = np.linalg.eigvalsh(matrix)
+    scale = max(float(np.max(np.abs(eigenvalues))), np.finfo(float).tiny)
+    smallest = float(eigenvalues[0])
+    if definite and smallest <= DEFINITENESS_RTOL * scale:
+        raise InvalidValueError(
+            f"{name} must be positive definite; its smallest eigenvalue is {smallest:.3g}"
+        )
+    if not definite and smallest < -DEFINITENESS_RTOL * scale:
+        raise InvalidValueError(
+            f"{name} must be positive semidefinite; its smallest eigenvalue is {smallest:.3g}"
+        )
+    return matrix
+
+
+def positive_scalar(name: str, value: float) -> float:
+    """Return ``value`` as a float after checking it is finite and strictly positive."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"{name} must be a positive number; got {value!r}") from exc
+    if not np.isfinite(number) or number <= 0.0:
+        raise InvalidValueError(f"{name} must be a finite positive number; got {value!r}")
+    return number
+
+
+def names_tuple(name: str, value: Sequence[str] | None, size: int, default_prefix: str) -> tuple[str, ...]:
+    """Return signal names as a tuple of ``size`` strings (defaults ``prefix0, prefix1, ...``)."""
+    if value is None:
+        return tuple(f"{default_prefix}{i}" for i in range(size))
+    names = tuple(str(item) for item in value)
+    if len(names) != size:
+        raise DimensionError(f"{name} must hold {size} names; got {len(names)}: {names}")
+    return names
+
+
+def readonly(array: FloatArray) -> FloatArray:
+    """Return ``array`` marked read-only (the arrays inside frozen result objects)."""
+    array = np.array(array, dtype=array.dtype)
+    array.setflags(write=False)
+    return array

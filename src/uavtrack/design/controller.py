@@ -1,0 +1,90 @@
+"""The controller protocol shared by every design, and model-based state reconstruction.
+
+A controller is pure and broadcastable over leading batch axes::
+
+    memory = controller.initial_memory(batch_shape)
+    u, memory = controller.step(memory, measurement, ref_now, ref_next)
+
+``measurement`` is ``(*batch, p)``, ``ref_now`` and ``ref_next`` are ``(*batch, r)`` (the
+reference at the current and at the coming sample) and ``u`` is ``(*batch, m)``. Everything the
+controller must remember (delay-model states, washout, integrators, estimates) lives in
+``memory``, an array ``(*batch, state_dim + extra)``; nothing is kept in attributes.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import DimensionError
+
+FloatArray = NDArray[np.float64]
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What the simulation engine, the Monte Carlo engine and the C export expect."""
+
+    name: str
+
+    @property
+    def state_dim(self) -> int:
+        """States the controller must run (delay model, washout, estimator, integrator)."""
+        ...
+
+    def initial_memory(self, batch_shape: tuple[int, ...] = ()) -> FloatArray:
+        """Memory at ``t = 0`` for a batch of that shape."""
+        ...
+
+    def step(self, memory: FloatArray, measurement: FloatArray, ref_now: FloatArray,
+             ref_next: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """One control sample: ``(u, memory_next)``."""
+        ...
+
+
+class StateReconstruction:
+    """Rebuild the full design state from the measured states and a model of the others.
+
+    The design state is ``x`` with the states ``measured`` taken from the measurement and the
+    others (here: Padé delay states, washout) propagated with the design model's own rows,
+    ``x_int[k+1] = A[int, :] x^[k] + B[int, :] u[k]``, driven by the controller's past commands.
+    On the design model itself this reproduces the true state exactly.
+    """
+
+    def __init__(self, A: FloatArray, B: FloatArray, measured: tuple[int, ...]) -> None:
+        n = A.shape[0]
+        if len(set(measured)) != len(measured) or not all(0 <= i < n for i in measured):
+            raise DimensionError(f"measured must list distinct state indices in 0..{n - 1}; got {measured}")
+        self.n = n
+        self.measured = np.array(measured, dtype=int)
+        self.internal = np.array([i for i in range(n) if i not in measured], dtype=int)
+        self._A_int = np.array(A[self.internal])
+        self._B_int = np.array(B[self.internal])
+
+    @property
+    def internal_dim(self) -> int:
+        """Number of reconstructed states."""
+        return int(self.internal.size)
+
+    def full_state(self, measurement: FloatArray, internal: FloatArray) -> FloatArray:
+        """Design state ``x^`` from the measurement ``(*b, len(measured))`` and internal states."""
+        if measurement.shape[-1] != self.measured.size:
+            raise DimensionError(
+                f"measurement must have {self.measured.size} entries (the measured states); "
+                f"got shape {measurement.shape}"
+            )
+        x = np.empty((*measurement.shape[:-1], self.n))
+        x[..., self.measured] = measurement
+        x[..., self.internal] = internal
+        return x
+
+    def propagate(self, x_hat: FloatArray, u: FloatArray) -> FloatArray:
+        """Internal states of the next sample."""
+        return x_hat @ self._A_int.T + u @ self._B_int.T
+
+
+def saturate(u: FloatArray, limits: FloatArray | None) -> FloatArray:
+    """Clip ``u`` to ``[-limits, limits]`` (no-op for ``None``)."""
+    return u if limits is None else np.clip(u, -limits, limits)

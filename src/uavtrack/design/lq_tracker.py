@@ -1,0 +1,209 @@
+"""Causal infinite-horizon LQ tracker (thesis Section 2.2, eqs. 2.6-2.23 and 2.47).
+
+Three steps: pre-stabilize ``Phi = A - B K_x1``; steady state for a constant reference
+``u_inf = F^+ r_inf`` with ``F = C_r (I - Phi)^-1 B``; solve the DARE of the centred problem and
+the forcing-function matrices ``S1``, ``S2`` from the linear extrapolation of the reference.
+Control law (eq. 2.47)::
+
+    u~[k] = -K_x x^[k] - K_S2 (r[k+1] - r[k]) + K_r r[k+1]
+
+with ``K_x = K_x1 + K_x2`` and ``K_r = (K_x2 (I - Phi)^-1 B + I) F^+``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._validation import readonly
+from ..errors import DimensionError, InvalidValueError
+from ..linalg import is_schur_stable, solve_dare
+from ..models.linear import LinearSystem
+from .controller import StateReconstruction, saturate
+from .prestabilize import Prestabilization, prestabilizing_gain
+from .weights import TrackingWeights, tracking_weights
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+
+class LeastSquaresTrackingWarning(UserWarning):
+    """More tracked outputs than inputs: only references in the range of ``F`` are met exactly."""
+
+
+@dataclass(frozen=True, eq=False)
+class LQTracker:
+    """Result of :func:`design_lq_tracker`: gains (read-only arrays) and diagnostics."""
+
+    system: LinearSystem
+    weights: TrackingWeights
+    K_x1: FloatArray
+    Phi: FloatArray
+    F: FloatArray
+    F_pinv: FloatArray
+    P: FloatArray
+    K_x2: FloatArray
+    S1: FloatArray
+    S2: FloatArray
+    K_S1: FloatArray
+    K_S2: FloatArray
+    K_x: FloatArray
+    K_r: FloatArray
+    dare_residual: float
+    """``||DARE(P)||_F / max(1, ||Q||_F)`` of the centred problem."""
+    prestabilized_eigenvalues: ComplexArray
+    closed_loop_eigenvalues: ComplexArray
+    """Eigenvalues of ``A - B K_x``."""
+
+    @property
+    def dt(self) -> float | None:
+        """Sample time of the design model."""
+        return self.system.dt
+
+    def control(self, x_hat: FloatArray, ref_now: FloatArray, ref_next: FloatArray) -> FloatArray:
+        """Control law eq. 2.47 (broadcast over leading axes)."""
+        return -x_hat @ self.K_x.T - (ref_next - ref_now) @ self.K_S2.T + ref_next @ self.K_r.T
+
+    def steady_state(self, reference: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Analytic closed-loop steady state ``(x_ss, u_ss)`` for a constant reference (eq. 2.51).
+
+        ``x_ss = (I - A + B K_x)^-1 B K_r r`` and ``u_ss = -K_x x_ss + K_r r``.
+        """
+        r = np.asarray(reference, dtype=float)
+        if r.shape[-1] != self.system.p:
+            raise DimensionError(f"reference must have r = {self.system.p} entries; got shape {r.shape}")
+        n = self.system.n
+        closed = np.eye(n) - self.system.A + self.system.B @ self.K_x
+        u_ff = r @ self.K_r.T
+        x_ss = np.linalg.solve(closed, (u_ff @ self.system.B.T).T).T
+        return x_ss, u_ff - x_ss @ self.K_x.T
+
+    def controller(self, measured: tuple[int, ...] | None = None, input_limits: ArrayLike | None = None,
+                   name: str = "lq-tracker") -> LQTrackerController:
+        """This design on the controller protocol.
+
+        ``measured`` lists the design states taken from the measurement (default all); the others
+        are reconstructed with the design model (Padé and washout states). With ``input_limits``
+        the command is saturated inside the controller, so its delay model sees what was sent.
+        """
+        indices = tuple(range(self.system.n)) if measured is None else tuple(measured)
+        limits = None if input_limits is None else np.asarray(input_limits, dtype=float)
+        return LQTrackerController(self, StateReconstruction(self.system.A, self.system.B, indices), limits, name)
+
+
+class LQTrackerController:
+    """An :class:`LQTracker` on the controller protocol; memory = the reconstructed states."""
+
+    def __init__(self, design: LQTracker, reconstruction: StateReconstruction,
+                 input_limits: FloatArray | None, name: str) -> None:
+        self.design = design
+        self.reconstruction = reconstruction
+        self.input_limits = input_limits
+        self.name = name
+
+    @property
+    def state_dim(self) -> int:
+        """The reconstructed (Padé, washout) states this controller runs."""
+        return self.reconstruction.internal_dim
+
+    def initial_memory(self, batch_shape: tuple[int, ...] = ()) -> FloatArray:
+        """Zero internal states."""
+        return np.zeros((*batch_shape, self.state_dim))
+
+    def step(self, memory: FloatArray, measurement: FloatArray, ref_now: FloatArray,
+             ref_next: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Eq. 2.47 on the reconstructed state, then the model update of the internal states."""
+        x_hat = self.reconstruction.full_state(measurement, memory)
+        u = saturate(self.design.control(x_hat, ref_now, ref_next), self.input_limits)
+        return u, self.reconstruction.propagate(x_hat, u)
+
+
+def design_lq_tracker(
+    system: LinearSystem,
+    *,
+    Q1: ArrayLike,
+    Q2: ArrayLike,
+    R: ArrayLike,
+    prestabilize: Prestabilization,
+    allow_more_outputs_than_inputs: bool = False,
+) -> LQTracker:
+    """Design the causal infinite-horizon LQ tracker (thesis eqs. 2.6-2.23, 2.47).
+
+    Parameters
+    ----------
+    system
+        Discrete design model; its outputs ``C`` are the tracked outputs ``C_r`` (full row rank).
+    Q1
+        ``(n, n)`` PSD weight of the states outside ``y_r`` (through ``C_bar``); a vector is a diagonal.
+    Q2
+        ``(r, r)`` PD tracking-error weight.
+    R
+        ``(m, m)`` PD input weight.
+    prestabilize
+        :class:`PrestabilizeLQR`, :class:`PolePlacement` or :class:`NoPrestabilization`.
+    allow_more_outputs_than_inputs
+        Accept ``r > m`` (least-squares tracking; warns). Otherwise ``r > m`` raises.
+
+    Returns
+    -------
+    LQTracker
+
+    Raises
+    ------
+    DimensionError, InvalidValueError
+        Bad shapes, non-finite entries, non-symmetric or indefinite weights, ``r > m``,
+        rank-deficient ``C_r``, a continuous model.
+    NotStabilizableError
+        ``(A, B)`` not stabilizable.
+    RiccatiError
+        The centred DARE has no valid stabilizing solution (the message holds the diagnosis).
+    """
+    if not isinstance(system, LinearSystem):
+        raise InvalidValueError(f"system must be a LinearSystem; got {type(system).__name__}")
+    if not system.is_discrete:
+        raise InvalidValueError("system must be discrete (dt set); use system.discretize(dt)")
+    n, m, r = system.n, system.m, system.p
+    if r > m and not allow_more_outputs_than_inputs:
+        raise DimensionError(
+            f"system has r = {r} tracked outputs but only m = {m} inputs (r > m); pass "
+            "allow_more_outputs_than_inputs=True to accept least-squares tracking"
+        )
+    weights = tracking_weights(system.C, m, Q1=Q1, Q2=Q2, R=R)
+    A, B, C_r = system.A, system.B, system.C
+    K_x1 = prestabilizing_gain(A, B, prestabilize)
+    Phi = A - B @ K_x1
+    if not is_schur_stable(Phi):
+        raise InvalidValueError("prestabilize did not give a Schur-stable A - B K_x1")
+    resolvent_B = np.linalg.solve(np.eye(n) - Phi, B)
+    F = C_r @ resolvent_B
+    F_pinv = np.linalg.pinv(F)
+    if r > m:
+        warnings.warn(
+            f"r = {r} tracked outputs for m = {m} inputs: references outside the range of F are "
+            "tracked in the least-squares sense only", LeastSquaresTrackingWarning, stacklevel=2,
+        )
+    Q, R_w = weights.Q, weights.R
+    dare = solve_dare(Phi, B, Q, R_w, what="the centred tracking DARE", C_r=C_r, Q1=weights.Q1,
+                      Q2=weights.Q2, state_names=system.state_names)
+    P, K_x2 = dare.P, dare.K
+    M2 = np.linalg.inv(np.eye(n) + P @ B @ np.linalg.solve(R_w, B.T))
+    N = Phi.T @ M2
+    QH = Q @ weights.H
+    I_minus_N = np.eye(n) - N
+    S2 = -np.linalg.solve(I_minus_N @ I_minus_N, N @ QH)
+    S1 = QH + N @ S2
+    RinvBtM2 = np.linalg.solve(R_w, B.T @ M2)
+    K_S1, K_S2 = RinvBtM2 @ S1, RinvBtM2 @ S2
+    K_x = K_x1 + K_x2
+    K_r = (K_x2 @ resolvent_B + np.eye(m)) @ F_pinv
+    arrays = {"K_x1": K_x1, "Phi": Phi, "F": F, "F_pinv": F_pinv, "P": P, "K_x2": K_x2, "S1": S1, "S2": S2,
+              "K_S1": K_S1, "K_S2": K_S2, "K_x": K_x, "K_r": K_r}
+    return LQTracker(
+        system=system, weights=weights, **{k: readonly(v) for k, v in arrays.items()},
+        dare_residual=dare.residual,
+        prestabilized_eigenvalues=readonly(np.linalg.eigvals(Phi)),
+        closed_loop_eigenvalues=readonly(np.linalg.eigvals(A - B @ K_x)),
+    )

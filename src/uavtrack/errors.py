@@ -1,0 +1,65 @@
+"""Exception hierarchy of uavtrack.
+
+Every error raised for bad input or an impossible design derives from :class:`UavtrackError`,
+and also from the standard exception a caller would catch without knowing uavtrack
+(``ValueError`` for bad arguments, ``numpy.linalg.LinAlgError`` for failed matrix problems).
+Messages name the argument, what was expected in problem terms and what was found.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "DimensionError",
+    "InfeasibleAttenuationError",
+    "InvalidValueError",
+    "LogFormatError",
+    "NotStabilizableError",
+    "RiccatiError",
+    "UavtrackError",
+]
+
+
+class UavtrackError(Exception):
+    """Base class of every uavtrack error."""
+
+
+class DimensionError(UavtrackError, ValueError):
+    """An array has the wrong number of dimensions or the wrong shape."""
+
+
+class InvalidValueError(UavtrackError, ValueError):
+    """An argument has the right shape but a forbidden value.
+
+    Examples: non-finite entries, a weight that is not symmetric or not (semi)definite,
+    a tracked-output matrix without full row rank, a sample time that is not positive.
+    """
+
+
+class NotStabilizableError(UavtrackError, np.linalg.LinAlgError):
+    """The pair ``(A, B)`` has an unstable or marginal mode that no input reaches."""
+
+
+class RiccatiError(UavtrackError, np.linalg.LinAlgError):
+    """A Riccati equation has no valid stabilizing solution.
+
+    Attributes
+    ----------
+    report : object or None
+        The :class:`uavtrack.linalg.DareDiagnosis` of the failed equation, when available.
+    """
+
+    def __init__(self, message: str, report: Any = None) -> None:
+        super().__init__(message)
+        self.report = report
+
+
+class InfeasibleAttenuationError(UavtrackError, np.linalg.LinAlgError):
+    """The requested disturbance attenuation ``gamma`` is below the achievable level."""
+
+
+class LogFormatError(UavtrackError, ValueError):
+    """A flight log does not have the layout its reader expects."""

@@ -1,0 +1,56 @@
+"""Writing a command's output directory: ``meta.json``, tables and figures."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..analysis.comparison import Comparison
+from ..reporting.tables import comparison_csv, comparison_markdown
+
+
+def git_revision() -> str | None:
+    """The git revision of the source tree, when it is a git checkout."""
+    try:
+        completed = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                                   cwd=Path(__file__).resolve().parent, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return completed.stdout.strip() or None if completed.returncode == 0 else None
+
+
+def write_meta(out: Path, command: str, config: dict[str, Any], seed: int | None = None) -> Path:
+    """Write ``out/meta.json`` with the command, its configuration, seed, version and git revision."""
+    meta = {"command": command, "config": config, "seed": seed, "uavtrack_version": __version__,
+            "git_revision": git_revision()}
+    path = out / "meta.json"
+    path.write_text(json.dumps(meta, indent=2, default=str) + "\n")
+    return path
+
+
+def write_comparison(comparison: Comparison, out: Path, design_notes: list[str]) -> list[Path]:
+    """Write ``comparison.csv``, ``comparison.md``, ``meta.json`` and the PNG figures into ``out``."""
+    from ..reporting import plots
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = [out / "comparison.csv", out / "comparison.md"]
+    written[0].write_text(comparison_csv(comparison.runs))
+    written[1].write_text(comparison_markdown(comparison, design_notes))
+    written.append(write_meta(out, "compare", dict(comparison.config)))
+    for disturbed in sorted({run.disturbed for run in comparison.runs}):
+        runs = [run for run in comparison.runs if run.disturbed == disturbed and run.metrics is not None]
+        if not runs:
+            continue
+        suffix = "_disturbed" if disturbed else ""
+        for key, _ in plots.SIGNALS:
+            path = out / f"{key}{suffix}.png"
+            plots.save(plots.signal_figure(runs, key, zoom=(4.0, 9.0)), path)
+            written.append(path)
+        path = out / f"overview{suffix}.png"
+        title = "roll doublet" + (" with disturbance steps" if disturbed else "")
+        plots.save(plots.overview_figure(runs, title), path)
+        written.append(path)
+    return written

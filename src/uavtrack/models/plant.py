@@ -1,0 +1,58 @@
+"""``SampledPlant``: a discrete truth model with an integer input delay and input limits."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validation import as_vector, readonly
+from ..errors import InvalidValueError
+from .linear import LinearSystem
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class SampledPlant:
+    """Truth plant for closed-loop simulation.
+
+    Parameters
+    ----------
+    system
+        Discrete :class:`LinearSystem`; its outputs ``C x`` are what the controller measures
+        (``D`` must be zero: a sampled measurement cannot see the input of the same sample).
+    input_delay
+        Whole samples between a command and its effect on the plant (``u_plant[k] = u[k - delay]``).
+    input_limits
+        Symmetric saturation ``|u_i| <= input_limits[i]`` applied to every command.
+    name
+        Plant id used in tables (``design``, ``thesis``, ``sideslip``...).
+    """
+
+    system: LinearSystem
+    input_delay: int
+    input_limits: FloatArray
+    name: str
+
+    def __post_init__(self) -> None:
+        if not self.system.is_discrete:
+            raise InvalidValueError("system must be discrete (dt set); discretize it first")
+        if np.any(self.system.D != 0.0):
+            raise InvalidValueError("system.D must be zero: the measurement cannot depend on the same-sample input")
+        if int(self.input_delay) != self.input_delay or self.input_delay < 0:
+            raise InvalidValueError(
+                f"input_delay must be a non-negative whole number of samples; got {self.input_delay}"
+            )
+        limits = as_vector("input_limits", self.input_limits, self.system.m, "(one limit per input)")
+        if np.any(limits <= 0.0):
+            raise InvalidValueError(f"input_limits must be positive; got {limits}")
+        object.__setattr__(self, "input_delay", int(self.input_delay))
+        object.__setattr__(self, "input_limits", readonly(limits))
+
+    @property
+    def dt(self) -> float:
+        """Sample time [s]."""
+        assert self.system.dt is not None  # guaranteed by __post_init__
+        return self.system.dt

@@ -1,0 +1,108 @@
+"""Figures (the only package that imports matplotlib; the Agg backend, files written by callers)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..analysis.comparison import ComparisonRun
+from ..analysis.metrics import washout
+from ..conventions import RAD_TO_DEG
+from ..sim.result import SimulationResult
+
+SIGNALS = (
+    ("phi", "roll angle phi [deg]"),
+    ("r_bar", "washed-out yaw rate r_bar [deg/s]"),
+    ("p", "roll rate p [deg/s]"),
+    ("delta_a", "aileron delta_a [deg]"),
+    ("delta_r", "rudder delta_r [deg]"),
+)
+"""Signals of the comparison figures: (key, axis label)."""
+
+
+def signal(result: SimulationResult, key: str) -> np.ndarray:
+    """A comparison signal in degrees (rates in deg/s) from a single run."""
+    dt = float(result.t[1] - result.t[0])
+    if key == "r_bar":
+        return washout(result.output("r"), dt) * RAD_TO_DEG
+    if key == "delta_a":
+        return result.u[:, 0] * RAD_TO_DEG
+    if key == "delta_r":
+        return result.u[:, 1] * RAD_TO_DEG
+    return result.output(key) * RAD_TO_DEG
+
+
+def _label(run: ComparisonRun, by_plant: bool) -> str:
+    return run.plant if by_plant else run.controller
+
+
+def signal_figure(runs: Sequence[ComparisonRun], key: str, *, zoom: tuple[float, float] | None = None) -> Figure:
+    """One signal against time for several runs (reference dashed on the roll angle).
+
+    With ``zoom`` a second panel enlarges that time window (the first transient).
+    """
+    panels = 2 if zoom else 1
+    fig, axes = plt.subplots(1, panels, figsize=(10 if zoom else 7, 3.6), squeeze=False)
+    by_plant = len({run.plant for run in runs}) > 1
+    label = dict(SIGNALS)[key]
+    for axis_index, ax in enumerate(axes[0]):
+        for run in runs:
+            ax.plot(run.result.t, signal(run.result, key), lw=1.2, label=_label(run, by_plant))
+        if key == "phi" and runs:
+            ax.plot(runs[0].result.t, runs[0].result.ref[:, 0] * RAD_TO_DEG, "k--", lw=0.8, label="reference")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+        if axis_index == 1 and zoom:
+            ax.set_xlim(*zoom)
+            ax.set_title("first transient")
+    axes[0][0].legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def overview_figure(runs: Sequence[ComparisonRun], title: str = "") -> Figure:
+    """All five comparison signals stacked, one line per run."""
+    fig, axes = plt.subplots(len(SIGNALS), 1, figsize=(8, 10), sharex=True)
+    by_plant = len({run.plant for run in runs}) > 1
+    for ax, (key, label) in zip(axes, SIGNALS, strict=True):
+        for run in runs:
+            ax.plot(run.result.t, signal(run.result, key), lw=1.0, label=_label(run, by_plant))
+        if key == "phi" and runs:
+            ax.plot(runs[0].result.t, runs[0].result.ref[:, 0] * RAD_TO_DEG, "k--", lw=0.8, label="reference")
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8, ncol=4, loc="lower left")
+    axes[-1].set_xlabel("t [s]")
+    if title:
+        axes[0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_simulation(result: SimulationResult, *, title: str = "") -> Figure:
+    """Every measured output and command of a single run against time."""
+    names = list(result.output_names) + [f"u{i}" for i in range(result.u.shape[-1])]
+    fig, axes = plt.subplots(len(names), 1, figsize=(7, 1.8 * len(names)), sharex=True, squeeze=False)
+    for i, (ax, name) in enumerate(zip(axes[:, 0], names, strict=True)):
+        values = result.y[:, i] if i < len(result.output_names) else result.u[:, i - len(result.output_names)]
+        ax.plot(result.t, values, lw=1.0)
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    if title:
+        axes[0, 0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def save(fig: Figure, path: object) -> None:
+    """Write ``fig`` as PNG and release it."""
+    fig.savefig(str(path), dpi=110)
+    plt.close(fig)

@@ -1,0 +1,75 @@
+"""The command line: compare and design, their files, and their errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+from typer.testing import CliRunner
+
+from uavtrack.cli import app
+from uavtrack.reporting.tables import CSV_COLUMNS
+
+runner = CliRunner()
+
+
+def test_compare_writes_the_table_and_figures(tmp_path):
+    out = tmp_path / "cmp"
+    result = runner.invoke(app, ["compare", "--plant", "design", "--out", str(out), "--quiet"])
+    assert result.exit_code == 0, result.output
+    assert "lq-tracker" in result.output
+    with (out / "comparison.csv").open() as handle:
+        rows = list(csv.reader(handle))
+    assert tuple(rows[0]) == CSV_COLUMNS
+    assert (out / "comparison.csv").read_text().splitlines()[0] == ",".join(CSV_COLUMNS)
+    assert len(rows) == 2 and rows[1][:3] == ["lq-tracker", "design", "false"]
+    for name in ("phi", "r_bar", "p", "delta_a", "delta_r", "overview"):
+        assert (out / f"{name}.png").stat().st_size > 1000
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["command"] == "compare" and meta["config"]["plants"] == ["design"]
+    assert "## Designs" in (out / "comparison.md").read_text()
+
+
+def test_compare_with_disturbances_adds_disturbed_rows(tmp_path):
+    result = runner.invoke(app, ["compare", "--plant", "thesis", "--disturbances", "--out", str(tmp_path), "--quiet"])
+    assert result.exit_code == 0, result.output
+    rows = list(csv.DictReader((tmp_path / "comparison.csv").open()))
+    assert [row["disturbed"] for row in rows] == ["false", "true"]
+    assert (tmp_path / "phi_disturbed.png").exists()
+
+
+def test_design_json_has_the_documented_keys(tmp_path):
+    result = runner.invoke(app, ["design", "lq-tracker", "--json", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.output)
+    assert set(payload) == {"dt", "A", "B", "C_r", "Q1", "Q2", "R", "K_x1", "K_x", "K_S2", "K_r",
+                            "dare_residual", "closed_loop_eigenvalues"}
+    A, B, K_x = (np.array(payload[k]) for k in ("A", "B", "K_x"))
+    assert A.shape == (8, 8) and B.shape == (8, 2) and K_x.shape == (2, 8)
+    eigenvalues = np.array([complex(re, im) for re, im in payload["closed_loop_eigenvalues"]])
+    np.testing.assert_allclose(np.sort_complex(eigenvalues), np.sort_complex(np.linalg.eigvals(A - B @ K_x)),
+                               atol=1e-9)
+    assert payload["dare_residual"] < 1e-9
+
+
+def test_design_with_a_config_file(tmp_path):
+    config = tmp_path / "weights.toml"
+    config.write_text('R_diag = [20000.0, 3000.0]\n[prestabilize]\nmethod = "lqr"\n')
+    result = runner.invoke(app, ["design", "lq-tracker", "--config", str(config), "--json", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["R"] == [[20000.0, 0.0], [0.0, 3000.0]]
+
+
+def test_design_prints_a_summary(tmp_path):
+    result = runner.invoke(app, ["design", "lq-tracker", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "closed-loop poles" in result.output and "K_x" in result.output
+
+
+def test_bad_config_exits_2_with_the_reason(tmp_path):
+    config = tmp_path / "bad.toml"
+    config.write_text("Q2_diag = [1.0, 2.0, 3.0]\n")
+    result = runner.invoke(app, ["design", "lq-tracker", "--config", str(config), "--out", str(tmp_path)])
+    assert result.exit_code == 2
+    assert "Q2" in result.output and "(r, r) = (2, 2)" in result.output
