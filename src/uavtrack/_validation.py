@@ -146,6 +146,19 @@ def positive_scalar(name: str, value: float) -> float:
     return number
 
 
+def whole_number(name: str, value: object, minimum: int = 0) -> int:
+    """Return ``value`` as an ``int`` after checking it is a whole number ``>= minimum``."""
+    if isinstance(value, str | bytes | bool):
+        raise InvalidValueError(f"{name} must be a whole number >= {minimum}; got {value!r}")
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"{name} must be a whole number >= {minimum}; got {value!r}") from exc
+    if not np.isfinite(number) or number != int(number) or number < minimum:
+        raise InvalidValueError(f"{name} must be a whole number >= {minimum}; got {value!r}")
+    return int(number)
+
+
 def names_tuple(name: str, value: Sequence[str] | None, size: int, default_prefix: str) -> tuple[str, ...]:
     """Return signal names as a tuple of ``size`` strings (defaults ``prefix0, prefix1, ...``)."""
     if value is None:

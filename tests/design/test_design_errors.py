@@ -360,7 +360,7 @@ def test_unknown_prestabilization_raises(model: LinearSystem) -> None:
 @pytest.mark.parametrize("horizon", [0, -3, 2.5, "10"])
 def test_finite_horizon_lqr_with_bad_horizon_raises(model: LinearSystem, horizon: Any) -> None:
     with pytest.raises(
-        InvalidValueError, match=f"^horizon must be a whole number of steps >= 1; got {horizon}$"
+        InvalidValueError, match=f"^horizon must be a whole number >= 1; got {horizon!r}$"
     ):
         finite_horizon_lqr(model, Q=np.eye(8), R=np.eye(2), horizon=horizon)
 

@@ -207,7 +207,7 @@ def test_building_blocks_reject_non_positive_parameters(build: Any, message: str
 # --- python-control interop -----------------------------------------------------------------
 
 
-@pytest.mark.parametrize("count", [-1, 4])
+@pytest.mark.parametrize("count", [4, 7])
 def test_from_control_with_bad_disturbance_inputs_raises(count: int) -> None:
     ss = control.ss(0.5 * np.eye(2), np.ones((2, 3)), np.eye(2), np.zeros((2, 3)), 0.1)
     with pytest.raises(
@@ -246,7 +246,7 @@ def test_sampled_plant_rejects_non_zero_d() -> None:
 def test_sampled_plant_rejects_bad_input_delay(delay: float) -> None:
     with pytest.raises(
         InvalidValueError,
-        match=f"^input_delay must be a non-negative whole number of samples; got {delay}$",
+        match=f"^input_delay must be a whole number >= 0; got {delay!r}$",
     ):
         SampledPlant(_discrete(), delay, [1.0, 1.0], "p")
 
@@ -286,7 +286,7 @@ def test_truth_plant_with_bad_actuator_parameters_raises() -> None:
     with pytest.raises(InvalidValueError, match=r"^damping must be a finite positive number"):
         truth_plant("thesis", damping=0.0)
     with pytest.raises(
-        InvalidValueError, match=r"^input_delay must be a non-negative whole number"
+        InvalidValueError, match=r"^input_delay must be a whole number >= 0"
     ):
         truth_plant("thesis", delay_steps=-2)
 

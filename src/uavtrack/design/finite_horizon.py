@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_matrix, readonly, weight_matrix
+from .._validation import as_matrix, readonly, weight_matrix, whole_number
 from ..errors import DimensionError, InvalidValueError
 from ..linalg import riccati_recursion
 from ..models.linear import LinearSystem
@@ -49,9 +49,7 @@ def _discrete_system(system: LinearSystem) -> None:
 
 
 def _horizon(horizon: int) -> int:
-    if int(horizon) != horizon or horizon < 1:
-        raise InvalidValueError(f"horizon must be a whole number of steps >= 1; got {horizon}")
-    return int(horizon)
+    return whole_number("horizon", horizon, minimum=1)
 
 
 def finite_horizon_lqr(

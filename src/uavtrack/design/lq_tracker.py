@@ -72,7 +72,7 @@ class LQTracker:
 
         ``x_ss = (I - A + B K_x)^-1 B K_r r`` and ``u_ss = -K_x x_ss + K_r r``.
         """
-        r = np.asarray(reference, dtype=float)
+        r = np.atleast_1d(np.asarray(reference, dtype=float))
         if r.shape[-1] != self.system.p:
             raise DimensionError(f"reference must have r = {self.system.p} entries; got shape {r.shape}")
         n = self.system.n

@@ -73,7 +73,7 @@ def prestabilizing_gain(A: FloatArray, B: FloatArray, spec: Prestabilization) ->
         poles = np.asarray(spec.poles, dtype=complex)
         if poles.shape != (n,):
             raise InvalidValueError(f"prestabilize.poles must hold n = {n} poles; got {poles.size}")
-        if np.any(np.abs(poles) >= 1.0):
+        if not np.all(np.isfinite(poles)) or np.any(np.abs(poles) >= 1.0):
             raise InvalidValueError(f"prestabilize.poles must lie inside the unit circle; got {poles.tolist()}")
         values, counts = np.unique(np.round(poles, 12), return_counts=True)
         if np.any(counts > np.linalg.matrix_rank(B)):

@@ -96,6 +96,8 @@ def load_lq_tracker_config(path: Path | None) -> LQTrackerConfig:
         data = tomllib.loads(Path(path).read_text())
     except FileNotFoundError as exc:
         raise InvalidValueError(f"config file {path} does not exist") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidValueError(f"config file {path} cannot be read as UTF-8 text: {exc}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise InvalidValueError(f"config file {path} is not valid TOML: {exc}") from exc
     try:

@@ -9,7 +9,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from ..errors import RiccatiError
+from ..conventions import SCHUR_MARGIN
+from ..errors import DimensionError, InvalidValueError, RiccatiError
 from .solvability import diagnose_dare
 from .structure import spectral_radius
 
@@ -73,6 +74,7 @@ def solve_dare(
         :func:`~uavtrack.linalg.diagnose_dare` report (``C_r``, ``Q1``, ``Q2`` and
         ``state_names`` are passed on to it).
     """
+    _check_dare_shapes(A, B, Q, R)
     problem = ""
     P = None
     try:
@@ -81,10 +83,9 @@ def solve_dare(
         problem = f"the solver failed ({exc})"
     if P is not None:
         problem = _invalid_solution(A, B, Q, R, P)
-    if problem:
+    if problem or P is None:
         report = diagnose_dare(A, B, Q, R, C_r=C_r, Q1=Q1, Q2=Q2, state_names=state_names)
         raise RiccatiError(f"{what} has no valid stabilizing solution: {problem}.\n{report}", report)
-    assert P is not None
     P = 0.5 * (P + P.T)
     K = lq_gain(A, B, R, P)
     return DareSolution(
@@ -93,6 +94,18 @@ def solve_dare(
         residual=dare_residual(A, B, Q, R, P),
         closed_loop_eigenvalues=np.linalg.eigvals(A - B @ K),
     )
+
+
+def _check_dare_shapes(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray) -> None:
+    n = A.shape[0] if np.ndim(A) == 2 else -1
+    m = B.shape[1] if np.ndim(B) == 2 else -1
+    checks = (("A", A, (n, n), "(n, n)"), ("B", B, (n, m), f"(n, m) with n = {n}"),
+              ("Q", Q, (n, n), f"(n, n) = ({n}, {n})"), ("R", R, (m, m), f"(m, m) = ({m}, {m})"))
+    for name, value, shape, meaning in checks:
+        if np.shape(value) != shape or n < 1 or m < 1:
+            raise DimensionError(f"{name} must be {meaning}; got shape {np.shape(value)}")
+        if not np.all(np.isfinite(value)):
+            raise InvalidValueError(f"{name} must have only finite entries")
 
 
 def _invalid_solution(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray) -> str:
@@ -107,7 +120,7 @@ def _invalid_solution(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray
     if residual > ACCEPTED_RESIDUAL:
         return f"the returned P has relative residual {residual:.3g}"
     radius = spectral_radius(A - B @ lq_gain(A, B, R, P))
-    if radius >= 1.0:
+    if radius >= 1.0 - SCHUR_MARGIN:
         return f"the closed loop A - B K is not Schur stable (spectral radius {radius:.6g})"
     return ""
 

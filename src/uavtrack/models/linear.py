@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_matrix, as_square, names_tuple, positive_scalar, readonly
+from .._validation import as_matrix, as_square, names_tuple, positive_scalar, readonly, whole_number
 from ..errors import DimensionError, InvalidValueError
 from ..linalg.discretize import pade2_matrices, zoh
 
@@ -160,7 +160,8 @@ class LinearSystem:
         """Build from a :class:`control.StateSpace`; its last ``disturbance_inputs`` inputs become ``G``."""
         A, B, C, D = (np.asarray(getattr(system, name), dtype=float) for name in "ABCD")
         total = B.shape[1]
-        if not 0 <= disturbance_inputs <= total:
+        disturbance_inputs = whole_number("disturbance_inputs", disturbance_inputs)
+        if disturbance_inputs > total:
             raise DimensionError(f"disturbance_inputs must be between 0 and {total} inputs; got {disturbance_inputs}")
         m = total - disturbance_inputs
         dt = None if not system.dt else float(system.dt)
@@ -232,6 +233,8 @@ def block_diagonal(*systems: LinearSystem) -> LinearSystem:
     """Independent systems side by side (inputs, outputs, states and disturbances stacked)."""
     from scipy.linalg import block_diag
 
+    if not systems:
+        raise InvalidValueError("block_diagonal needs at least one system")
     for other in systems[1:]:
         _check_same_time_base(systems[0], other)
 

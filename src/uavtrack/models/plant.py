@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validation import as_vector, readonly
+from .._validation import as_vector, readonly, whole_number
 from ..errors import InvalidValueError
 from .linear import LinearSystem
 
@@ -41,14 +41,11 @@ class SampledPlant:
             raise InvalidValueError("system must be discrete (dt set); discretize it first")
         if np.any(self.system.D != 0.0):
             raise InvalidValueError("system.D must be zero: the measurement cannot depend on the same-sample input")
-        if int(self.input_delay) != self.input_delay or self.input_delay < 0:
-            raise InvalidValueError(
-                f"input_delay must be a non-negative whole number of samples; got {self.input_delay}"
-            )
+        delay = whole_number("input_delay", self.input_delay, minimum=0)
         limits = as_vector("input_limits", self.input_limits, self.system.m, "(one limit per input)")
         if np.any(limits <= 0.0):
             raise InvalidValueError(f"input_limits must be positive; got {limits}")
-        object.__setattr__(self, "input_delay", int(self.input_delay))
+        object.__setattr__(self, "input_delay", delay)
         object.__setattr__(self, "input_limits", readonly(limits))
 
     @property

@@ -77,7 +77,10 @@ class LateralParameters:
 
     def __post_init__(self) -> None:
         for item in fields(self):
-            value = float(getattr(self, item.name))
+            try:
+                value = float(getattr(self, item.name))
+            except (TypeError, ValueError) as exc:
+                raise InvalidValueError(f"{item.name} must be a number; got {getattr(self, item.name)!r}") from exc
             if not np.isfinite(value):
                 raise InvalidValueError(f"{item.name} must be finite; got {value}")
             object.__setattr__(self, item.name, value)
@@ -88,7 +91,7 @@ class LateralParameters:
         for name, factor in factors.items():
             if name not in values:
                 raise InvalidValueError(f"unknown derivative {name!r}; known: {tuple(values)}")
-            values[name] *= factor
+            values[name] *= _finite_factor(name, factor)
         return LateralParameters(**values)
 
     def state_matrix(self) -> FloatArray:
@@ -112,6 +115,17 @@ NOMINAL = LateralParameters(Lp=-16.0933, Lr=3.3673, Np=0.5140, Nr=-2.7750,
 MOD3 = LateralParameters(Lp=-11.2653, Lr=4.7143, Np=1.0280, Nr=-1.9425,
                          Lda=109.5289, Ldr=-7.0117, Nda=-16.1060, Ndr=-57.4287)
 """Synthetic worst corner (17 m/s values times 0.7 / 1.4 / 2.0 factors), not identified."""
+
+def _finite_factor(name: str, factor: object) -> float:
+    """A finite scaling factor for :meth:`LateralParameters.scaled`."""
+    try:
+        value = float(factor)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"factor of {name} must be a number; got {factor!r}") from exc
+    if not np.isfinite(value):
+        raise InvalidValueError(f"factor of {name} must be finite; got {factor!r}")
+    return value
+
 
 PARAMETER_SETS: dict[str, LateralParameters] = {"MOD1": MOD1, "MOD2": MOD2, "NOMINAL": NOMINAL, "MOD3": MOD3}
 """The four parameter sets by name."""
