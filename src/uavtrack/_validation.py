@@ -9,12 +9,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ._types import FloatArray
 from .conventions import DEFINITENESS_RTOL, SYMMETRY_RTOL
 from .errors import DimensionError, InvalidValueError
-
-FloatArray = NDArray[np.float64]
 
 
 def _to_float(name: str, value: ArrayLike) -> FloatArray:

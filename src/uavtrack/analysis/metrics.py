@@ -5,15 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ..conventions import RAD_TO_DEG
 from ..errors import InvalidValueError
 from ..models.ultrastick import WASHOUT_CORNER
 from ..sim.result import SimulationResult
 from ..sim.scenario import ROLL_DOUBLET_TIMES
-
-FloatArray = NDArray[np.float64]
 
 SETTLING_BAND = 0.05
 """Settling band: within 5 % of the new reference value."""

@@ -16,11 +16,9 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ..errors import DimensionError
-
-FloatArray = NDArray[np.float64]
 
 
 @runtime_checkable

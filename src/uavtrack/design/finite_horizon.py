@@ -16,16 +16,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .._types import FloatArray
 from .._validation import as_matrix, readonly, weight_matrix, whole_number
 from ..errors import DimensionError, InvalidValueError
 from ..linalg import riccati_recursion
 from ..models.linear import LinearSystem
 from .controller import StateReconstruction, saturate
 from .weights import TrackingWeights, tracking_weights
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,8 +16,9 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .._types import ComplexArray, FloatArray
 from .._validation import readonly
 from ..errors import DimensionError, InvalidValueError
 from ..linalg import is_schur_stable, solve_dare
@@ -25,9 +26,6 @@ from ..models.linear import LinearSystem
 from .controller import StateReconstruction, saturate
 from .prestabilize import Prestabilization, prestabilizing_gain
 from .weights import TrackingWeights, tracking_weights
-
-FloatArray = NDArray[np.float64]
-ComplexArray = NDArray[np.complex128]
 
 
 class LeastSquaresTrackingWarning(UserWarning):

@@ -6,14 +6,13 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.signal import place_poles
 
+from .._types import FloatArray
 from .._validation import weight_matrix
 from ..errors import InvalidValueError, NotStabilizableError
 from ..linalg import is_schur_stable, pbh_uncontrollable_modes, solve_dare
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

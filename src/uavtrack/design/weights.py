@@ -5,13 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .._types import FloatArray
 from .._validation import as_matrix, readonly, weight_matrix
 from ..errors import InvalidValueError
 from ..linalg import matrix_rank
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

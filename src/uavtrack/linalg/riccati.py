@@ -7,15 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from numpy.typing import NDArray
 
+from .._types import ComplexArray, FloatArray
 from ..conventions import SCHUR_MARGIN
 from ..errors import DimensionError, InvalidValueError, RiccatiError
 from .solvability import diagnose_dare
 from .structure import spectral_radius
-
-FloatArray = NDArray[np.float64]
-ComplexArray = NDArray[np.complex128]
 
 ACCEPTED_RESIDUAL = 1e-6
 """Largest relative DARE residual ``||res|| / max(1, ||Q||)`` a solution may have to be accepted."""

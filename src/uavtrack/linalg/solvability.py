@@ -19,13 +19,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.linalg import null_space
 
+from .._types import FloatArray
 from ..conventions import RANK_RTOL, UNIT_CIRCLE_TOL
 from .structure import _distinct, matrix_rank, pbh_uncontrollable_modes
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

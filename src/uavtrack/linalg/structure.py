@@ -7,12 +7,9 @@ All functions are for discrete time unless their name says otherwise; a discrete
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import ComplexArray, FloatArray
 from ..conventions import RANK_RTOL, SCHUR_MARGIN
-
-FloatArray = NDArray[np.float64]
-ComplexArray = NDArray[np.complex128]
 
 
 def spectral_radius(A: FloatArray) -> float:

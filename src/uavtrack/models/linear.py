@@ -8,17 +8,16 @@ optional and stored as an ``(n, 0)`` matrix when absent.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._types import FloatArray
 from .._validation import as_matrix, as_square, names_tuple, positive_scalar, readonly, whole_number
 from ..errors import DimensionError, InvalidValueError
 from ..linalg.discretize import pade2_matrices, zoh
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,13 +39,13 @@ class LinearSystem:
     A: FloatArray
     B: FloatArray
     C: FloatArray
-    D: FloatArray = field(default=None)  # type: ignore[assignment]
-    G: FloatArray = field(default=None)  # type: ignore[assignment]
+    D: FloatArray = None  # type: ignore[assignment]
+    G: FloatArray = None  # type: ignore[assignment]
     dt: float | None = None
-    state_names: tuple[str, ...] = field(default=None)  # type: ignore[assignment]
-    input_names: tuple[str, ...] = field(default=None)  # type: ignore[assignment]
-    output_names: tuple[str, ...] = field(default=None)  # type: ignore[assignment]
-    disturbance_names: tuple[str, ...] = field(default=None)  # type: ignore[assignment]
+    state_names: tuple[str, ...] = None  # type: ignore[assignment]
+    input_names: tuple[str, ...] = None  # type: ignore[assignment]
+    output_names: tuple[str, ...] = None  # type: ignore[assignment]
+    disturbance_names: tuple[str, ...] = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         A = as_square("A", self.A, meaning="(n, n)")
@@ -96,7 +95,7 @@ class LinearSystem:
 
     def eigenvalues(self) -> NDArray[np.complex128]:
         """Eigenvalues of ``A``."""
-        return np.linalg.eigvals(self.A)
+        return np.asarray(np.linalg.eigvals(self.A), dtype=complex)
 
     # transformations -------------------------------------------------------------------------
     def discretize(self, dt: float) -> LinearSystem:
@@ -132,8 +131,10 @@ class LinearSystem:
         self, C: ArrayLike, D: ArrayLike | None = None, names: Sequence[str] | None = None
     ) -> LinearSystem:
         """The same dynamics with new outputs ``y = C x + D u``."""
-        return replace(self, C=np.asarray(C, dtype=float), D=None if D is None else np.asarray(D, dtype=float),
-                       output_names=None if names is None else tuple(names))
+        C_new = np.asarray(C, dtype=float)
+        D_new = np.zeros((C_new.shape[0], self.m)) if D is None else np.asarray(D, dtype=float)
+        names_new = tuple(f"y{i}" for i in range(C_new.shape[0])) if names is None else tuple(names)
+        return replace(self, C=C_new, D=D_new, output_names=names_new)
 
     def state_index(self, name: str) -> int:
         """Position of the state called ``name``."""
@@ -169,8 +170,8 @@ class LinearSystem:
             raise InvalidValueError("the control.StateSpace has an unspecified sample time (dt=True); give dt")
         names = list(system.input_labels)
         return cls(A=A, B=B[:, :m], C=C, D=D[:, :m], G=B[:, m:], dt=dt,
-                   state_names=list(system.state_labels), input_names=names[:m],
-                   output_names=list(system.output_labels), disturbance_names=names[m:])
+                   state_names=tuple(system.state_labels), input_names=tuple(names[:m]),
+                   output_names=tuple(system.output_labels), disturbance_names=tuple(names[m:]))
 
 
 def _index_of(argument: str, name: str, names: tuple[str, ...]) -> int:
@@ -269,7 +270,8 @@ def second_order_lag(natural_frequency: float, damping: float, signals: Sequence
     w = positive_scalar("natural_frequency", natural_frequency)
     zeta = positive_scalar("damping", damping)
     parts = [
-        LinearSystem(A=[[0.0, 1.0], [-w * w, -2.0 * zeta * w]], B=[[0.0], [w * w]], C=[[1.0, 0.0]],
+        LinearSystem(A=np.array([[0.0, 1.0], [-w * w, -2.0 * zeta * w]]), B=np.array([[0.0], [w * w]]),
+                     C=np.array([[1.0, 0.0]]),
                      state_names=(f"{s}_act", f"{s}_act_rate"), input_names=(f"{s}_cmd",), output_names=(s,))
         for s in signals
     ]
@@ -279,5 +281,6 @@ def second_order_lag(natural_frequency: float, damping: float, signals: Sequence
 def first_order_washout(corner: float, signal: str, output: str) -> LinearSystem:
     """Washout ``s / (s + a)``: ``xF' = -a xF + u``, ``y = -a xF + u`` (``fixed-wing-model.md`` §2)."""
     a = positive_scalar("corner", corner)
-    return LinearSystem(A=[[-a]], B=[[1.0]], C=[[-a]], D=[[1.0]], state_names=(f"{signal}_washout",),
+    return LinearSystem(A=np.array([[-a]]), B=np.array([[1.0]]), C=np.array([[-a]]), D=np.array([[1.0]]),
+                        state_names=(f"{signal}_washout",),
                         input_names=(signal,), output_names=(output,))

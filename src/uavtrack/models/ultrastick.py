@@ -14,8 +14,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ..conventions import DEG
 from ..errors import InvalidValueError
 from .linear import (
@@ -27,8 +27,6 @@ from .linear import (
     series,
 )
 from .plant import SampledPlant
-
-FloatArray = NDArray[np.float64]
 
 # --- sampling, delay, limits, actuators, washout (fixed-wing-model.md section 2) -------------
 SAMPLE_TIME = 0.04

@@ -6,13 +6,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import FloatArray
 from .._validation import readonly
 from ..errors import DimensionError, InvalidValueError
 from ..models.plant import SampledPlant
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._types import FloatArray
 from .._validation import as_vector
 from ..design.controller import Controller
 from ..errors import DimensionError, InvalidValueError
@@ -20,8 +21,6 @@ from ..models.plant import SampledPlant
 from .batch import PlantBatch
 from .result import STATUS_DIVERGED, STATUS_OK, SimulationResult
 from .scenario import Scenario
-
-FloatArray = NDArray[np.float64]
 
 DIVERGENCE_BOUND = 1e6
 """A run is declared diverged when a state's magnitude exceeds this bound."""

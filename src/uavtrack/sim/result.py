@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
+from .._types import FloatArray
 
 STATUS_OK = "ok"
 STATUS_DIVERGED = "diverged"
@@ -61,8 +61,8 @@ class SimulationResult:
         """True where the run finished without diverging."""
         return np.asarray(self.status) == STATUS_OK if np.ndim(self.status) else self.status == STATUS_OK
 
-    def plot(self, **kwargs: object) -> object:
-        """Forward to :func:`uavtrack.reporting.plots.plot_simulation`."""
+    def plot(self, title: str = "") -> object:
+        """Forward to :func:`uavtrack.reporting.plots.plot_simulation` (returns the figure)."""
         from ..reporting.plots import plot_simulation
 
-        return plot_simulation(self, **kwargs)
+        return plot_simulation(self, title=title)
