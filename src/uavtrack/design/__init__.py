@@ -1,6 +1,6 @@
 """Controller designs: the causal LQ tracker, finite-horizon LQ, pre-stabilization."""
 
-from .controller import Controller, StateReconstruction, saturate
+from .controller import Controller, ModelBasedController, StateReconstruction, saturate
 from .finite_horizon import (
     FiniteHorizonLQR,
     FiniteHorizonTracker,
@@ -25,6 +25,7 @@ __all__ = [
     "LQTracker",
     "LQTrackerController",
     "LeastSquaresTrackingWarning",
+    "ModelBasedController",
     "NoPrestabilization",
     "PolePlacement",
     "Prestabilization",

@@ -13,6 +13,7 @@ controller must remember (delay-model states, washout, integrators, estimates) l
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -86,3 +87,53 @@ class StateReconstruction:
 def saturate(u: FloatArray, limits: FloatArray | None) -> FloatArray:
     """Clip ``u`` to ``[-limits, limits]`` (no-op for ``None``)."""
     return u if limits is None else np.clip(u, -limits, limits)
+
+
+class ModelBasedController(ABC):
+    """Base of the controllers that run a law on the reconstructed design state.
+
+    Memory layout: ``[reconstructed states (Padé, washout), extra memory of the law]``. A subclass
+    implements :meth:`law`, which receives the reconstructed state and its own extra memory and
+    returns the (unsaturated) command, and :meth:`update_extra`, which gets the saturated command
+    (for anti-windup or a stored previous input) and returns the next extra memory.
+    """
+
+    extra_dim: int = 0
+    """Width of the law's own memory."""
+    extra_states: int = 0
+    """How many of those are dynamic states (counted in :attr:`state_dim`)."""
+
+    def __init__(self, reconstruction: StateReconstruction, input_limits: FloatArray | None, name: str) -> None:
+        self.reconstruction = reconstruction
+        self.input_limits = input_limits
+        self.name = name
+
+    @property
+    def state_dim(self) -> int:
+        """Reconstructed states plus the law's dynamic states."""
+        return self.reconstruction.internal_dim + self.extra_states
+
+    def initial_memory(self, batch_shape: tuple[int, ...] = ()) -> FloatArray:
+        """All zeros."""
+        return np.zeros((*batch_shape, self.reconstruction.internal_dim + self.extra_dim))
+
+    @abstractmethod
+    def law(self, x_hat: FloatArray, extra: FloatArray, ref_now: FloatArray, ref_next: FloatArray) -> FloatArray:
+        """The command before saturation."""
+
+    def update_extra(self, x_hat: FloatArray, extra: FloatArray, ref_now: FloatArray, ref_next: FloatArray,
+                     demand: FloatArray, u: FloatArray) -> FloatArray:
+        """Next extra memory (``demand`` before, ``u`` after saturation). Default: unchanged."""
+        return extra
+
+    def step(self, memory: FloatArray, measurement: FloatArray, ref_now: FloatArray,
+             ref_next: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Reconstruct, apply the law, saturate, update the model states and the extra memory."""
+        split = self.reconstruction.internal_dim
+        x_hat = self.reconstruction.full_state(measurement, memory[..., :split])
+        extra = memory[..., split:]
+        demand = self.law(x_hat, extra, ref_now, ref_next)
+        u = saturate(demand, self.input_limits)
+        internal = self.reconstruction.propagate(x_hat, u)
+        extra_next = self.update_extra(x_hat, extra, ref_now, ref_next, demand, u)
+        return u, np.concatenate([internal, extra_next], axis=-1)

@@ -23,7 +23,7 @@ from .._validation import as_matrix, readonly, weight_matrix, whole_number
 from ..errors import DimensionError, InvalidValueError
 from ..linalg import riccati_recursion
 from ..models.linear import LinearSystem
-from .controller import StateReconstruction, saturate
+from .controller import ModelBasedController, StateReconstruction
 from .weights import TrackingWeights, tracking_weights
 
 
@@ -104,37 +104,29 @@ class FiniteHorizonTracker:
                                         limits, name)
 
 
-class PreviewTrackerController:
+class PreviewTrackerController(ModelBasedController):
     """A :class:`FiniteHorizonTracker` on the controller protocol.
 
     Memory is ``[internal states..., k]``; the references passed to ``step`` are ignored since
     the whole reference was given at design time. After the horizon the last gain is held.
     """
 
+    extra_dim = 1  # the step counter, not a dynamic state
+
     def __init__(self, design: FiniteHorizonTracker, reconstruction: StateReconstruction,
                  input_limits: FloatArray | None, name: str) -> None:
+        super().__init__(reconstruction, input_limits, name)
         self.design = design
-        self.reconstruction = reconstruction
-        self.input_limits = input_limits
-        self.name = name
 
-    @property
-    def state_dim(self) -> int:
-        """Reconstructed states (the step counter is not a dynamic state)."""
-        return self.reconstruction.internal_dim
+    def law(self, x_hat: FloatArray, extra: FloatArray, ref_now: FloatArray, ref_next: FloatArray) -> FloatArray:
+        """Gain and feedforward of the current step."""
+        k = min(int(np.ravel(extra[..., 0])[0]), self.design.horizon - 1)
+        return self.design.control(k, x_hat)
 
-    def initial_memory(self, batch_shape: tuple[int, ...] = ()) -> FloatArray:
-        """Zero internal states and counter."""
-        return np.zeros((*batch_shape, self.state_dim + 1))
-
-    def step(self, memory: FloatArray, measurement: FloatArray, ref_now: FloatArray,
-             ref_next: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Apply the gain and feedforward of the current step."""
-        k = min(int(np.ravel(memory[..., -1])[0]), self.design.horizon - 1)
-        x_hat = self.reconstruction.full_state(measurement, memory[..., :-1])
-        u = saturate(self.design.control(k, x_hat), self.input_limits)
-        internal = self.reconstruction.propagate(x_hat, u)
-        return u, np.concatenate([internal, memory[..., -1:] + 1.0], axis=-1)
+    def update_extra(self, x_hat: FloatArray, extra: FloatArray, ref_now: FloatArray, ref_next: FloatArray,
+                     demand: FloatArray, u: FloatArray) -> FloatArray:
+        """Advance the step counter."""
+        return extra + 1.0
 
 
 def finite_horizon_lq_tracker(

@@ -23,7 +23,7 @@ from .._validation import readonly
 from ..errors import DimensionError, InvalidValueError
 from ..linalg import is_schur_stable, solve_dare
 from ..models.linear import LinearSystem
-from .controller import StateReconstruction, saturate
+from .controller import ModelBasedController, StateReconstruction
 from .prestabilize import Prestabilization, prestabilizing_gain
 from .weights import TrackingWeights, tracking_weights
 
@@ -92,31 +92,17 @@ class LQTracker:
         return LQTrackerController(self, StateReconstruction(self.system.A, self.system.B, indices), limits, name)
 
 
-class LQTrackerController:
+class LQTrackerController(ModelBasedController):
     """An :class:`LQTracker` on the controller protocol; memory = the reconstructed states."""
 
     def __init__(self, design: LQTracker, reconstruction: StateReconstruction,
                  input_limits: FloatArray | None, name: str) -> None:
+        super().__init__(reconstruction, input_limits, name)
         self.design = design
-        self.reconstruction = reconstruction
-        self.input_limits = input_limits
-        self.name = name
 
-    @property
-    def state_dim(self) -> int:
-        """The reconstructed (Padé, washout) states this controller runs."""
-        return self.reconstruction.internal_dim
-
-    def initial_memory(self, batch_shape: tuple[int, ...] = ()) -> FloatArray:
-        """Zero internal states."""
-        return np.zeros((*batch_shape, self.state_dim))
-
-    def step(self, memory: FloatArray, measurement: FloatArray, ref_now: FloatArray,
-             ref_next: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Eq. 2.47 on the reconstructed state, then the model update of the internal states."""
-        x_hat = self.reconstruction.full_state(measurement, memory)
-        u = saturate(self.design.control(x_hat, ref_now, ref_next), self.input_limits)
-        return u, self.reconstruction.propagate(x_hat, u)
+    def law(self, x_hat: FloatArray, extra: FloatArray, ref_now: FloatArray, ref_next: FloatArray) -> FloatArray:
+        """Eq. 2.47 on the reconstructed state."""
+        return self.design.control(x_hat, ref_now, ref_next)
 
 
 def design_lq_tracker(
