@@ -23,9 +23,13 @@ def test_compare_writes_the_table_and_figures(tmp_path):
         rows = list(csv.reader(handle))
     assert tuple(rows[0]) == CSV_COLUMNS
     assert (out / "comparison.csv").read_text().splitlines()[0] == ",".join(CSV_COLUMNS)
-    assert len(rows) == 2 and rows[1][:3] == ["lq-tracker", "design", "false"]
-    for name in ("phi", "r_bar", "p", "delta_a", "delta_r", "overview"):
+    controllers = [row[0] for row in rows[1:]]
+    assert controllers[0] == "lq-tracker" and {"ff", "integral-ff", "simple-lq", "pid", "lq-servo"} <= set(controllers)
+    assert all(row[1:3] == ["design", "false"] for row in rows[1:])
+    for name in ("phi", "r_bar", "p", "delta_a", "delta_r", "overview", "design_group1", "design_group2"):
         assert (out / f"{name}.png").stat().st_size > 1000
+    markdown = (out / "comparison.md").read_text()
+    assert "## Thesis findings, side by side" in markdown and "## Controller state dimensions" in markdown
     meta = json.loads((out / "meta.json").read_text())
     assert meta["command"] == "compare" and meta["config"]["plants"] == ["design"]
     assert "## Designs" in (out / "comparison.md").read_text()
@@ -35,7 +39,9 @@ def test_compare_with_disturbances_adds_disturbed_rows(tmp_path):
     result = runner.invoke(app, ["compare", "--plant", "thesis", "--disturbances", "--out", str(tmp_path), "--quiet"])
     assert result.exit_code == 0, result.output
     rows = list(csv.DictReader((tmp_path / "comparison.csv").open()))
-    assert [row["disturbed"] for row in rows] == ["false", "true"]
+    settings = {(row["controller"], row["disturbed"]) for row in rows}
+    assert ("lq-tracker", "false") in settings and ("lq-tracker", "true") in settings
+    assert len(rows) == 2 * len({row["controller"] for row in rows})
     assert (tmp_path / "phi_disturbed.png").exists()
 
 

@@ -16,9 +16,11 @@ from rich.table import Table
 
 from .design import LQTracker
 from .errors import UavtrackError
-from .experiments import load_lq_tracker_config, resolve_plants, run_comparison
-from .experiments.config import LQTrackerConfig
+from .experiments import resolve_plants, run_comparison
+from .experiments.compare import default_configs
+from .experiments.config import CONFIGS, ControllerConfig, load_config
 from .experiments.outputs import write_comparison, write_meta
+from .experiments.tuning import tune as tune_config
 from .reporting.tables import DISPLAY_COLUMNS, TABLE_LEGEND, display_rows
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
@@ -38,10 +40,8 @@ class PlantChoice(StrEnum):
     all = "all"
 
 
-class ControllerChoice(StrEnum):
-    """Controllers ``uavtrack design`` knows."""
-
-    lq_tracker = "lq-tracker"
+ControllerChoice = StrEnum("ControllerChoice", {name.replace("-", "_"): name for name in CONFIGS})  # type: ignore[misc]
+"""Controller ids that ``uavtrack design`` and ``uavtrack tune`` know."""
 
 
 def _fail(exc: Exception) -> None:
@@ -49,13 +49,20 @@ def _fail(exc: Exception) -> None:
     raise typer.Exit(code=2)
 
 
-def _design_notes(config: LQTrackerConfig, tracker: LQTracker) -> list[str]:
-    poles = ", ".join(_complex_text(z) for z in sorted(tracker.closed_loop_eigenvalues, key=abs, reverse=True))
-    return [
-        f"- lq-tracker: Q1 = diag({config.Q1_diag}), Q2 = diag({config.Q2_diag}), R = diag({config.R_diag}), "
-        f"pre-stabilization {config.prestabilize.method} {config.prestabilize.poles or ''}",
-        f"- lq-tracker closed-loop poles (A - B K_x): {poles}; DARE residual {tracker.dare_residual:.2e}",
-    ]
+def _design_notes(configs: dict[str, ControllerConfig]) -> list[str]:
+    notes = []
+    for name, config in configs.items():
+        try:
+            design = config.design()
+        except ImportError:
+            continue
+        eigenvalues = getattr(design, "closed_loop_eigenvalues", None)
+        if eigenvalues is None:
+            notes.append(f"- {name}: {config.summary()}")
+            continue
+        poles = ", ".join(_complex_text(z) for z in sorted(eigenvalues, key=abs, reverse=True)[:4])
+        notes.append(f"- {name}: {config.summary()}; slowest closed-loop poles on the design model: {poles}")
+    return notes
 
 
 def _complex_text(z: complex) -> str:
@@ -72,16 +79,16 @@ def compare(
     """Thesis Chapter 2 comparison: design, simulate the roll doublet, print and save the table."""
     try:
         plants = resolve_plants(plant.value)
-        config = LQTrackerConfig()
+        configs = default_configs()
         with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
                       console=errors, transient=True, disable=quiet) as bar:
-            total = len(plants) * (2 if disturbances else 1)
+            total = len(plants) * (2 if disturbances else 1) * len(configs)
             task = bar.add_task("designing", total=total)
             comparison = run_comparison(
-                plants, disturbances=disturbances,
+                plants, disturbances=disturbances, configs=configs,
                 progress=lambda text: bar.update(task, advance=1, description=text),
             )
-        written = write_comparison(comparison, out, _design_notes(config, config.design()))
+        written = write_comparison(comparison, out, _design_notes(configs))
     except UavtrackError as exc:
         _fail(exc)
         return
@@ -97,16 +104,29 @@ def compare(
         console.print(f"wrote {len(written)} files to {out}/")
 
 
-def design_json(tracker: LQTracker) -> dict[str, object]:
-    """The ``--json`` object of ``uavtrack design lq-tracker``."""
-    w = tracker.weights
-    return {
-        "dt": tracker.dt, "A": tracker.system.A.tolist(), "B": tracker.system.B.tolist(),
-        "C_r": tracker.system.C.tolist(), "Q1": w.Q1.tolist(), "Q2": w.Q2.tolist(), "R": w.R.tolist(),
-        "K_x1": tracker.K_x1.tolist(), "K_x": tracker.K_x.tolist(), "K_S2": tracker.K_S2.tolist(),
-        "K_r": tracker.K_r.tolist(), "dare_residual": tracker.dare_residual,
-        "closed_loop_eigenvalues": [[float(z.real), float(z.imag)] for z in tracker.closed_loop_eigenvalues],
-    }
+def _matrix(value: object) -> object:
+    return np.asarray(value).tolist()
+
+
+def design_json(config: ControllerConfig, design: object) -> dict[str, object]:
+    """The ``--json`` object of ``uavtrack design``: the design model, weights, gains, diagnostics."""
+    model = config.model()
+    payload: dict[str, object] = {"dt": model.dt, "A": _matrix(model.A), "B": _matrix(model.B),
+                                  "C_r": _matrix(model.C)}
+    if isinstance(design, LQTracker):
+        w = design.weights
+        payload.update({"Q1": _matrix(w.Q1), "Q2": _matrix(w.Q2), "R": _matrix(w.R), "K_x1": _matrix(design.K_x1),
+                        "K_x": _matrix(design.K_x), "K_S2": _matrix(design.K_S2), "K_r": _matrix(design.K_r),
+                        "dare_residual": design.dare_residual})
+    gains = design.gains() if hasattr(design, "gains") else {}
+    for key in ("K_x", "K_x1", "Q", "R"):
+        if key in gains and key not in payload:
+            payload[key] = _matrix(gains[key])
+    if not isinstance(design, LQTracker):
+        payload["gains"] = {name: _matrix(value) for name, value in gains.items()}
+    eigenvalues = np.asarray(getattr(design, "closed_loop_eigenvalues", []), dtype=complex)
+    payload["closed_loop_eigenvalues"] = [[float(z.real), float(z.imag)] for z in eigenvalues]
+    return payload
 
 
 @app.command()
@@ -117,25 +137,81 @@ def design(
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/design"),
 ) -> None:
     """Design one controller and print its gains and diagnostics."""
+    name = str(controller.value)
     try:
-        settings = load_lq_tracker_config(config)
-        tracker = settings.design()
+        settings = load_config(name, config)
+        result = settings.design()
+    except ImportError as exc:
+        _fail(Exception(f"{name} is not available: {exc}"))
+        return
     except UavtrackError as exc:
         _fail(exc)
         return
-    payload = design_json(tracker)
+    payload = design_json(settings, result)
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"{controller.value}.json").write_text(json.dumps(payload, indent=2) + "\n")
-    write_meta(out, f"design {controller.value}", settings.model_dump())
+    (out / f"{name}.json").write_text(json.dumps(payload, indent=2) + "\n")
+    write_meta(out, f"design {name}", settings.model_dump())
     if as_json:
         typer.echo(json.dumps(payload))
         return
-    console.print(f"[bold]{controller.value}[/] on the {settings.parameters} design model, dt = {tracker.dt} s")
-    for line in _design_notes(settings, tracker):
+    console.print(f"[bold]{name}[/] on the {settings.parameters} design model, dt = {settings.dt} s")
+    for line in _design_notes({name: settings}):
         console.print(line, highlight=False)
+    if isinstance(result, LQTracker):
+        console.print(f"DARE residual {result.dare_residual:.2e}", highlight=False)
     with np.printoptions(precision=4, suppress=True, linewidth=120):
-        for name in ("K_x", "K_S2", "K_r"):
-            console.print(f"{name} =\n{getattr(tracker, name)}", highlight=False)
+        gains = result.gains() if hasattr(result, "gains") else {"K_x": result.K_x, "K_S2": result.K_S2,
+                                                                  "K_r": result.K_r}
+        for key, value in gains.items():
+            console.print(f"{key} =\n{np.asarray(value)}", highlight=False)
+
+
+@app.command()
+def tune(
+    controller: Annotated[ControllerChoice, typer.Argument(help="controller id")],
+    config: Annotated[Path | None, typer.Option(help="TOML file with the starting point")] = None,
+    plant: Annotated[str, typer.Option(help="truth plant the doublet is flown on")] = "thesis",
+    budget: Annotated[int, typer.Option(help="largest number of simulations")] = 400,
+    out: Annotated[Path, typer.Option(help="output directory")] = Path("results/tune"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress display")] = False,
+) -> None:
+    """Tune a controller by the thesis' rules (shortest Ts1 + Ts2, overshoot <= 5 %, no saturation)."""
+    name = str(controller.value)
+    try:
+        start = load_config(name, config)
+        resolve_plants(plant)
+        with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
+                      console=errors, transient=True, disable=quiet) as bar:
+            task = bar.add_task(f"tuning {name}", total=budget)
+            result = tune_config(start, plant_id=plant, budget=budget,
+                                 progress=lambda count, cost: bar.update(task, completed=count,
+                                                                         description=f"tuning {name}: {cost:.3f}"))
+    except UavtrackError as exc:
+        _fail(exc)
+        return
+    tuned = result.config.model_dump()
+    toml_text = _to_toml(tuned)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.toml").write_text(toml_text)
+    write_meta(out, f"tune {name}", {"start": start.model_dump(), "plant": plant, "budget": budget,
+                                     "tuned": tuned, "evaluations": result.evaluations})
+    e0, e1 = result.initial, result.evaluation
+    console.print(f"start: Ts1 + Ts2 = {e0.Ts1_s + e0.Ts2_s:.2f} s ({e0.reason}); "
+                  f"tuned: Ts1 = {e1.Ts1_s:.2f} s, Ts2 = {e1.Ts2_s:.2f} s, overshoot {100 * e1.overshoot:.1f} % "
+                  f"({e1.reason}) after {result.evaluations} simulations", highlight=False)
+    typer.echo(toml_text)
+
+
+def _to_toml(data: dict[str, object], prefix: str = "") -> str:
+    """A flat TOML rendering of a configuration (tables for nested models)."""
+    lines, tables = [], []
+    for key, value in data.items():
+        if isinstance(value, dict):
+            tables.append(_to_toml(value, f"{prefix}{key}."))
+        elif value is not None:
+            lines.append(f"{key} = {json.dumps(value)}")
+    head = f"[{prefix[:-1]}]\n" if prefix else ""
+    return head + "\n".join(lines) + "\n" + "".join("\n" + t for t in tables)
 
 
 def main() -> None:

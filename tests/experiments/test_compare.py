@@ -39,5 +39,24 @@ def test_lq_tracker_cannot_reject_the_disturbance_steps(comparison):
 
 
 def test_every_run_has_a_state_dimension(comparison):
-    assert {run.state_dim for run in comparison.runs} == {5}
-    assert len(comparison.runs) == 6
+    controllers = {run.controller for run in comparison.runs}
+    assert "lq-tracker" in controllers and len(controllers) >= 6
+    assert len(comparison.runs) == len(controllers) * 3 * 2
+    assert comparison.run("lq-tracker", "thesis").state_dim == 5
+    assert comparison.run("integral-ff", "thesis").state_dim == 6
+
+
+def test_every_controller_is_stable_on_design_and_thesis(comparison):
+    for run in comparison.runs:
+        if run.plant in ("design", "thesis") and not run.disturbed:
+            assert run.result.status == "ok", run.controller
+            assert run.metrics is not None and not run.metrics.saturated, run.controller
+            assert math.isfinite(run.metrics.Ts1_s) and math.isfinite(run.metrics.Ts2_s), run.controller
+
+
+@pytest.mark.parametrize("controller", ["ff", "integral-ff", "lq-servo"])
+def test_integral_designs_and_ff_have_no_steady_error(comparison, controller):
+    for plant in ("design", "thesis"):
+        metrics = comparison.run(controller, plant).metrics
+        assert metrics is not None
+        assert abs(metrics.e_phi_31s_deg) < 0.05, (controller, plant)

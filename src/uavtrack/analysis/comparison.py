@@ -19,6 +19,8 @@ class ComparisonRun:
     metrics: RollDoubletMetrics | None
     """``None`` when the run diverged (see ``result.reason``)."""
     result: SimulationResult
+    state_description: str = ""
+    """What the controller's states are (thesis Table 2.2)."""
 
 
 @dataclass(frozen=True)

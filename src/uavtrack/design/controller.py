@@ -102,6 +102,8 @@ class ModelBasedController(ABC):
     """Width of the law's own memory."""
     extra_states: int = 0
     """How many of those are dynamic states (counted in :attr:`state_dim`)."""
+    extra_description: str = ""
+    """What the dynamic extra states are (e.g. ``"1 roll-error integrator"``)."""
 
     def __init__(self, reconstruction: StateReconstruction, input_limits: FloatArray | None, name: str) -> None:
         self.reconstruction = reconstruction
@@ -112,6 +114,15 @@ class ModelBasedController(ABC):
     def state_dim(self) -> int:
         """Reconstructed states plus the law's dynamic states."""
         return self.reconstruction.internal_dim + self.extra_states
+
+    @property
+    def state_description(self) -> str:
+        """What the controller's states are (thesis Tables 2.2, 3.2)."""
+        internal = self.reconstruction.internal_dim
+        parts = [f"{internal} model (delay, washout)"] if internal else []
+        if self.extra_states:
+            parts.append(self.extra_description or f"{self.extra_states} own")
+        return " + ".join(parts) or "none"
 
     def initial_memory(self, batch_shape: tuple[int, ...] = ()) -> FloatArray:
         """All zeros."""

@@ -38,8 +38,11 @@ class NoPrestabilization:
 Prestabilization = PrestabilizeLQR | PolePlacement | NoPrestabilization
 
 
-def prestabilizing_gain(A: FloatArray, B: FloatArray, spec: Prestabilization) -> FloatArray:
+def prestabilizing_gain(A: FloatArray, B: FloatArray, spec: Prestabilization, *,
+                        argument: str = "prestabilize") -> FloatArray:
     """Gain ``K_x1`` making ``Phi = A - B K_x1`` Schur stable, by LQR or pole placement.
+
+    ``argument`` is the name used in error messages (``prestabilize`` by default).
 
     Raises
     ------
@@ -60,24 +63,24 @@ def prestabilizing_gain(A: FloatArray, B: FloatArray, spec: Prestabilization) ->
         if not is_schur_stable(A):
             radius = float(np.max(np.abs(np.linalg.eigvals(A))))
             raise InvalidValueError(
-                f"prestabilize: A is not Schur stable (spectral radius {radius:.6g}); use "
+                f"{argument}: A is not Schur stable (spectral radius {radius:.6g}); use "
                 "PrestabilizeLQR(...) or PolePlacement(...)"
             )
         return np.zeros((m, n))
     if isinstance(spec, PrestabilizeLQR):
-        Q = weight_matrix("prestabilize.Q", spec.Q, n, f"(n, n) = ({n}, {n})", definite=False)
-        R = weight_matrix("prestabilize.R", spec.R, m, f"(m, m) = ({m}, {m})", definite=True)
+        Q = weight_matrix(f"{argument}.Q", spec.Q, n, f"(n, n) = ({n}, {n})", definite=False)
+        R = weight_matrix(f"{argument}.R", spec.R, m, f"(m, m) = ({m}, {m})", definite=True)
         return solve_dare(A, B, Q, R, what="the pre-stabilizing LQR DARE").K
     if isinstance(spec, PolePlacement):
         poles = np.asarray(spec.poles, dtype=complex)
         if poles.shape != (n,):
-            raise InvalidValueError(f"prestabilize.poles must hold n = {n} poles; got {poles.size}")
+            raise InvalidValueError(f"{argument}.poles must hold n = {n} poles; got {poles.size}")
         if not np.all(np.isfinite(poles)) or np.any(np.abs(poles) >= 1.0):
-            raise InvalidValueError(f"prestabilize.poles must lie inside the unit circle; got {poles.tolist()}")
+            raise InvalidValueError(f"{argument}.poles must lie inside the unit circle; got {poles.tolist()}")
         values, counts = np.unique(np.round(poles, 12), return_counts=True)
         if np.any(counts > np.linalg.matrix_rank(B)):
             raise InvalidValueError(
-                f"prestabilize.poles: a pole may repeat at most rank(B) = {np.linalg.matrix_rank(B)} "
+                f"{argument}.poles: a pole may repeat at most rank(B) = {np.linalg.matrix_rank(B)} "
                 f"times; got {dict(zip(values.tolist(), counts.tolist(), strict=True))}"
             )
         requested = poles.real if np.all(poles.imag == 0) else poles
@@ -87,16 +90,16 @@ def prestabilizing_gain(A: FloatArray, B: FloatArray, spec: Prestabilization) ->
                 warnings.simplefilter("ignore", UserWarning)
                 gain = np.real(place_poles(A, B, requested).gain_matrix)
         except ValueError as exc:
-            raise InvalidValueError(f"prestabilize.poles could not be placed: {exc}") from exc
+            raise InvalidValueError(f"{argument}.poles could not be placed: {exc}") from exc
         placed = np.sort_complex(np.linalg.eigvals(A - B @ gain))
         if np.max(np.abs(placed - np.sort_complex(poles))) > 1e-6:
             raise InvalidValueError(
-                f"prestabilize.poles could not be placed accurately (got {np.round(placed, 6).tolist()}); "
+                f"{argument}.poles could not be placed accurately (got {np.round(placed, 6).tolist()}); "
                 "spread the poles apart"
             )
         return gain
     raise InvalidValueError(
-        f"prestabilize must be PrestabilizeLQR, PolePlacement or NoPrestabilization; got {spec!r}"
+        f"{argument} must be PrestabilizeLQR, PolePlacement or NoPrestabilization; got {spec!r}"
     )
 
 

@@ -13,26 +13,14 @@ from ..analysis.comparison import Comparison, ComparisonRun
 from ..analysis.metrics import roll_doublet_metrics
 from ..design.controller import Controller
 from ..errors import InvalidValueError
-from ..models.ultrastick import INPUT_LIMITS, TRUTH_PLANTS, truth_plant
+from ..models.ultrastick import TRUTH_PLANTS, truth_plant
 from ..sim import roll_doublet, simulate
-from .config import LQTrackerConfig
+from .config import CONFIGS, ControllerConfig
 
-MEASURED_STATES = (0, 1, 2)
-"""The design-model states a lateral controller measures: ``p, r, phi``."""
-
-
-def lq_tracker_controller(config: LQTrackerConfig | None = None) -> Controller:
-    """The nominal LQ tracker on the controller protocol (measures ``p, r, phi``)."""
-    tracker = (config or LQTrackerConfig()).design()
-    return tracker.controller(measured=MEASURED_STATES, input_limits=INPUT_LIMITS, name="lq-tracker")
-
-
-ControllerFactory = Callable[[], Controller]
-
-
-def default_controllers(config: LQTrackerConfig | None = None) -> dict[str, ControllerFactory]:
-    """Controller id -> factory of the controllers this version compares."""
-    return {"lq-tracker": lambda: lq_tracker_controller(config)}
+COMPARED = ("lq-tracker", "ff", "integral-ff", "simple-lq", "pid", "lq-servo", "mpc", "hinf")
+"""Controller ids of the comparison, in the thesis' order."""
+EXTRA_OF = {"hinf": "robust"}
+"""The optional extra a controller needs."""
 
 
 def resolve_plants(plant: str) -> tuple[str, ...]:
@@ -44,23 +32,34 @@ def resolve_plants(plant: str) -> tuple[str, ...]:
     return (plant,)
 
 
+def default_configs() -> dict[str, ControllerConfig]:
+    """The tuned default configuration of every compared controller."""
+    return {name: CONFIGS[name]() for name in COMPARED if name in CONFIGS}
+
+
 def run_comparison(
     plants: Sequence[str],
     *,
     disturbances: bool = False,
-    controllers: dict[str, ControllerFactory] | None = None,
+    configs: dict[str, ControllerConfig] | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> Comparison:
-    """Run every controller on every plant; with ``disturbances`` also the disturbed doublet."""
-    factories = controllers if controllers is not None else default_controllers()
+    """Run every controller on every plant; with ``disturbances`` also the disturbed doublet.
+
+    A controller whose optional dependency is missing gets no row; ``Comparison.unavailable``
+    says why.
+    """
+    chosen = configs if configs is not None else default_configs()
     settings = (False, True) if disturbances else (False,)
     built: dict[str, Controller] = {}
     unavailable: list[tuple[str, str]] = []
-    for name, factory in factories.items():
+    for name, config in chosen.items():
         try:
-            built[name] = factory()
+            built[name] = config.controller()
         except ImportError as exc:
-            unavailable.append((name, f"not available ({exc})"))
+            extra = EXTRA_OF.get(name)
+            hint = f"install uavtrack[{extra}]" if extra else str(exc)
+            unavailable.append((name, f"not available ({hint})"))
     runs = []
     for plant_id in plants:
         plant = truth_plant(plant_id)
@@ -71,6 +70,9 @@ def run_comparison(
                     progress(f"{name} on {plant_id}{' (disturbed)' if disturbed else ''}")
                 result = simulate(plant, controller, scenario)
                 metrics = roll_doublet_metrics(result) if result.status == "ok" else None
-                runs.append(ComparisonRun(name, plant_id, disturbed, controller.state_dim, metrics, result))
-    config = {"plants": list(plants), "disturbances": disturbances, "controllers": list(factories)}
-    return Comparison(tuple(runs), tuple(unavailable), config)
+                runs.append(ComparisonRun(name, plant_id, disturbed, controller.state_dim, metrics, result,
+                                          getattr(controller, "state_description", "")))
+    settings_used: dict[str, object] = {
+        "plants": list(plants), "disturbances": disturbances, "controllers": list(chosen),
+        "designs": {name: c.model_dump() for name, c in chosen.items()}}
+    return Comparison(tuple(runs), tuple(unavailable), settings_used)

@@ -1,7 +1,7 @@
-"""Validated design configurations (TOML files read with ``tomllib``, checked by pydantic).
+"""Validated controller configurations (TOML files read with ``tomllib``, checked by pydantic).
 
-The defaults are the tuned nominal design of the LQ tracker on the Ultrastick 25e design model;
-a TOML file overrides any field, for example::
+One configuration class per controller id; its defaults are the tuned nominal design on the
+Ultrastick 25e design model, and a TOML file overrides any field, for example for the LQ tracker::
 
     Q2_diag = [100.0, 365.0]
     R_diag = [20000.0, 10000.0]
@@ -9,13 +9,19 @@ a TOML file overrides any field, for example::
     [prestabilize]
     method = "poles"
     poles = [0.9, 0.85, 0.8, 0.75, 0.7, 0.6, 0.55, 0.5]
+
+Tuning (thesis Section 2.5 rules: shortest settling, overshoot <= 5 %, surfaces inside their
+limits on the "thesis" truth plant): each class lists its ``TUNABLE`` parameters, which
+``uavtrack tune CONTROLLER`` searches (see :mod:`uavtrack.experiments.tuning`); the defaults
+below were produced by the command named next to them.
 """
 
 from __future__ import annotations
 
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, ClassVar, Literal, cast
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -28,21 +34,35 @@ from ..design import (
     PrestabilizeLQR,
     design_lq_tracker,
 )
+from ..design.baselines.ff import design_ff, design_integral_ff
+from ..design.baselines.lq_baselines import design_lq_servo, design_simple_lq
+from ..design.baselines.pid import UMN_YAW_DAMPER, PIDDesign, design_pid
+from ..design.controller import Controller
 from ..errors import InvalidValueError
-from ..models.ultrastick import PARAMETER_SETS, SAMPLE_TIME, design_model
+from ..models.linear import LinearSystem
+from ..models.ultrastick import INPUT_LIMITS, PARAMETER_SETS, SAMPLE_TIME, design_model
 
-# The tuned nominal design (thesis Section 2.5 rules: shortest settling, real closed-loop poles,
-# overshoot <= 5 %, surfaces inside their limits on the "thesis" truth plant). Found by a seeded
-# random search over the diagonal weights and real pre-stabilizing poles, starting from the
-# Bryson weights of fixed-wing-model.md section 6, then rounded.
-NOMINAL_Q1_DIAG = (5.66, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-"""Roll-rate weight (the other states are seen through ``C_r`` or left free)."""
-NOMINAL_Q2_DIAG = (4.34, 4.76)
-"""Weights of the roll error and of the washed-out yaw rate."""
-NOMINAL_R_DIAG = (7720.0, 1440.0)
-"""Aileron and rudder weights."""
-NOMINAL_PRESTABILIZING_POLES = (0.29, 0.36, 0.44, 0.45, 0.49, 0.55, 0.56, 0.86)
-"""Real eigenvalues of ``A - B K_x1``."""
+MEASURED_STATES = (0, 1, 2)
+"""The design-model states a lateral controller measures: ``p, r, phi``."""
+
+
+@dataclass(frozen=True)
+class Tunable:
+    """A parameter the tuner may change: ``field`` (a dotted path into the configuration, with
+    ``index`` into a list field), and its kind.
+
+    ``positive`` parameters are searched on a log scale, ``pole`` parameters (in ``(0, 1)``) on a
+    logit scale.
+    """
+
+    field: str
+    index: int | None
+    kind: Literal["positive", "pole"]
+
+    @property
+    def label(self) -> str:
+        """``field`` or ``field[index]``."""
+        return self.field if self.index is None else f"{self.field}[{self.index}]"
 
 
 class PrestabilizationConfig(BaseModel):
@@ -65,16 +85,66 @@ class PrestabilizationConfig(BaseModel):
         return NoPrestabilization()
 
 
-class LQTrackerConfig(BaseModel):
-    """Configuration of ``uavtrack design lq-tracker`` (diagonal weights on the 8-state model).
-
-    States ``[p, r, phi, delta_a_z1, delta_a_z2, delta_r_z1, delta_r_z2, r_washout]``; tracked
-    outputs ``[phi, r_bar]``; inputs ``[delta_a, delta_r]`` (weights in rad units).
-    """
+class ControllerConfig(BaseModel):
+    """Common part: the parameter set and sample time of the design model."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+    controller_id: ClassVar[str] = ""
+    TUNABLE: ClassVar[tuple[Tunable, ...]] = ()
     parameters: Literal["NOMINAL", "MOD1", "MOD2", "MOD3"] = "NOMINAL"
     dt: float = SAMPLE_TIME
+
+    def model(self) -> LinearSystem:
+        """The 8-state design model of the configured parameter set."""
+        return design_model(PARAMETER_SETS[self.parameters], self.dt)
+
+    def design(self) -> Any:
+        """The design result (gains and diagnostics)."""
+        raise InvalidValueError(f"{type(self).__name__} does not define a design")
+
+    def build(self, design: Any) -> Controller:
+        """The design on the controller protocol, measuring ``p, r, phi``, saturating at the limits."""
+        return design.controller(measured=MEASURED_STATES, input_limits=INPUT_LIMITS, name=self.controller_id)
+
+    def controller(self) -> Controller:
+        """Design and build."""
+        return self.build(self.design())
+
+    def summary(self) -> str:
+        """The tuned parameters in one line (for reports)."""
+        return ", ".join(f"{name} = {value}" for name, value in self.model_dump().items()
+                         if name not in ("parameters", "dt"))
+
+
+# The tuned nominal designs, rounded to 3 digits. The LQ tracker's start point came from a seeded
+# random search from the Bryson weights of fixed-wing-model.md section 6; `uavtrack tune lq-tracker`
+# (budget 500) then refined it to these values.
+NOMINAL_Q1_DIAG = (0.00127, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+"""Roll-rate weight (the other states are seen through ``C_r`` or left free)."""
+NOMINAL_Q2_DIAG = (14.8, 0.289)
+"""Weights of the roll error and of the washed-out yaw rate."""
+NOMINAL_R_DIAG = (3830.0, 176.0)
+"""Aileron and rudder weights."""
+NOMINAL_PRESTABILIZING_POLES = (0.218, 0.45, 0.451, 0.49, 0.55, 0.56, 0.653, 0.86)
+"""Real eigenvalues of ``A - B K_x1`` of the LQ tracker."""
+
+_POLE_COUNT = 8
+
+
+def _pole_tunables(field: str, count: int) -> tuple[Tunable, ...]:
+    return tuple(Tunable(field, i, "pole") for i in range(count))
+
+
+class LQTrackerConfig(ControllerConfig):
+    """``lq-tracker``: diagonal weights on the 8-state model (``[p, r, phi, Padé x4, washout]``;
+    tracked ``[phi, r_bar]``; inputs ``[delta_a, delta_r]``, rad units)."""
+
+    controller_id: ClassVar[str] = "lq-tracker"
+    TUNABLE: ClassVar[tuple[Tunable, ...]] = (
+        Tunable("Q1_diag", 0, "positive"), Tunable("Q2_diag", 0, "positive"), Tunable("Q2_diag", 1, "positive"),
+        Tunable("R_diag", 0, "positive"), Tunable("R_diag", 1, "positive"),
+        *_pole_tunables("prestabilize.poles", _POLE_COUNT),
+    )
     Q1_diag: list[float] = Field(default_factory=lambda: list(NOMINAL_Q1_DIAG))
     Q2_diag: list[float] = Field(default_factory=lambda: list(NOMINAL_Q2_DIAG))
     R_diag: list[float] = Field(default_factory=lambda: list(NOMINAL_R_DIAG))
@@ -83,15 +153,139 @@ class LQTrackerConfig(BaseModel):
 
     def design(self) -> LQTracker:
         """Design the tracker on the configured model."""
-        model = design_model(PARAMETER_SETS[self.parameters], self.dt)
-        return design_lq_tracker(model, Q1=np.diag(self.Q1_diag), Q2=np.diag(self.Q2_diag),
+        return design_lq_tracker(self.model(), Q1=np.diag(self.Q1_diag), Q2=np.diag(self.Q2_diag),
                                  R=np.diag(self.R_diag), prestabilize=self.prestabilize.to_spec())
 
 
-def load_lq_tracker_config(path: Path | None) -> LQTrackerConfig:
-    """Read a TOML file (``None``: the defaults). Raises :class:`InvalidValueError` naming the bad field."""
+FF_PRESTABILIZING_POLES = (0.29, 0.36, 0.44, 0.45, 0.49, 0.55, 0.56, 0.86)
+"""Real eigenvalues of ``A - B K_x1`` for FF and integral FF (the LQ tracker's first tuning)."""
+
+
+def _default_prestabilization() -> PrestabilizationConfig:
+    return PrestabilizationConfig(method="poles", poles=list(FF_PRESTABILIZING_POLES))
+
+
+# `uavtrack tune ff --budget 400` from (0.85, 0.8, 0.75, 0.7, 0.6, 0.5, 0.4, 0.3)
+FF_POLES = (0.85, 0.848, 0.665, 0.664, 0.249, 0.245, 0.213, 0.172)
+# `uavtrack tune integral-ff --budget 500` from (0.9, 0.85, 0.8, 0.75, 0.7, 0.6, 0.5, 0.4, 0.3)
+INTEGRAL_FF_POLES = (0.948, 0.85, 0.847, 0.6, 0.537, 0.456, 0.3, 0.278, 0.236)
+
+
+class FFConfig(ControllerConfig):
+    """``ff``: real poles of ``Phi - B K_x2`` on the pre-stabilized model."""
+
+    controller_id: ClassVar[str] = "ff"
+    TUNABLE: ClassVar[tuple[Tunable, ...]] = _pole_tunables("poles", _POLE_COUNT)
+    poles: list[float] = Field(default_factory=lambda: list(FF_POLES))
+    prestabilize: PrestabilizationConfig = Field(default_factory=_default_prestabilization)
+
+    def design(self) -> Any:
+        """Design FF."""
+        return design_ff(self.model(), prestabilize=self.prestabilize.to_spec(), poles=self.poles)
+
+
+class IntegralFFConfig(ControllerConfig):
+    """``integral-ff``: ``n + 1`` real poles of the loop with the roll-error integrator."""
+
+    controller_id: ClassVar[str] = "integral-ff"
+    TUNABLE: ClassVar[tuple[Tunable, ...]] = _pole_tunables("poles", _POLE_COUNT + 1)
+    poles: list[float] = Field(default_factory=lambda: list(INTEGRAL_FF_POLES))
+    prestabilize: PrestabilizationConfig = Field(default_factory=_default_prestabilization)
+
+    def design(self) -> Any:
+        """Design integral FF."""
+        return design_integral_ff(self.model(), prestabilize=self.prestabilize.to_spec(), poles=self.poles)
+
+
+class SimpleLQConfig(ControllerConfig):
+    """``simple-lq``: weights of ``p``, ``phi``, ``r_bar`` and the inputs (Bryson start: 60 deg/s,
+    10 deg, 3 deg/s; 25 deg, 10 deg)."""
+
+    controller_id: ClassVar[str] = "simple-lq"
+    TUNABLE: ClassVar[tuple[Tunable, ...]] = (
+        Tunable("w_p", None, "positive"), Tunable("w_phi", None, "positive"), Tunable("w_rbar", None, "positive"),
+        Tunable("R_diag", 0, "positive"), Tunable("R_diag", 1, "positive"))
+    # `uavtrack tune simple-lq --budget 300` from w_p, w_phi, w_rbar = Bryson(60 deg/s, 10 deg, 3 deg/s),
+    # R = (100 Bryson(25 deg), 10 Bryson(10 deg))
+    w_p: float = 1.02e-4
+    w_phi: float = 87.9
+    w_rbar: float = 5500.0
+    R_diag: list[float] = Field(default_factory=lambda: [525.0, 0.603])
+
+    def design(self) -> Any:
+        """Design Simple LQ."""
+        return design_simple_lq(self.model(), w_p=self.w_p, w_phi=self.w_phi, w_rbar=self.w_rbar,
+                                R=np.diag(self.R_diag))
+
+
+class LQServoConfig(ControllerConfig):
+    """``lq-servo``: weights of ``p``, ``r_bar``, the roll-error integral and the inputs."""
+
+    controller_id: ClassVar[str] = "lq-servo"
+    TUNABLE: ClassVar[tuple[Tunable, ...]] = (
+        Tunable("w_p", None, "positive"), Tunable("w_rbar", None, "positive"),
+        Tunable("w_integral", None, "positive"), Tunable("R_diag", 0, "positive"), Tunable("R_diag", 1, "positive"))
+    # `uavtrack tune lq-servo --budget 400` from Bryson(60 deg/s), Bryson(3 deg/s), 100 and the Simple LQ start R
+    w_p: float = 1.84
+    w_rbar: float = 365.0
+    w_integral: float = 100.0
+    R_diag: list[float] = Field(default_factory=lambda: [525.0, 103.0])
+
+    def design(self) -> Any:
+        """Design the LQ servo."""
+        return design_lq_servo(self.model(), w_p=self.w_p, w_rbar=self.w_rbar, w_integral=self.w_integral,
+                               R=np.diag(self.R_diag))
+
+
+class PIDConfig(ControllerConfig):
+    """``pid``: roll PID gains and the yaw-damper gain (UMN flight-code start values)."""
+
+    controller_id: ClassVar[str] = "pid"
+    TUNABLE: ClassVar[tuple[Tunable, ...]] = (
+        Tunable("K_p", None, "positive"), Tunable("K_i", None, "positive"), Tunable("K_d", None, "positive"),
+        Tunable("yaw_gain", None, "positive"), Tunable("windup_fraction", None, "positive"))
+    # The UMN gains (K_p, K_i, K_d) = (0.64, 0.20, 0.07), yaw damper 0.065 s/(s + 2) and the 0.2 anti-windup
+    # fraction saturate the aileron on our model and do not settle on the "thesis" plant; the search from
+    # them stalls at 11.9 % overshoot. A 48-point grid gave the start (0.25, 0.05, 0.04, windup 0.01), and
+    # `uavtrack tune pid --config start.toml --budget 300` these values (the integrator cap had to shrink).
+    K_p: float = 0.25
+    K_i: float = 0.0883
+    K_d: float = 0.0351
+    yaw_gain: float = 0.0468
+    yaw_corner: float = UMN_YAW_DAMPER[1]
+    windup_fraction: float = 0.00566
+    """The integrator freezes when ``|K_i e_I|`` exceeds this fraction of the aileron limit."""
+
+    def design(self) -> PIDDesign:
+        """The PID gains."""
+        return design_pid(K_p=self.K_p, K_i=self.K_i, K_d=self.K_d, yaw_gain=self.yaw_gain,
+                          yaw_corner=self.yaw_corner, dt=self.dt, aileron_limit=float(INPUT_LIMITS[0]),
+                          windup_fraction=self.windup_fraction)
+
+    def build(self, design: Any) -> Controller:
+        """The PID needs no state reconstruction."""
+        return design.controller(input_limits=INPUT_LIMITS, name=self.controller_id)
+
+
+CONFIGS: dict[str, type[ControllerConfig]] = {
+    cls.controller_id: cls
+    for cls in (LQTrackerConfig, FFConfig, IntegralFFConfig, SimpleLQConfig, PIDConfig, LQServoConfig)
+}
+"""Controller id -> configuration class."""
+
+
+def config_class(controller: str) -> type[ControllerConfig]:
+    """The configuration class of a controller id."""
+    if controller not in CONFIGS:
+        raise InvalidValueError(f"controller must be one of {tuple(CONFIGS)}; got {controller!r}")
+    return CONFIGS[controller]
+
+
+def load_config(controller: str, path: Path | None) -> ControllerConfig:
+    """Read a TOML file for ``controller`` (``None``: the defaults). Raises :class:`InvalidValueError`."""
+    cls = config_class(controller)
     if path is None:
-        return LQTrackerConfig()
+        return cls()
     try:
         data = tomllib.loads(Path(path).read_text())
     except FileNotFoundError as exc:
@@ -101,7 +295,12 @@ def load_lq_tracker_config(path: Path | None) -> LQTrackerConfig:
     except tomllib.TOMLDecodeError as exc:
         raise InvalidValueError(f"config file {path} is not valid TOML: {exc}") from exc
     try:
-        return LQTrackerConfig.model_validate(data)
+        return cls.model_validate(data)
     except ValidationError as exc:
         problems = "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors())
         raise InvalidValueError(f"config file {path}: {problems}") from exc
+
+
+def load_lq_tracker_config(path: Path | None) -> LQTrackerConfig:
+    """:func:`load_config` for the LQ tracker."""
+    return cast(LQTrackerConfig, load_config("lq-tracker", path))

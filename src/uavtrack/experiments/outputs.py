@@ -9,6 +9,7 @@ from typing import Any
 
 from .. import __version__
 from ..analysis.comparison import Comparison
+from ..analysis.findings import no_disturbance_findings
 from ..reporting.tables import comparison_csv, comparison_markdown
 
 
@@ -32,19 +33,34 @@ def write_meta(out: Path, command: str, config: dict[str, Any], seed: int | None
 
 
 def write_comparison(comparison: Comparison, out: Path, design_notes: list[str]) -> list[Path]:
-    """Write ``comparison.csv``, ``comparison.md``, ``meta.json`` and the PNG figures into ``out``."""
+    """Write ``comparison.csv``, ``comparison.md``, ``meta.json`` and the PNG figures into ``out``.
+
+    Figures: each signal of the LQ tracker on every plant (``phi.png``...), every controller on
+    one plant in the thesis' two groups (``<plant>_group1.png``, ``<plant>_group2.png``), and an
+    overview; ``_disturbed`` marks the runs with the disturbance steps.
+    """
     from ..reporting import plots
 
     out.mkdir(parents=True, exist_ok=True)
     written = [out / "comparison.csv", out / "comparison.md"]
     written[0].write_text(comparison_csv(comparison.runs))
-    written[1].write_text(comparison_markdown(comparison, design_notes))
+    written[1].write_text(comparison_markdown(comparison, design_notes, no_disturbance_findings(comparison)))
     written.append(write_meta(out, "compare", dict(comparison.config)))
     for disturbed in sorted({run.disturbed for run in comparison.runs}):
         runs = [run for run in comparison.runs if run.disturbed == disturbed and run.metrics is not None]
         if not runs:
             continue
         suffix = "_disturbed" if disturbed else ""
+        for plant in dict.fromkeys(run.plant for run in runs):
+            for group, members in plots.GROUPS:
+                chosen = [run for name in members for run in runs if run.plant == plant and run.controller == name]
+                if not chosen:
+                    continue
+                path = out / f"{plant}_{group}{suffix}.png"
+                title = f"{plant} plant{' with disturbance steps' if disturbed else ''}: {', '.join(members)}"
+                plots.save(plots.group_figure(chosen, title), path)
+                written.append(path)
+        runs = [run for run in runs if run.controller == "lq-tracker"] or runs
         for key, _ in plots.SIGNALS:
             path = out / f"{key}{suffix}.png"
             plots.save(plots.signal_figure(runs, key, zoom=(4.0, 9.0)), path)

@@ -86,6 +86,38 @@ def overview_figure(runs: Sequence[ComparisonRun], title: str = "") -> Figure:
     return fig
 
 
+GROUPS = (
+    ("group1", ("ff", "integral-ff", "simple-lq", "pid", "lq-tracker")),
+    ("group2", ("lq-servo", "mpc", "hinf", "lq-tracker")),
+)
+"""The thesis' two figure groups (Figs. 2.4-2.13)."""
+
+
+def group_figure(runs: Sequence[ComparisonRun], title: str, zoom: tuple[float, float] = (4.0, 9.0)) -> Figure:
+    """Five signals (rows) for several controllers, the whole run and the enlarged first transient."""
+    fig, axes = plt.subplots(len(SIGNALS), 2, figsize=(12, 11), sharex="col",
+                             gridspec_kw={"width_ratios": [2.2, 1]})
+    for row, (key, label) in enumerate(SIGNALS):
+        for column in range(2):
+            ax = axes[row, column]
+            for run in runs:
+                ax.plot(run.result.t, signal(run.result, key), lw=1.0, label=run.controller)
+            if key == "phi" and runs:
+                ax.plot(runs[0].result.t, runs[0].result.ref[:, 0] * RAD_TO_DEG, "k--", lw=0.8, label="reference")
+            ax.grid(True, alpha=0.3)
+            if column == 0:
+                ax.set_ylabel(label, fontsize=8)
+            else:
+                ax.set_xlim(*zoom)
+    axes[0, 0].legend(fontsize=7, ncol=3, loc="lower left")
+    axes[0, 0].set_title(title)
+    axes[0, 1].set_title("first transient")
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [s]")
+    fig.tight_layout()
+    return fig
+
+
 def plot_simulation(result: SimulationResult, *, title: str = "") -> Figure:
     """Every measured output and command of a single run against time."""
     names = list(result.output_names) + [f"u{i}" for i in range(result.u.shape[-1])]

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from dataclasses import asdict
 
 from ..analysis.comparison import Comparison, ComparisonRun
+from ..analysis.findings import Finding
 
 CSV_COLUMNS = (
     "controller", "plant", "disturbed", "Ts1_s", "Ts2_s", "mean_abs_e_phi_deg", "mean_abs_rbar_dps",
@@ -86,12 +87,32 @@ def display_rows(runs: Sequence[ComparisonRun]) -> list[list[str]]:
     return [[_fmt(run_row(run)[key]) for key, _ in DISPLAY_COLUMNS] for run in runs]
 
 
-def comparison_markdown(comparison: Comparison, design_notes: Sequence[str] = ()) -> str:
-    """``comparison.md``: the table, the controllers that did not run and why, design notes."""
+def state_dimension_markdown(runs: Sequence[ComparisonRun]) -> list[str]:
+    """The state-dimension table (thesis Tables 2.2 / 3.2): one row per controller."""
+    seen: dict[str, ComparisonRun] = {}
+    for run in runs:
+        seen.setdefault(run.controller, run)
+    lines = ["| controller | states | which |", "|---|---|---|"]
+    lines += [f"| {name} | {run.state_dim} | {run.state_description or '—'} |" for name, run in seen.items()]
+    return lines
+
+
+def findings_markdown(findings: Sequence[Finding]) -> list[str]:
+    """The "Thesis findings, side by side" table."""
+    lines = ["| thesis finding (LQ tracker) | plant | holds | measured | where it does not |", "|---|---|---|---|---|"]
+    lines += [f"| {f.finding} | {f.plant} | {'yes' if f.holds else 'no'} | {f.measured} | {f.explanation or '—'} |"
+              for f in findings]
+    return lines
+
+
+def comparison_markdown(comparison: Comparison, design_notes: Sequence[str] = (),
+                        findings: Sequence[Finding] = (), finding_notes: Sequence[str] = ()) -> str:
+    """``comparison.md``: the table, state dimensions, the thesis findings, what did not run, designs."""
     headings = [heading for _, heading in DISPLAY_COLUMNS]
     lines = ["# Roll-doublet comparison", "", TABLE_LEGEND, "",
              "| " + " | ".join(headings) + " |", "|" + "---|" * len(headings)]
     lines += ["| " + " | ".join(cells) + " |" for cells in display_rows(comparison.runs)]
+    lines += ["", "## Controller state dimensions (thesis Table 2.2)", "", *state_dimension_markdown(comparison.runs)]
     diverged = [run for run in comparison.runs if run.metrics is None]
     if diverged:
         lines += ["", "## Diverged runs", ""]
@@ -101,4 +122,8 @@ def comparison_markdown(comparison: Comparison, design_notes: Sequence[str] = ()
         lines += [f"- {name}: {reason}" for name, reason in comparison.unavailable]
     if design_notes:
         lines += ["", "## Designs", "", *design_notes]
+    if findings:
+        lines += ["", "## Thesis findings, side by side", "",
+                  "The thesis' no-disturbance findings (fixed-wing-model.md section 5) checked on our rows.", "",
+                  *findings_markdown(findings), *(["", *finding_notes] if finding_notes else [])]
     return "\n".join(lines) + "\n"

@@ -1,0 +1,85 @@
+"""The thesis' qualitative findings (``fixed-wing-model.md`` section 5), checked on measured rows.
+
+Each finding is a comparison between the LQ tracker and the other controllers of one plant; the
+verdict says whether it holds, with the numbers behind it and, where it does not, which
+controller contradicts it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .comparison import Comparison, ComparisonRun
+from .metrics import RollDoubletMetrics
+
+LQ_TRACKER = "lq-tracker"
+SIMPLE_LQ = "simple-lq"
+CLOSE_FACTOR = 1.5
+"""Simple LQ is "close" when its settling-time sum is within this factor of the LQ tracker's."""
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One thesis finding on one plant."""
+
+    finding: str
+    plant: str
+    holds: bool
+    measured: str
+    explanation: str
+
+
+def _settling(m: RollDoubletMetrics) -> float:
+    return m.Ts1_s + m.Ts2_s
+
+
+def _rank(runs: list[ComparisonRun], key: Callable[[RollDoubletMetrics], float], name: str,
+          largest: bool) -> tuple[int, ComparisonRun]:
+    ordered = sorted((r for r in runs if r.metrics is not None), key=lambda r: key(r.metrics), reverse=largest)  # type: ignore[arg-type]
+    names = [r.controller for r in ordered]
+    return (names.index(name) + 1 if name in names else len(names) + 1), ordered[0]
+
+
+def _extreme(finding: str, plant: str, runs: list[ComparisonRun], key: Callable[[RollDoubletMetrics], float],
+             label: str, unit: str, largest: bool, within: int = 1) -> Finding:
+    rank, best = _rank(runs, key, LQ_TRACKER, largest)
+    lq = next(r for r in runs if r.controller == LQ_TRACKER)
+    assert lq.metrics is not None and best.metrics is not None
+    value, best_value = key(lq.metrics), key(best.metrics)
+    holds = rank <= within
+    measured = f"LQ tracker {label} = {value:.3g} {unit} (rank {rank} of {len(runs)})"
+    explanation = "" if holds else (
+        f"{best.controller} has {'more' if largest else 'less'}: {best_value:.3g} {unit}")
+    return Finding(finding, plant, holds, measured, explanation)
+
+
+def no_disturbance_findings(comparison: Comparison) -> list[Finding]:
+    """The no-disturbance findings of the thesis' Chapter 2 on every plant of ``comparison``."""
+    findings: list[Finding] = []
+    for plant in dict.fromkeys(run.plant for run in comparison.runs):
+        runs = [r for r in comparison.runs if r.plant == plant and not r.disturbed and r.metrics is not None]
+        if not any(r.controller == LQ_TRACKER for r in runs) or len(runs) < 2:
+            continue
+        findings.append(_extreme("shortest settling times (Ts1 + Ts2)", plant, runs, _settling, "Ts1 + Ts2", "s",
+                                 largest=False))
+        findings.append(_extreme("smallest mean roll error", plant, runs, lambda m: m.mean_abs_e_phi_deg,
+                                 "mean |e_phi|", "deg", largest=False))
+        simple = next((r for r in runs if r.controller == SIMPLE_LQ), None)
+        lq = next(r for r in runs if r.controller == LQ_TRACKER)
+        assert lq.metrics is not None
+        if simple is not None and simple.metrics is not None:
+            ratio = _settling(simple.metrics) / _settling(lq.metrics)
+            holds = ratio <= CLOSE_FACTOR
+            findings.append(Finding(
+                "Simple LQ is close to the LQ tracker", plant, holds,
+                f"Simple LQ Ts1 + Ts2 = {_settling(simple.metrics):.3g} s, {ratio:.2f} x the LQ tracker's",
+                "" if holds else f"more than {CLOSE_FACTOR} x slower"))
+        findings.append(_extreme("most roll-rate energy ||p||", plant, runs, lambda m: m.norm_p_dps, "||p||",
+                                 "deg/s", largest=True))
+        findings.append(_extreme("near the most surface energy (||da|| in the top 2)", plant, runs,
+                                 lambda m: m.norm_da_deg, "||da||", "deg", largest=True, within=2))
+        peaks = f"peak da = {lq.metrics.peak_da_deg:.3g} deg, peak dr = {lq.metrics.peak_dr_deg:.3g} deg"
+        findings.append(Finding("does not saturate", plant, not lq.metrics.saturated, peaks,
+                                "" if not lq.metrics.saturated else "a surface reached its limit"))
+    return findings

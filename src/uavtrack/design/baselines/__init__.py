@@ -1,0 +1,1 @@
+"""The seven comparison controllers of thesis Sections 2.5 and 3.4 (``baselines.md``)."""

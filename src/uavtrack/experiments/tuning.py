@@ -1,0 +1,180 @@
+"""Automatic tuning by the thesis' rules (Section 2.5): a deterministic coordinate search.
+
+The objective is ``Ts1 + Ts2`` of the roll doublet on a truth plant (the "thesis" plant by
+default), subject to: a stable design, no surface saturation, overshoot <= 5 % after each
+reference change, and a steady roll error below 0.05 deg at 31 s and at the end. Violations
+add large penalties, so any feasible point beats any infeasible one. Positive parameters are
+searched on a log scale, poles (in ``(0, 1)``) on a logit scale; a sweep tries ``x_i +- step`` for
+every parameter, keeps the best improvement, and halves the step when a sweep finds none.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..analysis.metrics import roll_doublet_metrics
+from ..errors import UavtrackError
+from ..models.ultrastick import truth_plant
+from ..sim import roll_doublet, simulate
+from ..sim.scenario import ROLL_DOUBLET_TIMES
+from .config import ControllerConfig, Tunable
+
+OVERSHOOT_LIMIT = 0.05
+"""Largest accepted overshoot after a reference change (fraction of the step size)."""
+STEADY_ERROR_LIMIT_DEG = 0.05
+"""Largest accepted steady roll error [deg] at 31 s and at the end."""
+INFEASIBLE = 1e3
+"""Cost offset of a point that violates a constraint."""
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Cost of one configuration and why (``feasible`` = every constraint holds)."""
+
+    cost: float
+    feasible: bool
+    reason: str
+    Ts1_s: float = math.inf
+    Ts2_s: float = math.inf
+    overshoot: float = math.inf
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    """The tuned configuration, its evaluation, and the search history ``(evaluations, best cost)``."""
+
+    config: ControllerConfig
+    evaluation: Evaluation
+    initial: Evaluation
+    evaluations: int
+    history: tuple[tuple[int, float], ...]
+
+
+def _get(data: dict[str, Any], tunable: Tunable) -> float:
+    node: Any = data
+    for key in tunable.field.split("."):
+        node = node[key]
+    return float(node if tunable.index is None else node[tunable.index])
+
+
+def _set(data: dict[str, Any], tunable: Tunable, value: float) -> None:
+    *parents, last = tunable.field.split(".")
+    node: Any = data
+    for key in parents:
+        node = node[key]
+    if tunable.index is None:
+        node[last] = value
+    else:
+        node[last][tunable.index] = value
+
+
+def _to_search(value: float, kind: str) -> float:
+    return math.log(value) if kind == "positive" else math.log(value / (1.0 - value))
+
+
+def _from_search(value: float, kind: str) -> float:
+    return math.exp(value) if kind == "positive" else 1.0 / (1.0 + math.exp(-value))
+
+
+def overshoot(phi: np.ndarray, reference: np.ndarray, dt: float) -> float:
+    """Largest overshoot after the doublet's reference changes, as a fraction of each step size."""
+    worst = 0.0
+    changes = [int(round(time / dt)) for time in ROLL_DOUBLET_TIMES] + [len(phi)]
+    for start, stop in itertools.pairwise(changes):
+        target, before = reference[start], reference[start - 1]
+        step = target - before
+        beyond = (phi[start:stop] - target) * np.sign(step)
+        worst = max(worst, float(np.max(beyond)) / abs(step))
+    return worst
+
+
+def evaluate(config: ControllerConfig, plant_id: str = "thesis") -> Evaluation:
+    """Cost of a configuration on the roll doublet (see the module docstring)."""
+    try:
+        controller = config.controller()
+    except (UavtrackError, np.linalg.LinAlgError, ValueError) as exc:
+        return Evaluation(2 * INFEASIBLE, False, f"design failed: {exc}".splitlines()[0])
+    plant = truth_plant(plant_id)
+    scenario = roll_doublet(plant.dt)
+    result = simulate(plant, controller, scenario)
+    if result.status != "ok":
+        return Evaluation(2 * INFEASIBLE, False, str(result.reason))
+    metrics = roll_doublet_metrics(result)
+    over = overshoot(result.output("phi"), result.ref[:, 0], plant.dt)
+    settle = metrics.Ts1_s + metrics.Ts2_s
+    penalty, reasons = 0.0, []
+    if metrics.saturated:
+        penalty += INFEASIBLE + metrics.peak_da_deg + 10 * metrics.peak_dr_deg
+        reasons.append("saturates")
+    if over > OVERSHOOT_LIMIT:
+        penalty += INFEASIBLE + 100 * over
+        reasons.append(f"overshoot {100 * over:.1f} %")
+    steady = max(abs(metrics.e_phi_31s_deg), abs(metrics.e_phi_end_deg))
+    if steady > STEADY_ERROR_LIMIT_DEG:
+        penalty += INFEASIBLE + 10 * steady
+        reasons.append(f"steady error {steady:.3g} deg")
+    if not math.isfinite(settle):
+        penalty += INFEASIBLE
+        settle = 100.0
+        reasons.append("does not settle")
+    cost = settle + 1e-3 * metrics.mean_abs_e_phi_deg + penalty
+    return Evaluation(cost, not reasons, "; ".join(reasons) or "feasible", metrics.Ts1_s, metrics.Ts2_s, over)
+
+
+def tune(
+    config: ControllerConfig,
+    *,
+    plant_id: str = "thesis",
+    budget: int = 400,
+    initial_step: float = 0.7,
+    min_step: float = 0.02,
+    progress: Callable[[int, float], None] | None = None,
+) -> TuningResult:
+    """Coordinate search over ``config.TUNABLE`` minimizing :func:`evaluate` (deterministic)."""
+    tunables = type(config).TUNABLE
+    data = config.model_dump()
+    point = np.array([_to_search(_get(data, t), t.kind) for t in tunables])
+    cls = type(config)
+
+    def configured(vector: np.ndarray) -> ControllerConfig | None:
+        trial = config.model_dump()
+        for tunable, value in zip(tunables, vector, strict=True):
+            _set(trial, tunable, _from_search(float(value), tunable.kind))
+        try:
+            return cls.model_validate(trial)
+        except ValueError:
+            return None
+
+    def cost_of(vector: np.ndarray) -> Evaluation:
+        candidate = configured(vector)
+        return Evaluation(3 * INFEASIBLE, False, "invalid") if candidate is None else evaluate(candidate, plant_id)
+
+    initial = best = cost_of(point)
+    count, step, history = 1, initial_step, [(1, best.cost)]
+    while step >= min_step and count < budget:
+        improved = False
+        for i in range(point.size):
+            for direction in (1.0, -1.0):
+                if count >= budget:
+                    break
+                trial = point.copy()
+                trial[i] += direction * step
+                evaluation = cost_of(trial)
+                count += 1
+                if evaluation.cost < best.cost - 1e-9:
+                    point, best, improved = trial, evaluation, True
+                    history.append((count, best.cost))
+                    if progress is not None:
+                        progress(count, best.cost)
+                    break
+        if not improved:
+            step /= 2.0
+    final = configured(point)
+    assert final is not None  # the accepted point was validated when it was evaluated
+    return TuningResult(final, best, initial, count, tuple(history))
