@@ -35,6 +35,10 @@ from ..design import (
     design_lq_tracker,
 )
 from ..design.baselines.ff import design_ff, design_integral_ff
+from ..design.baselines.hinf import DEFAULT_WEIGHTS as HINF_DEFAULT_WEIGHTS
+from ..design.baselines.hinf import DEFAULT_WN as HINF_DEFAULT_WN
+from ..design.baselines.hinf import DEFAULT_WU as HINF_DEFAULT_WU
+from ..design.baselines.hinf import design_hinf
 from ..design.baselines.lq_baselines import design_lq_servo, design_simple_lq
 from ..design.baselines.pid import UMN_YAW_DAMPER, PIDDesign, design_pid
 from ..design.controller import Controller
@@ -267,9 +271,38 @@ class PIDConfig(ControllerConfig):
         return design.controller(input_limits=INPUT_LIMITS, name=self.controller_id)
 
 
+class HinfConfig(ControllerConfig):
+    """``hinf``: ideal-model time constant and the H-infinity weights (``baselines.md`` item 7).
+
+    Defaults tuned by hand on the design model (shortest settling without saturation on the "design"
+    and "thesis" plants); gamma by bisection. Needs the ``[robust]`` extra (slycot).
+    """
+
+    controller_id: ClassVar[str] = "hinf"
+    TUNABLE: ClassVar[tuple[Tunable, ...]] = (
+        Tunable("tau", None, "positive"), Tunable("We1_gain", None, "positive"),
+        Tunable("We2_gain", None, "positive"), Tunable("Wp", None, "positive"))
+    tau: float = HINF_DEFAULT_WEIGHTS["tau"]
+    We1_gain: float = HINF_DEFAULT_WEIGHTS["We1_gain"]
+    We1_zero: float = HINF_DEFAULT_WEIGHTS["We1_zero"]
+    We1_pole: float = HINF_DEFAULT_WEIGHTS["We1_pole"]
+    We2_gain: float = HINF_DEFAULT_WEIGHTS["We2_gain"]
+    Wp: float = HINF_DEFAULT_WEIGHTS["Wp"]
+    Wd: float = HINF_DEFAULT_WEIGHTS["Wd"]
+    Wu: list[float] = Field(default_factory=lambda: list(HINF_DEFAULT_WU))
+    Wn: list[float] = Field(default_factory=lambda: list(HINF_DEFAULT_WN))
+    reduce_to: int | None = 4
+
+    def design(self) -> Any:
+        """Synthesize (raises ImportError without slycot)."""
+        return design_hinf(self.model(), tau=self.tau, We1_gain=self.We1_gain, We1_zero=self.We1_zero,
+                           We1_pole=self.We1_pole, We2_gain=self.We2_gain, Wp=self.Wp, Wd=self.Wd, Wu=self.Wu,
+                           Wn=self.Wn, reduce_to=self.reduce_to)
+
+
 CONFIGS: dict[str, type[ControllerConfig]] = {
     cls.controller_id: cls
-    for cls in (LQTrackerConfig, FFConfig, IntegralFFConfig, SimpleLQConfig, PIDConfig, LQServoConfig)
+    for cls in (LQTrackerConfig, FFConfig, IntegralFFConfig, SimpleLQConfig, PIDConfig, LQServoConfig, HinfConfig)
 }
 """Controller id -> configuration class."""
 
