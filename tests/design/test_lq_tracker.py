@@ -164,3 +164,22 @@ def test_linear_system_must_be_discrete():
     system = LinearSystem(A=[[0.0]], B=[[1.0]], C=[[1.0]])
     with pytest.raises(ValueError, match="discrete"):
         design_lq_tracker(system, Q1=[[1.0]], Q2=[[1.0]], R=[[1.0]], prestabilize=PolePlacement(poles=(0.5,)))
+
+
+def test_zero_dc_gain_output_is_dropped_from_the_pseudoinverse(tracker):
+    # r_bar sits behind the washout: its row of F is zero up to rounding, and F^+ must not invert
+    # that rounding (it once produced entries of 1e14 that depended on the last bit of a pole).
+    assert np.linalg.matrix_rank(tracker.F, tol=1e-9 * np.abs(tracker.F).max()) == 1
+    np.testing.assert_allclose(tracker.F_pinv[:, 1], 0.0, atol=1e-12)
+    assert np.abs(tracker.K_r).max() < 10.0
+
+
+def test_gains_are_continuous_in_the_prestabilizing_poles(model):
+    from uavtrack.experiments.config import NOMINAL_PRESTABILIZING_POLES, LQTrackerConfig
+
+    nominal = LQTrackerConfig().design()
+    nudged_poles = np.array(NOMINAL_PRESTABILIZING_POLES) * (1 + 1e-13)
+    config = LQTrackerConfig(prestabilize={"method": "poles", "poles": nudged_poles.tolist()})
+    nudged = config.design()
+    for name in ("K_x", "K_S2", "K_r"):
+        np.testing.assert_allclose(getattr(nudged, name), getattr(nominal, name), rtol=1e-6, atol=1e-9)

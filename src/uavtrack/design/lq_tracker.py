@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 
 from .._types import ComplexArray, FloatArray
 from .._validation import readonly
+from ..conventions import RANK_RTOL
 from ..errors import DimensionError, InvalidValueError
 from ..linalg import is_schur_stable, solve_dare
 from ..models.linear import LinearSystem
@@ -163,7 +164,7 @@ def design_lq_tracker(
         raise InvalidValueError("prestabilize did not give a Schur-stable A - B K_x1")
     resolvent_B = np.linalg.solve(np.eye(n) - Phi, B)
     F = C_r @ resolvent_B
-    F_pinv = np.linalg.pinv(F)
+    F_pinv = np.linalg.pinv(F, rcond=RANK_RTOL)  # r_bar behind the washout has zero DC gain: drop it
     if r > m:
         warnings.warn(
             f"r = {r} tracked outputs for m = {m} inputs: references outside the range of F are "

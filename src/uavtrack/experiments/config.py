@@ -40,6 +40,10 @@ from ..design.baselines.hinf import DEFAULT_WN as HINF_DEFAULT_WN
 from ..design.baselines.hinf import DEFAULT_WU as HINF_DEFAULT_WU
 from ..design.baselines.hinf import design_hinf
 from ..design.baselines.lq_baselines import design_lq_servo, design_simple_lq
+from ..design.baselines.mpc import DEFAULT_Q as MPC_DEFAULT_Q
+from ..design.baselines.mpc import DEFAULT_R as MPC_DEFAULT_R
+from ..design.baselines.mpc import DEFAULT_S as MPC_DEFAULT_S
+from ..design.baselines.mpc import design_mpc
 from ..design.baselines.pid import UMN_YAW_DAMPER, PIDDesign, design_pid
 from ..design.controller import Controller
 from ..errors import InvalidValueError
@@ -120,16 +124,17 @@ class ControllerConfig(BaseModel):
                          if name not in ("parameters", "dt"))
 
 
-# The tuned nominal designs, rounded to 3 digits. The LQ tracker's start point came from a seeded
-# random search from the Bryson weights of fixed-wing-model.md section 6; `uavtrack tune lq-tracker`
-# (budget 500) then refined it to these values.
-NOMINAL_Q1_DIAG = (0.00127, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+# The tuned nominal designs, as printed by the tuner (it stops on the 90 % command margin, where
+# rounding can cross it). The LQ tracker's first start point came from a seeded random search from
+# the Bryson weights of fixed-wing-model.md section 6; `uavtrack tune lq-tracker --budget 500`
+# refined it (the last run from the previous defaults, after the F^+ rank fix).
+NOMINAL_Q1_DIAG = (0.002557465938487505, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 """Roll-rate weight (the other states are seen through ``C_r`` or left free)."""
-NOMINAL_Q2_DIAG = (14.8, 0.289)
+NOMINAL_Q2_DIAG = (8.380245254982361, 0.09265905562557585)
 """Weights of the roll error and of the washed-out yaw rate."""
-NOMINAL_R_DIAG = (3830.0, 176.0)
+NOMINAL_R_DIAG = (7382.518224141695, 129.57164806280636)
 """Aileron and rudder weights."""
-NOMINAL_PRESTABILIZING_POLES = (0.218, 0.45, 0.451, 0.49, 0.55, 0.56, 0.653, 0.86)
+NOMINAL_PRESTABILIZING_POLES = (0.218, 0.36570881651927856, 0.451, 0.49, 0.55, 0.56, 0.7875762932240554, 0.86)
 """Real eigenvalues of ``A - B K_x1`` of the LQ tracker."""
 
 _POLE_COUNT = 8
@@ -169,10 +174,12 @@ def _default_prestabilization() -> PrestabilizationConfig:
     return PrestabilizationConfig(method="poles", poles=list(FF_PRESTABILIZING_POLES))
 
 
-# `uavtrack tune ff --budget 400` from (0.85, 0.8, 0.75, 0.7, 0.6, 0.5, 0.4, 0.3)
-FF_POLES = (0.85, 0.848, 0.665, 0.664, 0.249, 0.245, 0.213, 0.172)
-# `uavtrack tune integral-ff --budget 500` from (0.9, 0.85, 0.8, 0.75, 0.7, 0.6, 0.5, 0.4, 0.3)
-INTEGRAL_FF_POLES = (0.948, 0.85, 0.847, 0.6, 0.537, 0.456, 0.3, 0.278, 0.236)
+# `uavtrack tune ff --budget 500` from poles (0.85, 0.8, 0.75, 0.7, 0.6, 0.5, 0.4, 0.3)
+FF_POLES = (0.8471895319239731, 0.845589954844029, 0.6651420825853168, 0.5121506794334232, 0.4268940147127879,
+            0.3318122278318339, 0.27404113947114245, 0.1754768837792279)
+# `uavtrack tune integral-ff --budget 500` from poles (0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3)
+INTEGRAL_FF_POLES = (0.95, 0.8, 0.7970511872142725, 0.7378069335313201, 0.6799353203713443, 0.5905036581032659,
+                     0.3, 0.29877772860909413, 0.14118710213780658)
 
 
 class FFConfig(ControllerConfig):
@@ -251,13 +258,14 @@ class PIDConfig(ControllerConfig):
     # The UMN gains (K_p, K_i, K_d) = (0.64, 0.20, 0.07), yaw damper 0.065 s/(s + 2) and the 0.2 anti-windup
     # fraction saturate the aileron on our model and do not settle on the "thesis" plant; the search from
     # them stalls at 11.9 % overshoot. A 48-point grid gave the start (0.25, 0.05, 0.04, windup 0.01), and
-    # `uavtrack tune pid --config start.toml --budget 300` these values (the integrator cap had to shrink).
+    # `uavtrack tune pid --config start.toml` (then again from there, --budget 500) these values: the
+    # integrator cap had to shrink from 20 % to 0.5 % of the aileron limit.
     K_p: float = 0.25
-    K_i: float = 0.0883
-    K_d: float = 0.0351
-    yaw_gain: float = 0.0468
+    K_i: float = 0.149
+    K_d: float = 0.0336
+    yaw_gain: float = 0.0384
     yaw_corner: float = UMN_YAW_DAMPER[1]
-    windup_fraction: float = 0.00566
+    windup_fraction: float = 0.00486
     """The integrator freezes when ``|K_i e_I|`` exceeds this fraction of the aileron limit."""
 
     def design(self) -> PIDDesign:
@@ -269,6 +277,31 @@ class PIDConfig(ControllerConfig):
     def build(self, design: Any) -> Controller:
         """The PID needs no state reconstruction."""
         return design.controller(input_limits=INPUT_LIMITS, name=self.controller_id)
+
+
+class MPCConfig(ControllerConfig):
+    """``mpc``: diagonal weights of the ``[p, phi, r_bar]`` errors (``Q_diag``), of the moves (``R_diag``)
+    and of the input levels (``S_diag``; the pure move cost leaves an eigenvalue at 1, see
+    :mod:`uavtrack.design.baselines.mpc`), horizons ``Hp = Hu = 2``.
+
+    Defaults from a seeded random search, a coordinate search and a grid (the module comment there).
+    """
+
+    controller_id: ClassVar[str] = "mpc"
+    TUNABLE: ClassVar[tuple[Tunable, ...]] = (
+        *(Tunable("Q_diag", i, "positive") for i in range(3)), *(Tunable("R_diag", i, "positive") for i in range(2)),
+        *(Tunable("S_diag", i, "positive") for i in range(2)))
+    Q_diag: list[float] = Field(default_factory=lambda: list(MPC_DEFAULT_Q))
+    R_diag: list[float] = Field(default_factory=lambda: list(MPC_DEFAULT_R))
+    S_diag: list[float] = Field(default_factory=lambda: list(MPC_DEFAULT_S))
+    horizon_prediction: int = 2
+    horizon_control: int = 2
+
+    def design(self) -> Any:
+        """Design the static-gain MPC."""
+        return design_mpc(self.model(), Q=np.asarray(self.Q_diag), R=np.asarray(self.R_diag),
+                          S=np.asarray(self.S_diag), horizon_prediction=self.horizon_prediction,
+                          horizon_control=self.horizon_control)
 
 
 class HinfConfig(ControllerConfig):
@@ -302,7 +335,8 @@ class HinfConfig(ControllerConfig):
 
 CONFIGS: dict[str, type[ControllerConfig]] = {
     cls.controller_id: cls
-    for cls in (LQTrackerConfig, FFConfig, IntegralFFConfig, SimpleLQConfig, PIDConfig, LQServoConfig, HinfConfig)
+    for cls in (LQTrackerConfig, FFConfig, IntegralFFConfig, SimpleLQConfig, PIDConfig, LQServoConfig, MPCConfig,
+                HinfConfig)
 }
 """Controller id -> configuration class."""
 

@@ -1,7 +1,8 @@
 """Automatic tuning by the thesis' rules (Section 2.5): a deterministic coordinate search.
 
 The objective is ``Ts1 + Ts2`` of the roll doublet on a truth plant (the "thesis" plant by
-default), subject to: a stable design, no surface saturation, overshoot <= 5 % after each
+default), subject to: a stable design, peak commands within 90 % of the surface limits (a margin
+for the plants the design was not tuned on), overshoot <= 5 % after each
 reference change, and a steady roll error below 0.05 deg at 31 s and at the end. Violations
 add large penalties, so any feasible point beats any infeasible one. Positive parameters are
 searched on a log scale, poles (in ``(0, 1)``) on a logit scale; a sweep tries ``x_i +- step`` for
@@ -19,16 +20,21 @@ from typing import Any
 import numpy as np
 
 from ..analysis.metrics import roll_doublet_metrics
+from ..conventions import RAD_TO_DEG
 from ..errors import UavtrackError
-from ..models.ultrastick import truth_plant
+from ..models.ultrastick import AILERON_LIMIT, RUDDER_LIMIT, truth_plant
 from ..sim import roll_doublet, simulate
 from ..sim.scenario import ROLL_DOUBLET_TIMES
 from .config import ControllerConfig, Tunable
 
+AILERON_LIMIT_DEG = AILERON_LIMIT * RAD_TO_DEG
+RUDDER_LIMIT_DEG = RUDDER_LIMIT * RAD_TO_DEG
 OVERSHOOT_LIMIT = 0.05
 """Largest accepted overshoot after a reference change (fraction of the step size)."""
 STEADY_ERROR_LIMIT_DEG = 0.05
 """Largest accepted steady roll error [deg] at 31 s and at the end."""
+LIMIT_MARGIN = 0.9
+"""Peak commands must stay within this fraction of the surface limits."""
 INFEASIBLE = 1e3
 """Cost offset of a point that violates a constraint."""
 
@@ -109,9 +115,10 @@ def evaluate(config: ControllerConfig, plant_id: str = "thesis") -> Evaluation:
     over = overshoot(result.output("phi"), result.ref[:, 0], plant.dt)
     settle = metrics.Ts1_s + metrics.Ts2_s
     penalty, reasons = 0.0, []
-    if metrics.saturated:
-        penalty += INFEASIBLE + metrics.peak_da_deg + 10 * metrics.peak_dr_deg
-        reasons.append("saturates")
+    peak_fraction = max(metrics.peak_da_deg / AILERON_LIMIT_DEG, metrics.peak_dr_deg / RUDDER_LIMIT_DEG)
+    if metrics.saturated or peak_fraction > LIMIT_MARGIN:
+        penalty += INFEASIBLE + 100 * peak_fraction
+        reasons.append("saturates" if metrics.saturated else f"peak command at {100 * peak_fraction:.0f} % of a limit")
     if over > OVERSHOOT_LIMIT:
         penalty += INFEASIBLE + 100 * over
         reasons.append(f"overshoot {100 * over:.1f} %")
