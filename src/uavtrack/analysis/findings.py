@@ -42,15 +42,21 @@ def _rank(runs: list[ComparisonRun], key: Callable[[RollDoubletMetrics], float],
 
 
 def _extreme(finding: str, plant: str, runs: list[ComparisonRun], key: Callable[[RollDoubletMetrics], float],
-             label: str, unit: str, largest: bool, within: int = 1) -> Finding:
+             label: str, unit: str, largest: bool, within: int = 1, tie: float = 0.0) -> Finding:
+    """The LQ tracker ranks within the first ``within`` by ``key``; ``tie`` is the resolution of ``key``."""
     rank, best = _rank(runs, key, LQ_TRACKER, largest)
     lq = next(r for r in runs if r.controller == LQ_TRACKER)
     assert lq.metrics is not None and best.metrics is not None
     value, best_value = key(lq.metrics), key(best.metrics)
     holds = rank <= within
     measured = f"LQ tracker {label} = {value:.3g} {unit} (rank {rank} of {len(runs)})"
-    explanation = "" if holds else (
-        f"{best.controller} has {'more' if largest else 'less'}: {best_value:.3g} {unit}")
+    explanation = ""
+    if not holds:
+        explanation = f"{best.controller} has {'more' if largest else 'less'}: {best_value:.3g} {unit}"
+        if tie and abs(value - best_value) <= 2 * tie + 1e-9:
+            samples = round(abs(value - best_value) / tie)
+            explanation += (f"; {samples} sample(s) of {tie:g} s apart, a tie at the floor that the 0.2 s delay "
+                            "and the surface limits set for every design")
     return Finding(finding, plant, holds, measured, explanation)
 
 
@@ -61,8 +67,9 @@ def no_disturbance_findings(comparison: Comparison) -> list[Finding]:
         runs = [r for r in comparison.runs if r.plant == plant and not r.disturbed and r.metrics is not None]
         if not any(r.controller == LQ_TRACKER for r in runs) or len(runs) < 2:
             continue
+        dt = float(runs[0].result.t[1] - runs[0].result.t[0])
         findings.append(_extreme("shortest settling times (Ts1 + Ts2)", plant, runs, _settling, "Ts1 + Ts2", "s",
-                                 largest=False))
+                                 largest=False, tie=dt))
         findings.append(_extreme("smallest mean roll error", plant, runs, lambda m: m.mean_abs_e_phi_deg,
                                  "mean |e_phi|", "deg", largest=False))
         simple = next((r for r in runs if r.controller == SIMPLE_LQ), None)

@@ -87,6 +87,11 @@ def display_rows(runs: Sequence[ComparisonRun]) -> list[list[str]]:
     return [[_fmt(run_row(run)[key]) for key, _ in DISPLAY_COLUMNS] for run in runs]
 
 
+def _cell(text: object) -> str:
+    """A Markdown table cell (pipes escaped)."""
+    return str(text).replace("|", "\\|")
+
+
 def state_dimension_markdown(runs: Sequence[ComparisonRun]) -> list[str]:
     """The state-dimension table (thesis Tables 2.2 / 3.2): one row per controller."""
     seen: dict[str, ComparisonRun] = {}
@@ -100,8 +105,8 @@ def state_dimension_markdown(runs: Sequence[ComparisonRun]) -> list[str]:
 def findings_markdown(findings: Sequence[Finding]) -> list[str]:
     """The "Thesis findings, side by side" table."""
     lines = ["| thesis finding (LQ tracker) | plant | holds | measured | where it does not |", "|---|---|---|---|---|"]
-    lines += [f"| {f.finding} | {f.plant} | {'yes' if f.holds else 'no'} | {f.measured} | {f.explanation or '—'} |"
-              for f in findings]
+    lines += ["| " + " | ".join(_cell(c) for c in (f.finding, f.plant, "yes" if f.holds else "no", f.measured,
+                                                   f.explanation or "—")) + " |" for f in findings]
     return lines
 
 
@@ -110,8 +115,8 @@ def comparison_markdown(comparison: Comparison, design_notes: Sequence[str] = ()
     """``comparison.md``: the table, state dimensions, the thesis findings, what did not run, designs."""
     headings = [heading for _, heading in DISPLAY_COLUMNS]
     lines = ["# Roll-doublet comparison", "", TABLE_LEGEND, "",
-             "| " + " | ".join(headings) + " |", "|" + "---|" * len(headings)]
-    lines += ["| " + " | ".join(cells) + " |" for cells in display_rows(comparison.runs)]
+             "| " + " | ".join(_cell(h) for h in headings) + " |", "|" + "---|" * len(headings)]
+    lines += ["| " + " | ".join(_cell(c) for c in cells) + " |" for cells in display_rows(comparison.runs)]
     lines += ["", "## Controller state dimensions (thesis Table 2.2)", "", *state_dimension_markdown(comparison.runs)]
     diverged = [run for run in comparison.runs if run.metrics is None]
     if diverged:
