@@ -119,9 +119,19 @@ class ControllerConfig(BaseModel):
         return self.build(self.design())
 
     def summary(self) -> str:
-        """The tuned parameters in one line (for reports)."""
-        return ", ".join(f"{name} = {value}" for name, value in self.model_dump().items()
+        """The tuned parameters in one line, 4 significant digits (for reports; files keep all digits)."""
+        return ", ".join(f"{name} = {_short(value)}" for name, value in self.model_dump().items()
                          if name not in ("parameters", "dt"))
+
+
+def _short(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_short(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_short(v)}" for k, v in value.items() if v is not None) + "}"
+    return str(value)
 
 
 # The tuned nominal designs, as printed by the tuner (it stops on the 90 % command margin, where
