@@ -6,6 +6,7 @@ import csv
 import json
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from uavtrack.cli import app
@@ -79,3 +80,36 @@ def test_bad_config_exits_2_with_the_reason(tmp_path):
     result = runner.invoke(app, ["design", "lq-tracker", "--config", str(config), "--out", str(tmp_path)])
     assert result.exit_code == 2
     assert "Q2" in result.output and "(r, r) = (2, 2)" in result.output
+
+
+@pytest.mark.parametrize("controller", ["ff", "integral-ff", "simple-lq", "pid", "lq-servo", "mpc", "hinf"])
+def test_design_json_for_every_controller(tmp_path, controller):
+    result = runner.invoke(app, ["design", controller, "--json", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.output)
+    assert {"dt", "A", "B", "C_r", "closed_loop_eigenvalues", "gains"} <= set(payload)
+    assert payload["gains"] and all(np.all(np.isfinite(np.array(v))) for v in payload["gains"].values())
+    if controller != "pid":  # the PID is output feedback: no design-model closed loop is formed
+        radius = max(abs(complex(re, im)) for re, im in payload["closed_loop_eigenvalues"])
+        assert radius < 1.0
+
+
+def test_tune_prints_a_config_that_design_accepts(tmp_path):
+    result = runner.invoke(app, ["tune", "simple-lq", "--budget", "8", "--out", str(tmp_path), "--quiet"])
+    assert result.exit_code == 0, result.output
+    toml_file = tmp_path / "simple-lq.toml"
+    assert "w_phi" in toml_file.read_text()
+    again = runner.invoke(app, ["design", "simple-lq", "--config", str(toml_file), "--json", "--out", str(tmp_path)])
+    assert again.exit_code == 0, again.output
+
+
+def test_missing_slycot_gives_a_row_note_not_a_crash(monkeypatch):
+    import sys
+
+    from uavtrack.experiments import run_comparison
+    from uavtrack.experiments.config import HinfConfig, SimpleLQConfig
+
+    monkeypatch.setitem(sys.modules, "slycot", None)
+    comparison = run_comparison(["design"], configs={"simple-lq": SimpleLQConfig(), "hinf": HinfConfig()})
+    assert [run.controller for run in comparison.runs] == ["simple-lq"]
+    assert comparison.unavailable == (("hinf", "not available (install uavtrack[robust])"),)

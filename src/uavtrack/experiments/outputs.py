@@ -32,6 +32,14 @@ def write_meta(out: Path, command: str, config: dict[str, Any], seed: int | None
     return path
 
 
+FINDING_NOTES = (
+    "Every design here was tuned by the same rules and search (`uavtrack tune`, objective in "
+    "`uavtrack.experiments.tuning`), whereas the thesis tuned each by hand; settling times are resolved to one "
+    "sample (0.04 s), so ranks that differ by a sample or two are ties.",
+)
+"""Context printed under the findings table."""
+
+
 def write_comparison(comparison: Comparison, out: Path, design_notes: list[str]) -> list[Path]:
     """Write ``comparison.csv``, ``comparison.md``, ``meta.json`` and the PNG figures into ``out``.
 
@@ -44,7 +52,8 @@ def write_comparison(comparison: Comparison, out: Path, design_notes: list[str])
     out.mkdir(parents=True, exist_ok=True)
     written = [out / "comparison.csv", out / "comparison.md"]
     written[0].write_text(comparison_csv(comparison.runs))
-    written[1].write_text(comparison_markdown(comparison, design_notes, no_disturbance_findings(comparison)))
+    written[1].write_text(comparison_markdown(comparison, design_notes, no_disturbance_findings(comparison),
+                                              FINDING_NOTES))
     written.append(write_meta(out, "compare", dict(comparison.config)))
     for disturbed in sorted({run.disturbed for run in comparison.runs}):
         runs = [run for run in comparison.runs if run.disturbed == disturbed and run.metrics is not None]

@@ -49,6 +49,7 @@ from ..._types import ComplexArray, FloatArray
 from ..._validation import readonly
 from ...errors import DimensionError, InfeasibleAttenuationError, InvalidValueError
 from ...linalg.discretize import zoh
+from ...linalg.structure import spectral_radius
 from ...models.linear import LinearSystem
 from ..controller import saturate
 
@@ -493,10 +494,6 @@ def _generalized_plant(system: LinearSystem, weights: HinfWeights, measured: tup
 
 
 # --- numerical kernels --------------------------------------------------------------------------
-def _spectral_radius(A: FloatArray) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
-
-
 def _hinf_norm(slycot: ModuleType, A: FloatArray, B: FloatArray, C: FloatArray, D: FloatArray) -> float:
     """H-infinity norm of a Schur-stable discrete system (SLICOT ``ab13dd``)."""
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
@@ -520,7 +517,7 @@ def _synthesize(slycot: ModuleType, plant: GeneralizedPlant, gamma: float) -> _A
         return _Attempt(gamma, False, "sb10dd returned non-finite controller matrices", None,
                         float("inf"), float("inf"))
     A_cl, B_cl, C_cl, D_cl = plant.closed_loop(*matrices)
-    radius = _spectral_radius(A_cl)
+    radius = spectral_radius(A_cl)
     if not radius < _STABILITY_RADIUS:
         return _Attempt(gamma, False, f"sb10dd reported success but the closed loop is unstable "
                         f"(spectral radius {radius:.6g})", matrices, radius, float("inf"))
@@ -776,7 +773,7 @@ def design_hinf(
         for order in range(target, full_order):
             candidate, hsv = _balanced_truncation(Ak_f, Bk_f, Ck_f, Dk_f, order)
             cl = plant.closed_loop(*candidate)
-            radius = _spectral_radius(cl[0])
+            radius = spectral_radius(cl[0])
             if not radius < _STABILITY_RADIUS:
                 reasons.append(f"order {order}: unstable closed loop (spectral radius {radius:.4g})")
                 continue
