@@ -52,7 +52,7 @@ class StateReconstruction:
     On the design model itself this reproduces the true state exactly.
     """
 
-    def __init__(self, A: FloatArray, B: FloatArray, measured: tuple[int, ...]) -> None:
+    def __init__(self, A: FloatArray, B: FloatArray, measured: tuple[int, ...], G: FloatArray | None = None) -> None:
         n = A.shape[0]
         if len(set(measured)) != len(measured) or not all(0 <= i < n for i in measured):
             raise DimensionError(f"measured must list distinct state indices in 0..{n - 1}; got {measured}")
@@ -61,6 +61,7 @@ class StateReconstruction:
         self.internal = np.array([i for i in range(n) if i not in measured], dtype=int)
         self._A_int = np.array(A[self.internal])
         self._B_int = np.array(B[self.internal])
+        self._G_int = None if G is None else np.array(G[self.internal])
 
     @property
     def internal_dim(self) -> int:
@@ -79,9 +80,12 @@ class StateReconstruction:
         x[..., self.internal] = internal
         return x
 
-    def propagate(self, x_hat: FloatArray, u: FloatArray) -> FloatArray:
-        """Internal states of the next sample."""
-        return x_hat @ self._A_int.T + u @ self._B_int.T
+    def propagate(self, x_hat: FloatArray, u: FloatArray, d_hat: FloatArray | None = None) -> FloatArray:
+        """Internal states of the next sample (with ``G d^`` when a disturbance estimate is given)."""
+        internal = x_hat @ self._A_int.T + u @ self._B_int.T
+        if d_hat is not None and self._G_int is not None:
+            internal = internal + d_hat @ self._G_int.T
+        return internal
 
 
 def saturate(u: FloatArray, limits: FloatArray | None) -> FloatArray:
@@ -94,8 +98,9 @@ class ModelBasedController(ABC):
 
     Memory layout: ``[reconstructed states (Padé, washout), extra memory of the law]``. A subclass
     implements :meth:`law`, which receives the reconstructed state and its own extra memory and
-    returns the (unsaturated) command, and :meth:`update_extra`, which gets the saturated command
-    (for anti-windup or a stored previous input) and returns the next extra memory.
+    returns the (unsaturated) command; optionally :meth:`observe`, which updates the extra memory
+    with the new measurement first (an estimator), and :meth:`update_extra`, which gets the
+    saturated command (for anti-windup or a stored previous input) and returns the next extra memory.
     """
 
     extra_dim: int = 0
@@ -128,6 +133,10 @@ class ModelBasedController(ABC):
         """All zeros."""
         return np.zeros((*batch_shape, self.reconstruction.internal_dim + self.extra_dim))
 
+    def observe(self, x_hat: FloatArray, extra: FloatArray) -> FloatArray:
+        """Update the extra memory with the new measurement before the law runs (default: unchanged)."""
+        return extra
+
     @abstractmethod
     def law(self, x_hat: FloatArray, extra: FloatArray, ref_now: FloatArray, ref_next: FloatArray) -> FloatArray:
         """The command before saturation."""
@@ -137,14 +146,18 @@ class ModelBasedController(ABC):
         """Next extra memory (``demand`` before, ``u`` after saturation). Default: unchanged."""
         return extra
 
+    def disturbance_estimate(self, extra: FloatArray) -> FloatArray | None:
+        """The disturbance estimate the model update of the reconstructed states uses (default none)."""
+        return None
+
     def step(self, memory: FloatArray, measurement: FloatArray, ref_now: FloatArray,
              ref_next: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Reconstruct, apply the law, saturate, update the model states and the extra memory."""
         split = self.reconstruction.internal_dim
         x_hat = self.reconstruction.full_state(measurement, memory[..., :split])
-        extra = memory[..., split:]
+        extra = self.observe(x_hat, memory[..., split:])
         demand = self.law(x_hat, extra, ref_now, ref_next)
         u = saturate(demand, self.input_limits)
-        internal = self.reconstruction.propagate(x_hat, u)
+        internal = self.reconstruction.propagate(x_hat, u, self.disturbance_estimate(extra))
         extra_next = self.update_extra(x_hat, extra, ref_now, ref_next, demand, u)
         return u, np.concatenate([internal, extra_next], axis=-1)

@@ -17,7 +17,7 @@ from ..models.ultrastick import TRUTH_PLANTS, truth_plant
 from ..sim import roll_doublet, simulate
 from .config import CONFIGS, ControllerConfig
 
-COMPARED = ("lq-tracker", "ff", "integral-ff", "simple-lq", "pid", "lq-servo", "mpc", "hinf")
+COMPARED = ("lq-tracker", "ff", "integral-ff", "simple-lq", "pid", "lq-servo", "mpc", "hinf", "minimax")
 """Controller ids of the comparison, in the thesis' order."""
 EXTRA_OF = {"hinf": "robust"}
 """The optional extra a controller needs."""

@@ -46,9 +46,18 @@ from ..design.baselines.mpc import DEFAULT_S as MPC_DEFAULT_S
 from ..design.baselines.mpc import design_mpc
 from ..design.baselines.pid import UMN_YAW_DAMPER, PIDDesign, design_pid
 from ..design.controller import Controller
+from ..design.minimax import design_minimax_tracker
 from ..errors import InvalidValueError
+from ..estimation.inversion_ude import design_inversion_ude
 from ..models.linear import LinearSystem
-from ..models.ultrastick import INPUT_LIMITS, PARAMETER_SETS, SAMPLE_TIME, design_model
+from ..models.ultrastick import (
+    INPUT_DELAY_STEPS,
+    INPUT_LIMITS,
+    PARAMETER_SETS,
+    SAMPLE_TIME,
+    design_model,
+    lateral_model,
+)
 
 MEASURED_STATES = (0, 1, 2)
 """The design-model states a lateral controller measures: ``p, r, phi``."""
@@ -178,6 +187,35 @@ class LQTrackerConfig(ControllerConfig):
 
 FF_PRESTABILIZING_POLES = (0.29, 0.36, 0.44, 0.45, 0.49, 0.55, 0.56, 0.86)
 """Real eigenvalues of ``A - B K_x1`` for FF and integral FF (the LQ tracker's first tuning)."""
+
+
+class MinimaxConfig(LQTrackerConfig):
+    """``minimax``: the LQ tracker's weights, the residual-disturbance weight ``R_d = R_d_scale I`` (4 x 4) and
+    ``gamma = gamma_factor x`` the critical gamma; the disturbance estimate comes from the inversion UDE on the
+    ``[p, r]`` part of the 3-state model with the 5-sample command buffer and the 0.32 s low-pass.
+
+    ``gamma_factor = 10`` keeps the commands inside 90 % of the limits on the "thesis" plant with the
+    disturbance steps (at 2 the rudder peaks at 95 %); the weights are the LQ tracker's.
+    """
+
+    controller_id: ClassVar[str] = "minimax"
+    R_d_scale: float = 1.0
+    gamma_factor: float = 10.0
+    gamma: float | None = None
+
+    def design(self) -> Any:
+        """Design the minimax tracker (gamma by bisection unless fixed)."""
+        return design_minimax_tracker(self.model(), Q1=np.diag(self.Q1_diag), Q2=np.diag(self.Q2_diag),
+                                      R=np.diag(self.R_diag), R_d=self.R_d_scale * np.eye(4),
+                                      prestabilize=self.prestabilize.to_spec(), gamma=self.gamma,
+                                      gamma_factor=self.gamma_factor)
+
+    def build(self, design: Any) -> Controller:
+        """With the inversion UDE on ``p, r`` of the 3-state model, the known delay and the low-pass."""
+        aircraft = lateral_model(PARAMETER_SETS[self.parameters]).discretize(self.dt)
+        estimator = design_inversion_ude(aircraft, measured=(0, 1), input_delay=INPUT_DELAY_STEPS)
+        return design.controller(estimator, measured=MEASURED_STATES, input_limits=INPUT_LIMITS,
+                                 name=self.controller_id)
 
 
 def _default_prestabilization() -> PrestabilizationConfig:
@@ -346,7 +384,7 @@ class HinfConfig(ControllerConfig):
 CONFIGS: dict[str, type[ControllerConfig]] = {
     cls.controller_id: cls
     for cls in (LQTrackerConfig, FFConfig, IntegralFFConfig, SimpleLQConfig, PIDConfig, LQServoConfig, MPCConfig,
-                HinfConfig)
+                HinfConfig, MinimaxConfig)
 }
 """Controller id -> configuration class."""
 

@@ -1,0 +1,1 @@
+"""Estimation: unknown-input (disturbance) estimators."""

@@ -1,0 +1,71 @@
+"""The game (minimax) Riccati equation of the disturbance-attenuating tracker (thesis Chapter 3).
+
+``P = Q + Phi^T P (I + B_bar R_bar^-1 B_bar^T P)^-1 Phi`` with ``B_bar = [B, B_d]`` and
+``R_bar = blockdiag(R_u, -gamma^2 R_d)``. A solver's success alone proves nothing below the
+critical gamma, so a solution is accepted only when it is *valid*: finite, symmetric, positive
+semidefinite, with a small residual, the game condition ``gamma^2 R_d - B_d^T P B_d > 0`` and a
+Schur-stable control-only loop ``Phi - B K_x2`` (``trackers.md`` section 4).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .._types import FloatArray
+from .structure import spectral_radius
+
+GAME_RESIDUAL_RTOL = 1e-8
+"""Largest relative residual of an accepted game-DARE solution."""
+
+
+@dataclass(frozen=True)
+class GameDareSolution:
+    """A valid solution: ``P``, the control gain ``K_x2`` and the game-condition margin."""
+
+    P: FloatArray
+    K_x2: FloatArray
+    residual: float
+    game_margin: float
+    """Smallest eigenvalue of ``gamma^2 R_d - B_d^T P B_d`` (positive for a valid solution)."""
+    control_only_radius: float
+
+
+def game_dare_residual(Phi: FloatArray, B_bar: FloatArray, Q: FloatArray, R_bar: FloatArray, P: FloatArray) -> float:
+    """``||Q + Phi^T P (I + B_bar R_bar^-1 B_bar^T P)^-1 Phi - P|| / max(1, ||Q||)``."""
+    n = Phi.shape[0]
+    inner = np.linalg.solve(np.eye(n) + B_bar @ np.linalg.solve(R_bar, B_bar.T) @ P, Phi)
+    return float(np.linalg.norm(Q + Phi.T @ P @ inner - P)) / max(1.0, float(np.linalg.norm(Q)))
+
+
+def solve_game_dare(Phi: FloatArray, B: FloatArray, B_d: FloatArray, Q: FloatArray, R_u: FloatArray,
+                    R_d: FloatArray, gamma: float) -> tuple[GameDareSolution | None, str]:
+    """Solve the game DARE at ``gamma``; ``(solution, "")`` when valid, ``(None, reason)`` otherwise."""
+    m, k = B.shape[1], B_d.shape[1]
+    B_bar = np.hstack([B, B_d])
+    R_bar = np.block([[R_u, np.zeros((m, k))], [np.zeros((k, m)), -gamma**2 * R_d]])
+    try:
+        P = scipy.linalg.solve_discrete_are(Phi, B_bar, Q, R_bar)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        return None, f"no solution ({exc})"
+    if not np.all(np.isfinite(P)):
+        return None, "non-finite solution"
+    scale = max(1.0, float(np.linalg.norm(P)))
+    if np.linalg.norm(P - P.T) > 1e-8 * scale:
+        return None, "P not symmetric"
+    P = 0.5 * (P + P.T)
+    if np.linalg.eigvalsh(P)[0] < -1e-9 * scale:
+        return None, "P not positive semidefinite"
+    residual = game_dare_residual(Phi, B_bar, Q, R_bar, P)
+    if residual > GAME_RESIDUAL_RTOL:
+        return None, f"residual {residual:.3g}"
+    margin = float(np.linalg.eigvalsh(gamma**2 * R_d - B_d.T @ P @ B_d)[0])
+    if margin <= 0.0:
+        return None, f"game condition gamma^2 R_d - B_d^T P B_d > 0 violated ({margin:.3g})"
+    gain = np.linalg.solve(R_bar + B_bar.T @ P @ B_bar, B_bar.T @ P @ Phi)[:m]
+    radius = spectral_radius(Phi - B @ gain)
+    if radius >= 1.0 - 1e-9:
+        return None, f"control-only loop Phi - B K_x2 not Schur stable (radius {radius:.6g})"
+    return GameDareSolution(P=P, K_x2=gain, residual=residual, game_margin=margin, control_only_radius=radius), ""
