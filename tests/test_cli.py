@@ -113,3 +113,14 @@ def test_missing_slycot_gives_a_row_note_not_a_crash(monkeypatch):
     comparison = run_comparison(["design"], configs={"simple-lq": SimpleLQConfig(), "hinf": HinfConfig()})
     assert [run.controller for run in comparison.runs] == ["simple-lq"]
     assert comparison.unavailable == (("hinf", "not available (install uavtrack[robust])"),)
+
+
+def test_design_minimax_json_keys(tmp_path):
+    result = runner.invoke(app, ["design", "minimax", "--json", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.output)
+    assert {"dt", "A", "B", "C_r", "Q1", "Q2", "R", "K_x1", "K_x", "K_S2", "K_r", "dare_residual",
+            "closed_loop_eigenvalues", "K_d", "gamma", "gamma_critical", "G", "R_d"} <= set(payload)
+    assert payload["gamma"] > payload["gamma_critical"] > 0
+    assert np.array(payload["G"]).shape == (8, 2) and np.array(payload["R_d"]).shape == (4, 4)
+    assert np.array(payload["K_d"]).shape == (2, 2)

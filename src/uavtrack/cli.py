@@ -15,6 +15,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from .design import LQTracker
+from .design.minimax import MinimaxTracker
 from .errors import UavtrackError
 from .experiments import resolve_plants, run_comparison
 from .experiments.compare import default_configs
@@ -113,16 +114,21 @@ def design_json(config: ControllerConfig, design: object) -> dict[str, object]:
     model = config.model()
     payload: dict[str, object] = {"dt": model.dt, "A": _matrix(model.A), "B": _matrix(model.B),
                                   "C_r": _matrix(model.C)}
-    if isinstance(design, LQTracker):
+    if isinstance(design, LQTracker | MinimaxTracker):
         w = design.weights
         payload.update({"Q1": _matrix(w.Q1), "Q2": _matrix(w.Q2), "R": _matrix(w.R), "K_x1": _matrix(design.K_x1),
-                        "K_x": _matrix(design.K_x), "K_S2": _matrix(design.K_S2), "K_r": _matrix(design.K_r),
-                        "dare_residual": design.dare_residual})
+                        "K_x": _matrix(design.K_x), "K_S2": _matrix(design.K_S2), "K_r": _matrix(design.K_r)})
+    if isinstance(design, LQTracker):
+        payload["dare_residual"] = design.dare_residual
+    if isinstance(design, MinimaxTracker):
+        payload.update({"dare_residual": design.game_dare_residual, "K_d": _matrix(design.K_d),
+                        "gamma": design.gamma, "gamma_critical": design.gamma_critical,
+                        "G": _matrix(design.system.G), "R_d": _matrix(design.R_d)})
     gains = design.gains() if hasattr(design, "gains") else {}
     for key in ("K_x", "K_x1", "Q", "R"):
         if key in gains and key not in payload:
             payload[key] = _matrix(gains[key])
-    if not isinstance(design, LQTracker):
+    if not isinstance(design, LQTracker | MinimaxTracker):
         payload["gains"] = {name: _matrix(value) for name, value in gains.items()}
     eigenvalues = np.asarray(getattr(design, "closed_loop_eigenvalues", []), dtype=complex)
     payload["closed_loop_eigenvalues"] = [[float(z.real), float(z.imag)] for z in eigenvalues]
@@ -159,6 +165,9 @@ def design(
         console.print(line, highlight=False)
     if isinstance(result, LQTracker):
         console.print(f"DARE residual {result.dare_residual:.2e}", highlight=False)
+    if isinstance(result, MinimaxTracker):
+        console.print(f"gamma = {result.gamma:.6g} (critical {result.gamma_critical:.6g}); game DARE residual "
+                      f"{result.game_dare_residual:.2e}", highlight=False)
     with np.printoptions(precision=4, suppress=True, linewidth=120):
         gains = result.gains() if hasattr(result, "gains") else {"K_x": result.K_x, "K_S2": result.K_S2,
                                                                   "K_r": result.K_r}

@@ -29,3 +29,21 @@ def test_findings_match_a_recount(comparison):
     assert findings["does not saturate"].holds == (not lq.saturated)
     for finding in findings.values():
         assert finding.holds or finding.explanation
+
+
+def test_disturbance_findings_match_a_recount():
+    from uavtrack.analysis.findings import STEADY_ERROR_DEG, disturbance_findings
+
+    comparison = run_comparison(["thesis"], disturbances=True)
+    findings = {f.finding: f for f in disturbance_findings(comparison)}
+    lq = comparison.run("lq-tracker", "thesis", disturbed=True).metrics
+    minimax = comparison.run("minimax", "thesis", disturbed=True).metrics
+    lq_error = max(abs(lq.e_phi_31s_deg), abs(lq.e_phi_end_deg))
+    minimax_error = max(abs(minimax.e_phi_31s_deg), abs(minimax.e_phi_end_deg))
+    assert findings["the LQ tracker keeps a steady roll error under the torque steps"].holds == (
+        lq_error > STEADY_ERROR_DEG)
+    assert findings["the minimax tracker rejects them"].holds == (minimax_error <= STEADY_ERROR_DEG)
+    tracking_lq = comparison.run("lq-tracker", "thesis").metrics
+    tracking_minimax = comparison.run("minimax", "thesis").metrics
+    slower = (tracking_minimax.Ts1_s + tracking_minimax.Ts2_s) > (tracking_lq.Ts1_s + tracking_lq.Ts2_s)
+    assert findings["the minimax tracker is slower in tracking than the LQ tracker"].holds == slower

@@ -14,6 +14,9 @@ from .comparison import Comparison, ComparisonRun
 from .metrics import RollDoubletMetrics
 
 LQ_TRACKER = "lq-tracker"
+MINIMAX = "minimax"
+STEADY_ERROR_DEG = 0.1
+"""A steady roll error above this [deg] at 31 s or at the end counts as "not rejected"."""
 SIMPLE_LQ = "simple-lq"
 CLOSE_FACTOR = 1.5
 """Simple LQ is "close" when its settling-time sum is within this factor of the LQ tracker's."""
@@ -89,4 +92,48 @@ def no_disturbance_findings(comparison: Comparison) -> list[Finding]:
         peaks = f"peak da = {lq.metrics.peak_da_deg:.3g} deg, peak dr = {lq.metrics.peak_dr_deg:.3g} deg"
         findings.append(Finding("does not saturate", plant, not lq.metrics.saturated, peaks,
                                 "" if not lq.metrics.saturated else "a surface reached its limit"))
+    return findings
+
+
+def _steady_error(m: RollDoubletMetrics) -> float:
+    return max(abs(m.e_phi_31s_deg), abs(m.e_phi_end_deg))
+
+
+def disturbance_findings(comparison: Comparison) -> list[Finding]:
+    """The Chapter 3 findings (``fixed-wing-model.md`` section 5) on every plant with disturbed runs."""
+    findings: list[Finding] = []
+    for plant in dict.fromkeys(run.plant for run in comparison.runs if run.disturbed):
+        runs = {r.controller: r for r in comparison.runs if r.plant == plant and r.disturbed and r.metrics is not None}
+        lq, minimax = runs.get(LQ_TRACKER), runs.get(MINIMAX)
+        if lq is not None and lq.metrics is not None:
+            error = _steady_error(lq.metrics)
+            findings.append(Finding(
+                "the LQ tracker keeps a steady roll error under the torque steps", plant, error > STEADY_ERROR_DEG,
+                f"LQ tracker e31 = {lq.metrics.e_phi_31s_deg:.3g} deg, e_end = {lq.metrics.e_phi_end_deg:.3g} deg",
+                "" if error > STEADY_ERROR_DEG else f"its steady error stays below {STEADY_ERROR_DEG} deg"))
+        if minimax is None or minimax.metrics is None:
+            continue
+        error = _steady_error(minimax.metrics)
+        findings.append(Finding(
+            "the minimax tracker rejects them", plant, error <= STEADY_ERROR_DEG,
+            f"minimax e31 = {minimax.metrics.e_phi_31s_deg:.3g} deg, e_end = {minimax.metrics.e_phi_end_deg:.3g} deg",
+            "" if error <= STEADY_ERROR_DEG else f"a steady error of {error:.3g} deg remains"))
+        rejecting = {n: r for n, r in runs.items()
+                     if r.metrics is not None and _steady_error(r.metrics) <= STEADY_ERROR_DEG}
+        tracking = {r.controller: r.metrics for r in comparison.runs
+                    if r.plant == plant and not r.disturbed and r.metrics is not None}
+        if LQ_TRACKER in tracking and MINIMAX in tracking:  # tracking speed: the runs without disturbances
+            t_minimax, t_lq = _settling(tracking[MINIMAX]), _settling(tracking[LQ_TRACKER])
+            slower = t_minimax > t_lq
+            findings.append(Finding(
+                "the minimax tracker is slower in tracking than the LQ tracker", plant, slower,
+                f"Ts1 + Ts2 without disturbances: minimax {t_minimax:.3g} s, LQ tracker {t_lq:.3g} s",
+                "" if slower else "its disturbance estimate also absorbs the servo lag and speeds up the transients"))
+        smallest = min(rejecting.values(), key=lambda r: r.state_dim) if rejecting else None
+        holds = smallest is not None and minimax.state_dim <= smallest.state_dim
+        others = ", ".join(f"{n} {r.state_dim}" for n, r in rejecting.items() if n != MINIMAX) or "none"
+        findings.append(Finding(
+            "the minimax tracker has the smallest state dimension among the rejecting designs", plant, holds,
+            f"minimax {minimax.state_dim} states; other rejecting designs: {others}",
+            "" if holds or smallest is None else f"{smallest.controller} needs only {smallest.state_dim}"))
     return findings

@@ -51,11 +51,12 @@ def run_comparison(
     """
     chosen = configs if configs is not None else default_configs()
     settings = (False, True) if disturbances else (False,)
-    built: dict[str, Controller] = {}
+    built: dict[tuple[str, bool], Controller] = {}
     unavailable: list[tuple[str, str]] = []
     for name, config in chosen.items():
         try:
-            built[name] = config.controller()
+            for disturbed in settings:
+                built[name, disturbed] = config.disturbance_controller() if disturbed else config.controller()
         except ImportError as exc:
             extra = EXTRA_OF.get(name)
             hint = f"install uavtrack[{extra}]" if extra else str(exc)
@@ -65,7 +66,9 @@ def run_comparison(
         plant = truth_plant(plant_id)
         for disturbed in settings:
             scenario = roll_doublet(plant.dt, disturbances=disturbed)
-            for name, controller in built.items():
+            for (name, setting), controller in built.items():
+                if setting != disturbed:
+                    continue
                 if progress is not None:
                     progress(f"{name} on {plant_id}{' (disturbed)' if disturbed else ''}")
                 result = simulate(plant, controller, scenario)

@@ -127,6 +127,10 @@ class ControllerConfig(BaseModel):
         """Design and build."""
         return self.build(self.design())
 
+    def disturbance_controller(self) -> Controller:
+        """The variant flown in the disturbance runs (thesis Chapter 3); by default the same controller."""
+        return self.controller()
+
     def summary(self) -> str:
         """The tuned parameters in one line, 4 significant digits (for reports; files keep all digits)."""
         return ", ".join(f"{name} = {_short(value)}" for name, value in self.model_dump().items()

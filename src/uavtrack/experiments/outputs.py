@@ -9,7 +9,7 @@ from typing import Any
 
 from .. import __version__
 from ..analysis.comparison import Comparison
-from ..analysis.findings import no_disturbance_findings
+from ..analysis.findings import disturbance_findings, no_disturbance_findings
 from ..reporting.tables import comparison_csv, comparison_markdown
 
 
@@ -52,8 +52,8 @@ def write_comparison(comparison: Comparison, out: Path, design_notes: list[str])
     out.mkdir(parents=True, exist_ok=True)
     written = [out / "comparison.csv", out / "comparison.md"]
     written[0].write_text(comparison_csv(comparison.runs))
-    written[1].write_text(comparison_markdown(comparison, design_notes, no_disturbance_findings(comparison),
-                                              FINDING_NOTES))
+    findings = no_disturbance_findings(comparison) + disturbance_findings(comparison)
+    written[1].write_text(comparison_markdown(comparison, design_notes, findings, FINDING_NOTES))
     written.append(write_meta(out, "compare", dict(comparison.config)))
     for disturbed in sorted({run.disturbed for run in comparison.runs}):
         runs = [run for run in comparison.runs if run.disturbed == disturbed and run.metrics is not None]

@@ -87,10 +87,10 @@ def overview_figure(runs: Sequence[ComparisonRun], title: str = "") -> Figure:
 
 
 GROUPS = (
-    ("group1", ("ff", "integral-ff", "simple-lq", "pid", "lq-tracker")),
-    ("group2", ("lq-servo", "mpc", "hinf", "lq-tracker")),
+    ("group1", ("ff", "integral-ff", "simple-lq", "pid", "lq-tracker", "minimax")),
+    ("group2", ("lq-servo", "mpc", "hinf", "lq-tracker", "minimax")),
 )
-"""The thesis' two figure groups (Figs. 2.4-2.13)."""
+"""The thesis' two figure groups (Figs. 2.4-2.13, 3.3-3.12), each with the two trackers."""
 
 
 def group_figure(runs: Sequence[ComparisonRun], title: str, zoom: tuple[float, float] = (4.0, 9.0)) -> Figure:

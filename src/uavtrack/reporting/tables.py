@@ -93,10 +93,10 @@ def _cell(text: object) -> str:
 
 
 def state_dimension_markdown(runs: Sequence[ComparisonRun]) -> list[str]:
-    """The state-dimension table (thesis Tables 2.2 / 3.2): one row per controller."""
+    """The state-dimension table (thesis Tables 2.2 / 3.2): one row per controller and setting."""
     seen: dict[str, ComparisonRun] = {}
     for run in runs:
-        seen.setdefault(run.controller, run)
+        seen.setdefault(run.controller + (" (disturbance variant)" if run.disturbed else ""), run)
     lines = ["| controller | states | which |", "|---|---|---|"]
     lines += [f"| {name} | {run.state_dim} | {run.state_description or '—'} |" for name, run in seen.items()]
     return lines
@@ -117,7 +117,8 @@ def comparison_markdown(comparison: Comparison, design_notes: Sequence[str] = ()
     lines = ["# Roll-doublet comparison", "", TABLE_LEGEND, "",
              "| " + " | ".join(_cell(h) for h in headings) + " |", "|" + "---|" * len(headings)]
     lines += ["| " + " | ".join(_cell(c) for c in cells) + " |" for cells in display_rows(comparison.runs)]
-    lines += ["", "## Controller state dimensions (thesis Table 2.2)", "", *state_dimension_markdown(comparison.runs)]
+    lines += ["", "## Controller state dimensions (thesis Tables 2.2, 3.2)", "",
+              *state_dimension_markdown(comparison.runs)]
     diverged = [run for run in comparison.runs if run.metrics is None]
     if diverged:
         lines += ["", "## Diverged runs", ""]
@@ -129,6 +130,6 @@ def comparison_markdown(comparison: Comparison, design_notes: Sequence[str] = ()
         lines += ["", "## Designs", "", *design_notes]
     if findings:
         lines += ["", "## Thesis findings, side by side", "",
-                  "The thesis' no-disturbance findings (fixed-wing-model.md section 5) checked on our rows.", "",
+                  "The thesis' findings (fixed-wing-model.md section 5) checked on our rows.", "",
                   *findings_markdown(findings), *(["", *finding_notes] if finding_notes else [])]
     return "\n".join(lines) + "\n"
