@@ -17,7 +17,7 @@ $(STAMP): $(BIN)/python pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/uavtrack compare --plant all --out results/compare
+	$(BIN)/uavtrack compare --plant all --disturbances --out results/compare
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -151,3 +151,16 @@ def test_system_without_disturbance_input_is_rejected():
     with pytest.raises(DimensionError, match="disturbance input G"):
         design_minimax_tracker(system, Q1=[[1.0]], Q2=[[1.0]], R=[[1.0]], R_d=np.eye(0),
                                prestabilize=PrestabilizeLQR(Q=[[1.0]], R=[[1.0]]))
+
+
+def test_control_gain_equals_the_closed_form(model, lq_config):
+    # K_x2 = R_u^-1 B^T P (I + B_bar R_bar^-1 B_bar^T P)^-1 Phi (trackers.md section 4) and the game DARE holds
+    design = design_minimax_tracker(model, **_weights(lq_config), R_d=np.eye(4))
+    B, P, R_u = model.B, design.P, design.weights.R
+    B_bar = np.hstack([B, design.B_d])
+    R_bar = np.block([[R_u, np.zeros((2, 4))], [np.zeros((4, 2)), -design.gamma**2 * design.R_d]])
+    inner = np.linalg.solve(np.eye(8) + B_bar @ np.linalg.solve(R_bar, B_bar.T) @ P, design.Phi)
+    np.testing.assert_allclose(design.K_x2, np.linalg.solve(R_u, B.T @ P @ inner), rtol=1e-8, atol=1e-10)
+    residual = design.weights.Q + design.Phi.T @ P @ inner - P
+    assert np.linalg.norm(residual) < 1e-9 * np.linalg.norm(design.weights.Q)
+    assert np.linalg.eigvalsh(design.gamma**2 * design.R_d - design.B_d.T @ P @ design.B_d)[0] > 0
