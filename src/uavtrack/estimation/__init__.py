@@ -1,1 +1,41 @@
-"""Estimation: unknown-input (disturbance) estimators."""
+"""State and unknown-input estimators: the Gillijns-De Moor filter (UDE), the UDEB and the estimate's low-pass."""
+
+from .unknown_input import (
+    LOWPASS_TIME_CONSTANT,
+    GDMBelief,
+    GDMRun,
+    GillijnsDeMoorFilter,
+    UDEBDesign,
+    design_udeb,
+    gdm_initial,
+    gdm_predict,
+    gdm_step,
+    gdm_update,
+    lowpass_coefficient,
+    lowpass_step,
+    run_gdm,
+    udeb_correct,
+    udeb_disturbance,
+    udeb_predict,
+    udeb_step,
+)
+
+__all__ = [
+    "LOWPASS_TIME_CONSTANT",
+    "GDMBelief",
+    "GDMRun",
+    "GillijnsDeMoorFilter",
+    "UDEBDesign",
+    "design_udeb",
+    "gdm_initial",
+    "gdm_predict",
+    "gdm_step",
+    "gdm_update",
+    "lowpass_coefficient",
+    "lowpass_step",
+    "run_gdm",
+    "udeb_correct",
+    "udeb_disturbance",
+    "udeb_predict",
+    "udeb_step",
+]

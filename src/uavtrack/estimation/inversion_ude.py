@@ -8,8 +8,10 @@ The Gillijns-De Moor filter with the stable 2-state ``[p, r]`` part of the aircr
 where ``u[k-1]`` is the input that actually reached the plant: the command delayed by the known
 integer input delay (a command buffer in the memory; predicting it with the Padé model instead made
 the estimation-cancellation loop unstable on the truth model with a pure delay). The estimate is
-smoothed by the low-pass ``1 / (T_f s + 1)`` (``T_f = 0.32`` s, cut-off about 0.5 Hz) discretized
-by ZOH at the control rate, and held (``A_d = I``) between samples.
+smoothed by the low-pass ``1 / (T_f s + 1)`` (``T_f = 0.32`` s, cut-off about 0.5 Hz) with the pole
+``a = exp(-dt / T_f)`` of its ZOH discretization, ``d_f[k] = a d_f[k-1] + (1 - a) d^[k-1]``, used in the
+same sample (``(1 - a) z / (z - a)``: one sample less lag than the plain ZOH form), and held
+(``A_d = I``) between samples.
 """
 
 from __future__ import annotations
@@ -23,9 +25,7 @@ from .._validation import positive_scalar, readonly, whole_number
 from ..errors import InvalidValueError
 from ..linalg import matrix_rank
 from ..models.linear import LinearSystem
-
-LOWPASS_TIME_CONSTANT = 0.32
-"""Time constant [s] of the estimate's low-pass (thesis Chapter 3)."""
+from .unknown_input import LOWPASS_TIME_CONSTANT, lowpass_coefficient
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,6 +124,6 @@ def design_inversion_ude(model: LinearSystem, *, measured: tuple[int, ...] = (0,
         )
     delay = whole_number("input_delay", input_delay)
     dt = float(model.dt or 0.0)
-    pole = float(np.exp(-dt / positive_scalar("lowpass_time_constant", lowpass_time_constant)))
+    pole = lowpass_coefficient(positive_scalar("lowpass_time_constant", lowpass_time_constant), dt)
     return InversionUDE(Phi=readonly(model.A[np.ix_(index, index)]), B=readonly(model.B[index]),
                         G_inv=readonly(np.linalg.inv(G)), input_delay=delay, lowpass_pole=pole, dt=dt)

@@ -34,6 +34,7 @@ from ..design import (
     PrestabilizeLQR,
     design_lq_tracker,
 )
+from ..design.baselines.disturbance import with_udeb
 from ..design.baselines.ff import design_ff, design_integral_ff
 from ..design.baselines.hinf import DEFAULT_WEIGHTS as HINF_DEFAULT_WEIGHTS
 from ..design.baselines.hinf import DEFAULT_WN as HINF_DEFAULT_WN
@@ -163,6 +164,16 @@ NOMINAL_PRESTABILIZING_POLES = (0.218, 0.36570881651927856, 0.451, 0.49, 0.55, 0
 _POLE_COUNT = 8
 
 
+class UDEBVariant:
+    """Mixin: the disturbance runs add the UDEB estimate-and-cancel loop (``baselines.md``, Chapter 3)."""
+
+    controller_id: ClassVar[str]
+
+    def disturbance_controller(self) -> Controller:
+        """The tuned controller wrapped with the UDEB (3-state model, known delay, 0.32 s low-pass)."""
+        return with_udeb(self.controller(), name=self.controller_id)  # type: ignore[attr-defined]
+
+
 def _pole_tunables(field: str, count: int) -> tuple[Tunable, ...]:
     return tuple(Tunable(field, i, "pole") for i in range(count))
 
@@ -234,7 +245,7 @@ INTEGRAL_FF_POLES = (0.95, 0.8, 0.7970511872142725, 0.7378069335313201, 0.679935
                      0.3, 0.29877772860909413, 0.14118710213780658)
 
 
-class FFConfig(ControllerConfig):
+class FFConfig(UDEBVariant, ControllerConfig):
     """``ff``: real poles of ``Phi - B K_x2`` on the pre-stabilized model."""
 
     controller_id: ClassVar[str] = "ff"
@@ -247,7 +258,7 @@ class FFConfig(ControllerConfig):
         return design_ff(self.model(), prestabilize=self.prestabilize.to_spec(), poles=self.poles)
 
 
-class IntegralFFConfig(ControllerConfig):
+class IntegralFFConfig(UDEBVariant, ControllerConfig):
     """``integral-ff``: ``n + 1`` real poles of the loop with the roll-error integrator."""
 
     controller_id: ClassVar[str] = "integral-ff"
@@ -260,7 +271,7 @@ class IntegralFFConfig(ControllerConfig):
         return design_integral_ff(self.model(), prestabilize=self.prestabilize.to_spec(), poles=self.poles)
 
 
-class SimpleLQConfig(ControllerConfig):
+class SimpleLQConfig(UDEBVariant, ControllerConfig):
     """``simple-lq``: weights of ``p``, ``phi``, ``r_bar`` and the inputs (Bryson start: 60 deg/s,
     10 deg, 3 deg/s; 25 deg, 10 deg)."""
 
@@ -281,7 +292,7 @@ class SimpleLQConfig(ControllerConfig):
                                 R=np.diag(self.R_diag))
 
 
-class LQServoConfig(ControllerConfig):
+class LQServoConfig(UDEBVariant, ControllerConfig):
     """``lq-servo``: weights of ``p``, ``r_bar``, the roll-error integral and the inputs."""
 
     controller_id: ClassVar[str] = "lq-servo"
@@ -300,7 +311,7 @@ class LQServoConfig(ControllerConfig):
                                R=np.diag(self.R_diag))
 
 
-class PIDConfig(ControllerConfig):
+class PIDConfig(UDEBVariant, ControllerConfig):
     """``pid``: roll PID gains and the yaw-damper gain (UMN flight-code start values)."""
 
     controller_id: ClassVar[str] = "pid"
