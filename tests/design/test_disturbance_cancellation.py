@@ -125,13 +125,13 @@ def test_batched_simulation_equals_single_simulations(bases):
         np.testing.assert_allclose(batched.u[i], simulate(plant, controller, scenario).u, rtol=1e-10, atol=1e-14)
 
 
-def test_state_dimension_counts_every_state(bases):
+def test_state_dimension_counts_every_dynamic_state(bases):
     ff = with_udeb(bases["ff"])
-    assert ff.state_dim == 5 + 5 + 2 + 10
+    assert ff.state_dim == 5 + 5 + 2
     assert ff.state_description == ("5 model (delay, washout) + 5 UDEB (3 plant + 2 disturbance) + 2 low-pass "
-                                    "+ 10 command buffer")
+                                    "(a 10-entry command buffer)")
     pid = with_udeb(bases["pid"])
-    assert pid.state_dim == 2 + 5 + 2 + 10
+    assert pid.state_dim == 2 + 5 + 2
     assert pid.state_description.startswith("1 roll-error integrator + 1 yaw washout + 5 UDEB")
     assert with_udeb(bases["ff"], input_delay=0).state_dim == 12
     assert ff.name == "ff+udeb"

@@ -135,8 +135,9 @@ class UDEBCancellation:
 
     @property
     def state_dim(self) -> int:
-        """Base states + UDEB states (``n + m``) + low-pass states (``m``) + command-buffer delay line."""
-        return int(self.base.state_dim) + self.udeb.state_dim + self.udeb.m + self.buffer_size
+        """Base states + UDEB states (``n + m``) + low-pass states (``m``); the command buffer is a pure delay
+        line and, as for every controller here, is listed in :attr:`state_description`, not counted."""
+        return int(self.base.state_dim) + self.udeb.state_dim + self.udeb.m
 
     @property
     def state_description(self) -> str:
@@ -147,8 +148,8 @@ class UDEBCancellation:
         parts.append(f"{u.state_dim} UDEB ({u.n} plant + {u.m} disturbance)")
         parts.append(f"{u.m} low-pass")
         if self.buffer_size:
-            parts.append(f"{self.buffer_size} command buffer")
-        return " + ".join(parts)
+            parts.append(f"(a {self.buffer_size}-entry command buffer)")
+        return " + ".join(parts).replace(" + (", " (")
 
     def _split(self, memory: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         widths = np.cumsum([self._base_width, self.udeb.state_dim, self.udeb.m])
