@@ -36,10 +36,13 @@ from ..design import (
 )
 from ..design.baselines.disturbance import with_udeb
 from ..design.baselines.ff import design_ff, design_integral_ff
+from ..design.baselines.hinf import DEFAULT_WD_SHAPE as HINF_DEFAULT_WD_SHAPE
 from ..design.baselines.hinf import DEFAULT_WEIGHTS as HINF_DEFAULT_WEIGHTS
 from ..design.baselines.hinf import DEFAULT_WN as HINF_DEFAULT_WN
+from ..design.baselines.hinf import DEFAULT_WN_D as HINF_DEFAULT_WN_D
 from ..design.baselines.hinf import DEFAULT_WU as HINF_DEFAULT_WU
-from ..design.baselines.hinf import design_hinf
+from ..design.baselines.hinf import DISTURBANCE_DEFAULT_WEIGHTS as HINF_DISTURBANCE_WEIGHTS
+from ..design.baselines.hinf import design_hinf, design_hinf_disturbance
 from ..design.baselines.lq_baselines import design_lq_servo, design_simple_lq
 from ..design.baselines.mpc import DEFAULT_Q as MPC_DEFAULT_Q
 from ..design.baselines.mpc import DEFAULT_R as MPC_DEFAULT_R
@@ -389,11 +392,30 @@ class HinfConfig(ControllerConfig):
     Wn: list[float] = Field(default_factory=lambda: list(HINF_DEFAULT_WN))
     reduce_to: int | None = 4
 
+    disturbance_We1_zero: float = HINF_DISTURBANCE_WEIGHTS["We1_zero"]
+    """Roll-error weight zero [rad/s] of the disturbance variant."""
+    Wd_shape: list[float] = Field(default_factory=lambda: list(HINF_DEFAULT_WD_SHAPE))
+    """``(gain [N m], corner [rad/s])`` of the torque shaping of the disturbance variant."""
+    Wn_d: list[float] = Field(default_factory=lambda: list(HINF_DEFAULT_WN_D))
+    """Noise weights of the disturbance estimates fed to the disturbance variant."""
+
     def design(self) -> Any:
         """Synthesize (raises ImportError without slycot)."""
         return design_hinf(self.model(), tau=self.tau, We1_gain=self.We1_gain, We1_zero=self.We1_zero,
                            We1_pole=self.We1_pole, We2_gain=self.We2_gain, Wp=self.Wp, Wd=self.Wd, Wu=self.Wu,
                            Wn=self.Wn, reduce_to=self.reduce_to)
+
+    def disturbance_controller(self) -> Controller:
+        """The variant with the shaped torque input and the UDE estimate as a known input (Chapter 3)."""
+        aircraft = lateral_model(PARAMETER_SETS[self.parameters]).discretize(self.dt)
+        estimator = design_inversion_ude(aircraft, measured=(0, 1), input_delay=INPUT_DELAY_STEPS)
+        design = design_hinf_disturbance(
+            self.model(), Wd_shape=(self.Wd_shape[0], self.Wd_shape[1]), Wn_d=tuple(self.Wn_d), estimator=estimator,
+            tau=self.tau,
+            We1_gain=self.We1_gain, We1_zero=self.disturbance_We1_zero, We1_pole=self.We1_pole,
+            We2_gain=self.We2_gain, Wp=self.Wp, Wu=self.Wu, Wn=self.Wn, Wd=self.Wd, reduce_to=self.reduce_to)
+        return design.controller(estimator=estimator, measured=MEASURED_STATES, input_limits=INPUT_LIMITS,
+                                 name=self.controller_id)
 
 
 CONFIGS: dict[str, type[ControllerConfig]] = {
