@@ -47,7 +47,7 @@ from ..design.baselines.lq_baselines import design_lq_servo, design_simple_lq
 from ..design.baselines.mpc import DEFAULT_Q as MPC_DEFAULT_Q
 from ..design.baselines.mpc import DEFAULT_R as MPC_DEFAULT_R
 from ..design.baselines.mpc import DEFAULT_S as MPC_DEFAULT_S
-from ..design.baselines.mpc import design_mpc
+from ..design.baselines.mpc import design_mpc, design_mpc_disturbance
 from ..design.baselines.pid import UMN_YAW_DAMPER, PIDDesign, design_pid
 from ..design.controller import Controller
 from ..design.minimax import design_minimax_tracker
@@ -362,6 +362,14 @@ class MPCConfig(ControllerConfig):
     S_diag: list[float] = Field(default_factory=lambda: list(MPC_DEFAULT_S))
     horizon_prediction: int = 2
     horizon_control: int = 2
+
+    def disturbance_controller(self) -> Controller:
+        """The variant of the disturbance runs: exact delay states, ``Omega d^`` in the prediction from the UDE and
+        input levels weighted about the steady input the estimate needs (its own tuned weights)."""
+        aircraft = lateral_model(PARAMETER_SETS[self.parameters])
+        design = design_mpc_disturbance(aircraft, dt=self.dt, horizon_prediction=self.horizon_prediction,
+                                        horizon_control=self.horizon_control)
+        return design.controller(input_limits=INPUT_LIMITS, name=self.controller_id)
 
     def design(self) -> Any:
         """Design the static-gain MPC."""
