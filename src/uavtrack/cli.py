@@ -77,7 +77,7 @@ def compare(
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/compare"),
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress display")] = False,
 ) -> None:
-    """Thesis Chapter 2 comparison: design, simulate the roll doublet, print and save the table."""
+    """Thesis Chapter 2 and 3 comparisons: design, fly the roll doublet, print and save the tables and figures."""
     try:
         plants = resolve_plants(plant.value)
         configs = default_configs()
@@ -184,7 +184,7 @@ def tune(
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/tune"),
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress display")] = False,
 ) -> None:
-    """Tune a controller by the thesis' rules (shortest Ts1 + Ts2, overshoot <= 5 %, no saturation)."""
+    """Tune a controller by the thesis' rules (shortest Ts1 + Ts2, overshoot <= 5 %, commands <= 90 % of limits)."""
     name = str(controller.value)
     try:
         start = load_config(name, config)
