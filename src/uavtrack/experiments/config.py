@@ -350,7 +350,8 @@ class MPCConfig(ControllerConfig):
     and of the input levels (``S_diag``; the pure move cost leaves an eigenvalue at 1, see
     :mod:`uavtrack.design.baselines.mpc`), horizons ``Hp = Hu = 2``.
 
-    Defaults from a seeded random search, a coordinate search and a grid (the module comment there).
+    Defaults from a seeded random search, a coordinate search and a grid (the comment above
+    ``DEFAULT_Q`` in :mod:`uavtrack.design.baselines.mpc.nominal`).
     """
 
     controller_id: ClassVar[str] = "mpc"
