@@ -3,8 +3,10 @@
 from .discretize import pade2_matrices, zoh
 from .riccati import (
     DareSolution,
+    RiccatiIteration,
     dare_residual,
     dare_residual_matrix,
+    iterate_riccati,
     lq_gain,
     riccati_recursion,
     solve_dare,
@@ -25,6 +27,7 @@ __all__ = [
     "DareDiagnosis",
     "DareSolution",
     "OutputStructure",
+    "RiccatiIteration",
     "UnitCircleMode",
     "dare_residual",
     "dare_residual_matrix",
@@ -32,6 +35,7 @@ __all__ = [
     "is_reachable",
     "is_schur_stable",
     "is_stabilizable",
+    "iterate_riccati",
     "lq_gain",
     "matrix_rank",
     "output_structure",

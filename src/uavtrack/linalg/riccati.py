@@ -143,3 +143,38 @@ def riccati_recursion(
         P_next = Q + A.T @ P[k + 1] @ (A - B @ K[k])
         P[k] = 0.5 * (P_next + P_next.T)
     return P, K
+
+
+@dataclass(frozen=True)
+class RiccatiIteration:
+    """Steady state of the Riccati difference map reached by iteration, and the iteration count."""
+
+    P: FloatArray
+    K: FloatArray
+    iterations: int
+
+
+def iterate_riccati(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P0: FloatArray, *,
+                    rtol: float = 1e-12, max_iter: int = 100000) -> RiccatiIteration:
+    """Iterate ``P <- Q + A^T P (A - B K(P))`` from ``P0`` until ``max|P_j - P_(j-1)| <= rtol max|P_j|``.
+
+    The steady-state gain of the finite-horizon LQR (``quadrotor.md`` section 5.2); the count ``j`` is
+    the number of iterations at the first step that meets the test.
+
+    Raises
+    ------
+    RiccatiError
+        When the iteration has not converged after ``max_iter`` steps (e.g. a mode on the unit circle
+        that ``Q`` does not see).
+    """
+    _check_dare_shapes(A, B, Q, R)
+    P = np.array(P0, dtype=float)
+    for iteration in range(1, max_iter + 1):
+        K = lq_gain(A, B, R, P)
+        P_next = Q + A.T @ P @ (A - B @ K)
+        P_next = 0.5 * (P_next + P_next.T)
+        if np.max(np.abs(P_next - P)) <= rtol * np.max(np.abs(P_next)):
+            return RiccatiIteration(P=P_next, K=lq_gain(A, B, R, P_next), iterations=iteration)
+        P = P_next
+    report = diagnose_dare(A, B, Q, R)
+    raise RiccatiError(f"the Riccati iteration did not converge in {max_iter} steps.\n{report}", report)

@@ -30,7 +30,15 @@ from .params import (
     QuadrotorParams,
     SingularAttitudeError,
 )
-from .rotors import gyro_speed, mixer, mixer_inverse, rotor_positions, rotor_speed_squares, rotor_speeds
+from .rotors import (
+    gyro_speed,
+    mixer,
+    mixer_inverse,
+    rotor_positions,
+    rotor_speed_squares,
+    rotor_speeds,
+    saturate_rotors,
+)
 from .simulation import NonlinearResult, simulate_nonlinear
 
 __all__ = [
@@ -61,5 +69,6 @@ __all__ = [
     "rotor_positions",
     "rotor_speed_squares",
     "rotor_speeds",
+    "saturate_rotors",
     "simulate_nonlinear",
 ]

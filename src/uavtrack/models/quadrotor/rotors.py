@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..._types import FloatArray
-from ..._validation import as_vector
+from ..._validation import as_vector, positive_scalar
 from .params import (
     LUUKKONEN_2011,
     QuadrotorParams,
@@ -54,3 +54,19 @@ def gyro_speed(u: ArrayLike, params: QuadrotorParams = LUUKKONEN_2011) -> float:
     """Residual rotor speed ``omega_Gamma = omega_1 - omega_2 + omega_3 - omega_4`` [rad/s] (spec section 1.4)."""
     return _gyro_speed(_check_input(u), params)
 
+
+
+def saturate_rotors(u: ArrayLike, params: QuadrotorParams = LUUKKONEN_2011,
+                    omega_max: float = 1000.0) -> tuple[FloatArray, bool]:
+    """Rotor clipping (``quadrotor.md`` section 5.6): ``w = M^-1 u`` clipped to ``[0, omega_max^2]``, ``u = M w``.
+
+    Returns the applied absolute input and whether any rotor was clipped. Without clipping the input
+    is returned unchanged, bit for bit.
+    """
+    command = _check_input(u)
+    limit = positive_scalar("omega_max", omega_max) ** 2
+    w = mixer_inverse(params) @ command
+    clipped = np.clip(w, 0.0, limit)
+    if np.array_equal(clipped, w):
+        return command, False
+    return mixer(params) @ clipped, True
