@@ -21,6 +21,10 @@ from .experiments import resolve_plants, run_comparison
 from .experiments.compare import default_configs
 from .experiments.config import CONFIGS, ControllerConfig, load_config
 from .experiments.outputs import write_comparison, write_meta
+from .experiments.quadrotor import SCENARIOS as QUADROTOR_SCENARIOS
+from .experiments.quadrotor import QuadrotorConfig
+from .experiments.quadrotor.config import PLANT_CHOICES
+from .experiments.quadrotor.runner import resolve_scenarios, run_and_write
 from .experiments.tuning import tune as tune_config
 from .reporting.tables import DISPLAY_COLUMNS, TABLE_LEGEND, display_rows
 
@@ -221,6 +225,77 @@ def _to_toml(data: dict[str, object], prefix: str = "") -> str:
             lines.append(f"{key} = {json.dumps(value)}")
     head = f"[{prefix[:-1]}]\n" if prefix else ""
     return head + "\n".join(lines) + "\n" + "".join("\n" + t for t in tables)
+
+
+class QuadrotorPlant(StrEnum):
+    """Values of ``uavtrack quadrotor --plant``."""
+
+    linear = "linear"
+    nonlinear = "nonlinear"
+    both = "both"
+
+
+class QuadrotorStart(StrEnum):
+    """Values of ``uavtrack quadrotor --x0``."""
+
+    paper = "paper"
+    hover = "hover"
+
+
+QuadrotorScenario = StrEnum(  # type: ignore[misc]
+    "QuadrotorScenario", {name.replace("-", "_"): name for name in (*QUADROTOR_SCENARIOS, "all", "list")})
+"""Scenario ids of ``uavtrack quadrotor`` plus ``all`` and ``list``."""
+
+
+@app.command()
+def quadrotor(
+    scenario: Annotated[QuadrotorScenario, typer.Argument(help="scenario id, 'all' or 'list'")],
+    plant: Annotated[QuadrotorPlant, typer.Option(help="plant(s) to run on")] = QuadrotorPlant.both,
+    seed: Annotated[int, typer.Option(min=0, help="seed of the noise draws")] = 0,
+    out: Annotated[Path, typer.Option(help="output directory (one folder per scenario)")] = Path("results/quadrotor"),
+    horizon: Annotated[float | None, typer.Option(min=0.1, help="horizon [s] (default 20 s for A-C, 30 s else)")
+                       ] = None,
+    amp: Annotated[float, typer.Option(min=0.0, help="sine amplitude [m]")] = 5.0,
+    omega_max: Annotated[float, typer.Option(min=1.0, help="rotor speed limit [rad/s]")] = 1000.0,
+    no_gyro: Annotated[bool, typer.Option("--no-gyro", help="drop the gyroscopic rotor term")] = False,
+    kf_inflate: Annotated[float, typer.Option(min=1e-12, help="factor on the KF velocity/rate noise (nonlinear)")
+                          ] = 1.0,
+    x0: Annotated[QuadrotorStart, typer.Option(help="initial state")] = QuadrotorStart.paper,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress display or summary")] = False,
+) -> None:
+    """Quadrotor LQR / LQ tracking experiments; exit code 0 only when every check passes."""
+    name = str(scenario.value)
+    if name == "list":
+        for scenario_id in QUADROTOR_SCENARIOS:
+            typer.echo(scenario_id)
+        return
+    names = resolve_scenarios(name)
+    try:
+        base = QuadrotorConfig(scenario=names[0], plants=PLANT_CHOICES[plant.value], seed=seed, horizon=horizon,
+                               amp=amp, omega_max=omega_max, gyro=not no_gyro, kf_inflate=kf_inflate, x0=x0.value)
+        with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
+                      console=errors, transient=True, disable=quiet) as bar:
+            task = bar.add_task(f"quadrotor {names[0]}", total=len(names))
+            results = run_and_write(names, base, out,
+                                    progress=lambda done: bar.update(task, advance=1, description=f"done {done}"))
+    except UavtrackError as exc:
+        _fail(exc)
+        return
+    failed = [(result.config.scenario, c) for result, _ in results for c in result.checks if not c.passed]
+    if not quiet:
+        table = Table(title="quadrotor checks")
+        for heading in ("scenario", "checks passed", "files"):
+            table.add_column(heading)
+        for result, paths in results:
+            passed = sum(c.passed for c in result.checks)
+            table.add_row(result.config.scenario, f"{passed}/{len(result.checks)}", str(len(paths)))
+        console.print(table)
+        for scenario_id, c in failed:
+            console.print(f"FAILED {scenario_id}: {c.name}: {c.value} {c.relation} {c.threshold}", highlight=False,
+                          markup=False)
+        console.print(f"wrote {out}/", highlight=False)
+    if failed:
+        raise typer.Exit(code=1)
 
 
 def main() -> None:

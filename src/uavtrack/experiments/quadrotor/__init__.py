@@ -1,0 +1,7 @@
+"""Quadrotor experiments (``quadrotor.md`` sections 6-7): scenario registry, configuration, runner, outputs."""
+
+from .config import SCENARIOS, QuadrotorConfig
+from .scenarios import REGISTRY, ScenarioResult, Table, run_scenario
+from .simulate import Run
+
+__all__ = ["REGISTRY", "SCENARIOS", "QuadrotorConfig", "Run", "ScenarioResult", "Table", "run_scenario"]
