@@ -8,14 +8,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ...._types import ComplexArray, FloatArray
+from ...._types import FloatArray
 from ...._validation import readonly
 from ....errors import DimensionError, InvalidValueError
 from ....estimation.inversion_ude import InversionUDE, design_inversion_ude
 from ....models.linear import LinearSystem
 from ....models.ultrastick import INPUT_DELAY_STEPS, NOMINAL, lateral_model
 from ...controller import saturate
-from .plant import GeneralizedPlant, _disturbance_plant, _validate_system
+from .plant import _disturbance_plant, _validate_system
+from .result import HinfSynthesisResult, synthesis_fields
 from .search import _search_settings, _synthesize_and_reduce
 from .synthesis import _import_slycot
 from .weights import (
@@ -24,7 +25,6 @@ from .weights import (
     DISTURBANCE_DEFAULT_WEIGHTS,
     DISTURBANCE_DEFAULT_WN,
     DISTURBANCE_DEFAULT_WU,
-    HinfWeights,
     _hinf_weights,
     _shape_weights,
     _weight_vector,
@@ -32,7 +32,7 @@ from .weights import (
 
 
 @dataclass(frozen=True, eq=False)
-class HinfDisturbanceDesign:
+class HinfDisturbanceDesign(HinfSynthesisResult):
     """Result of :func:`design_hinf_disturbance`: the (reduced) central controller, the UDE and diagnostics.
 
     The controller is ``xk[k+1] = Ak xk[k] + Bk y[k]``, ``u[k] = Ck xk[k] + Dk y[k]`` with
@@ -40,75 +40,20 @@ class HinfDisturbanceDesign:
     read-only.
     """
 
-    system: LinearSystem
-    weights: HinfWeights
     Wd_shape: tuple[float, float]
     """``(gain [N m], corner [rad/s])`` of the low-pass ``W_d`` shaping both torque disturbances."""
     Wn_d: FloatArray
     """``(2,)`` noise weights [N m] of the estimate ``d^`` as a measurement."""
     estimator: InversionUDE
-    """The inversion UDE that supplies ``d^`` (its low-pass pole is part of the generalized plant)."""
-    measured: tuple[int, int, int]
-    """Design-model state indices of the measured ``[p, r, phi]``."""
-    plant: GeneralizedPlant
-    Ak: FloatArray
-    Bk: FloatArray
-    Ck: FloatArray
-    Dk: FloatArray
-    Ak_full: FloatArray
-    Bk_full: FloatArray
-    Ck_full: FloatArray
-    Dk_full: FloatArray
-    gamma: float
-    """Accepted synthesis level of the full-order controller (bisection result or the given gamma)."""
-    gamma_min_tried: float
-    """Smallest gamma given to ``sb10dd`` during the search."""
-    gamma_rejected: float | None
-    """Largest rejected gamma (the lower bracket of the bisection); ``None`` when gamma was given."""
-    bisection_steps: int
-    """Calls of ``sb10dd`` during the search."""
-    hinf_norm_full: float
-    """Closed-loop H-infinity norm of the generalized plant with the full-order controller (``<= gamma``)."""
-    hinf_norm: float
-    """Closed-loop H-infinity norm with the returned controller."""
-    full_order: int
-    order: int
-    """Order of the returned controller (equal to :attr:`full_order` when not reduced)."""
-    reduced: bool
-    reduction_note: str
-    """What the balanced truncation did, or why the full controller was kept."""
-    hankel_singular_values: FloatArray
-    """Of the stable part of the full controller (empty when no reduction was attempted)."""
-    closed_loop_eigenvalues: ComplexArray
-    """Eigenvalues of the design model in feedback with the controller as it runs on the protocol: the
-    returned H-infinity controller fed by the UDE (``[x, xk, y_prev, command buffer, d^]``)."""
-    generalized_closed_loop_eigenvalues: ComplexArray
-    """Eigenvalues of the generalized plant in feedback with the returned controller."""
-
-    @property
-    def dt(self) -> float:
-        """Sample time [s]."""
-        return self.plant.dt
-
-    def closed_loop(self, full: bool = False) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """``(A, B, C, D)`` of the generalized closed loop ``w -> z`` (the full controller with ``full``)."""
-        if full:
-            return self.plant.closed_loop(self.Ak_full, self.Bk_full, self.Ck_full, self.Dk_full)
-        return self.plant.closed_loop(self.Ak, self.Bk, self.Ck, self.Dk)
+    """The inversion UDE that supplies ``d^`` (its low-pass pole is part of the generalized plant);
+    ``closed_loop_eigenvalues`` are those of the design model with the controller as it runs on the
+    protocol, fed by this UDE (``[x, xk, y_prev, command buffer, d^]``)."""
 
     def gains(self) -> dict[str, FloatArray]:
         """Controller matrices, gamma, norms and weights as real arrays (for JSON output)."""
-        out: dict[str, FloatArray] = {
-            "Ak": np.array(self.Ak), "Bk": np.array(self.Bk), "Ck": np.array(self.Ck), "Dk": np.array(self.Dk),
-            "gamma": np.array(self.gamma), "gamma_min_tried": np.array(self.gamma_min_tried),
-            "hinf_norm": np.array(self.hinf_norm), "hinf_norm_full": np.array(self.hinf_norm_full),
-            "order": np.array(self.order), "full_order": np.array(self.full_order),
-            "weight_Wd_shape": np.array(self.Wd_shape), "weight_Wn_d": np.array(self.Wn_d),
-            "ude_lowpass_pole": np.array(self.estimator.lowpass_pole),
-            "ude_input_delay": np.array(self.estimator.input_delay),
-        }
-        out.update({f"weight_{k}": v for k, v in self.weights.as_dict().items()})
-        return out
+        return {**self._synthesis_gains(), "weight_Wd_shape": np.array(self.Wd_shape),
+                "weight_Wn_d": np.array(self.Wn_d), "ude_lowpass_pole": np.array(self.estimator.lowpass_pole),
+                "ude_input_delay": np.array(self.estimator.input_delay)}
 
     def controller(self, estimator: InversionUDE | None = None, measured: tuple[int, ...] | None = None,
                    input_limits: ArrayLike | None = None, name: str = "hinf") -> HinfDisturbanceController:
@@ -351,17 +296,7 @@ def design_hinf_disturbance(
     slycot = _import_slycot()
     plant = _disturbance_plant(system, weights, indices, shape, noise, ude.lowpass_pole)
     result = _synthesize_and_reduce(slycot, plant, search)
-    Ak_f, Bk_f, Ck_f, Dk_f = result.full
-    Ak, Bk, Ck, Dk = result.controller
-    A_cl = plant.closed_loop(Ak, Bk, Ck, Dk)[0]
-    A_loop = _protocol_loop(system, indices, ude, Ak, Bk, Ck, Dk)
-    return HinfDisturbanceDesign(
-        system=system, weights=weights, Wd_shape=shape, Wn_d=noise, estimator=ude, measured=indices, plant=plant,
-        Ak=readonly(Ak), Bk=readonly(Bk), Ck=readonly(Ck), Dk=readonly(Dk),
-        Ak_full=readonly(Ak_f), Bk_full=readonly(Bk_f), Ck_full=readonly(Ck_f), Dk_full=readonly(Dk_f),
-        gamma=float(result.chosen.gamma), gamma_min_tried=result.smallest, gamma_rejected=result.low,
-        bisection_steps=result.calls, hinf_norm_full=result.norm_full, hinf_norm=result.norm,
-        full_order=result.full_order, order=int(Ak.shape[0]), reduced=result.reduced, reduction_note=result.note,
-        hankel_singular_values=readonly(result.hsv), closed_loop_eigenvalues=readonly(np.linalg.eigvals(A_loop)),
-        generalized_closed_loop_eigenvalues=readonly(np.linalg.eigvals(A_cl)),
-    )
+    A_loop = _protocol_loop(system, indices, ude, *result.controller)
+    return HinfDisturbanceDesign(system=system, weights=weights, measured=indices, Wd_shape=shape, Wn_d=noise,
+                                 estimator=ude, closed_loop_eigenvalues=readonly(np.linalg.eigvals(A_loop)),
+                                 **synthesis_fields(result, plant))

@@ -7,84 +7,29 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ...._types import ComplexArray, FloatArray
+from ...._types import FloatArray
 from ...._validation import readonly
 from ....errors import DimensionError, InvalidValueError
 from ....models.linear import LinearSystem
 from ...controller import saturate
-from .plant import GeneralizedPlant, _generalized_plant, _validate_system
+from .plant import _generalized_plant, _validate_system
+from .result import HinfSynthesisResult, synthesis_fields
 from .search import _search_settings, _synthesize_and_reduce
 from .synthesis import _import_slycot
-from .weights import DEFAULT_WEIGHTS, DEFAULT_WN, DEFAULT_WU, HinfWeights, _hinf_weights
+from .weights import DEFAULT_WEIGHTS, DEFAULT_WN, DEFAULT_WU, _hinf_weights
 
 
 @dataclass(frozen=True, eq=False)
-class HinfDesign:
+class HinfDesign(HinfSynthesisResult):
     """Result of :func:`design_hinf`: the (reduced) central controller and its diagnostics.
 
     The controller is ``xk[k+1] = Ak xk[k] + Bk y[k]``, ``u[k] = Ck xk[k] + Dk y[k]`` with
     ``y = [phi_ref, p, r, phi]`` (:data:`MEASUREMENT_NAMES`); all arrays are read-only.
     """
 
-    system: LinearSystem
-    weights: HinfWeights
-    measured: tuple[int, int, int]
-    """Design-model state indices of the measured ``[p, r, phi]``."""
-    plant: GeneralizedPlant
-    Ak: FloatArray
-    Bk: FloatArray
-    Ck: FloatArray
-    Dk: FloatArray
-    Ak_full: FloatArray
-    Bk_full: FloatArray
-    Ck_full: FloatArray
-    Dk_full: FloatArray
-    gamma: float
-    """Accepted synthesis level of the full-order controller (bisection result or the given gamma)."""
-    gamma_min_tried: float
-    """Smallest gamma given to ``sb10dd`` during the search."""
-    gamma_rejected: float | None
-    """Largest rejected gamma (the lower bracket of the bisection); ``None`` when gamma was given."""
-    bisection_steps: int
-    """Calls of ``sb10dd`` during the search."""
-    hinf_norm_full: float
-    """Closed-loop H-infinity norm with the full-order controller (``<= gamma``)."""
-    hinf_norm: float
-    """Closed-loop H-infinity norm with the returned controller."""
-    full_order: int
-    order: int
-    """Order of the returned controller (equal to :attr:`full_order` when not reduced)."""
-    reduced: bool
-    reduction_note: str
-    """What the balanced truncation did, or why the full controller was kept."""
-    hankel_singular_values: FloatArray
-    """Of the stable part of the full controller (empty when no reduction was attempted)."""
-    closed_loop_eigenvalues: ComplexArray
-    """Eigenvalues of the design model in feedback with the returned controller."""
-    generalized_closed_loop_eigenvalues: ComplexArray
-    """Eigenvalues of the generalized plant in feedback with the returned controller."""
-
-    @property
-    def dt(self) -> float:
-        """Sample time [s]."""
-        return self.plant.dt
-
-    def closed_loop(self, full: bool = False) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """``(A, B, C, D)`` of the generalized closed loop ``w -> z`` (the full controller with ``full``)."""
-        if full:
-            return self.plant.closed_loop(self.Ak_full, self.Bk_full, self.Ck_full, self.Dk_full)
-        return self.plant.closed_loop(self.Ak, self.Bk, self.Ck, self.Dk)
-
     def gains(self) -> dict[str, FloatArray]:
         """Controller matrices, gamma, norms and weights as real arrays (for JSON output)."""
-        out: dict[str, FloatArray] = {
-            "Ak": np.array(self.Ak), "Bk": np.array(self.Bk), "Ck": np.array(self.Ck), "Dk": np.array(self.Dk),
-            "gamma": np.array(self.gamma), "gamma_min_tried": np.array(self.gamma_min_tried),
-            "hinf_norm": np.array(self.hinf_norm), "hinf_norm_full": np.array(self.hinf_norm_full),
-            "order": np.array(self.order), "full_order": np.array(self.full_order),
-        }
-        out.update({f"weight_{k}": v for k, v in self.weights.as_dict().items()})
-        return out
+        return self._synthesis_gains()
 
     def controller(self, measured: tuple[int, ...] | None = None, input_limits: ArrayLike | None = None,
                    name: str = "hinf") -> HinfController:
@@ -243,26 +188,12 @@ def design_hinf(
     slycot = _import_slycot()
     plant = _generalized_plant(system, weights, indices)
     result = _synthesize_and_reduce(slycot, plant, search)
-    chosen, low, smallest, calls = result.chosen, result.low, result.smallest, result.calls
-    Ak_f, Bk_f, Ck_f, Dk_f = result.full
-    norm_full, full_order = result.norm_full, result.full_order
-    controller, norm, reduced, note, hsv = result.controller, result.norm, result.reduced, result.note, result.hsv
-
-    Ak, Bk, Ck, Dk = controller
-    A_cl = plant.closed_loop(Ak, Bk, Ck, Dk)[0]
+    Ak, Bk, Ck, Dk = result.controller
     n = system.n
     select = np.zeros((3, n))
     for row, state in enumerate(indices):
         select[row, state] = 1.0
     Dy, By = Dk[:, 1:], Bk[:, 1:]
     A_design = np.block([[system.A + system.B @ Dy @ select, system.B @ Ck], [By @ select, Ak]])
-    return HinfDesign(
-        system=system, weights=weights, measured=indices, plant=plant,
-        Ak=readonly(Ak), Bk=readonly(Bk), Ck=readonly(Ck), Dk=readonly(Dk),
-        Ak_full=readonly(Ak_f), Bk_full=readonly(Bk_f), Ck_full=readonly(Ck_f), Dk_full=readonly(Dk_f),
-        gamma=float(chosen.gamma), gamma_min_tried=float(smallest), gamma_rejected=low, bisection_steps=calls,
-        hinf_norm_full=float(norm_full), hinf_norm=float(norm), full_order=int(full_order), order=int(Ak.shape[0]),
-        reduced=reduced, reduction_note=note, hankel_singular_values=readonly(hsv),
-        closed_loop_eigenvalues=readonly(np.linalg.eigvals(A_design)),
-        generalized_closed_loop_eigenvalues=readonly(np.linalg.eigvals(A_cl)),
-    )
+    return HinfDesign(system=system, weights=weights, measured=indices,
+                      closed_loop_eigenvalues=readonly(np.linalg.eigvals(A_design)), **synthesis_fields(result, plant))
