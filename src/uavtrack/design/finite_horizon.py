@@ -69,19 +69,10 @@ def finite_horizon_lqr(
     return FiniteHorizonLQR(P=readonly(P), K=readonly(K))
 
 
-@dataclass(frozen=True, eq=False)
-class FiniteHorizonTracker:
-    """Preview LQ tracker for one reference sequence (eqs. 2.2-2.5).
+class TimeVaryingLaw:
+    """The law ``u[k] = -K[k] x[k] + feedforward[k]`` of the preview trackers (``K`` is ``(N, m, n)``)."""
 
-    ``u[k] = -K[k] x[k] + feedforward[k]`` with ``feedforward[k] = (B^T P[k+1] B + R)^-1 B^T s[k+1]``.
-    """
-
-    system: LinearSystem
-    weights: TrackingWeights
-    reference: FloatArray
-    P: FloatArray
     K: FloatArray
-    s: FloatArray
     feedforward: FloatArray
 
     @property
@@ -94,6 +85,22 @@ class FiniteHorizonTracker:
         if not 0 <= k < self.horizon:
             raise InvalidValueError(f"k must be in 0..{self.horizon - 1}; got {k}")
         return -x @ self.K[k].T + self.feedforward[k]
+
+
+@dataclass(frozen=True, eq=False)
+class FiniteHorizonTracker(TimeVaryingLaw):
+    """Preview LQ tracker for one reference sequence (eqs. 2.2-2.5).
+
+    ``u[k] = -K[k] x[k] + feedforward[k]`` with ``feedforward[k] = (B^T P[k+1] B + R)^-1 B^T s[k+1]``.
+    """
+
+    system: LinearSystem
+    weights: TrackingWeights
+    reference: FloatArray
+    P: FloatArray
+    K: FloatArray
+    s: FloatArray
+    feedforward: FloatArray
 
     def controller(self, measured: tuple[int, ...] | None = None, input_limits: ArrayLike | None = None,
                    name: str = "lq-preview") -> PreviewTrackerController:

@@ -24,11 +24,15 @@ from .._types import FloatArray
 from .._validation import as_matrix, readonly, weight_matrix
 from ..errors import DimensionError, InvalidValueError
 from ..models.linear import LinearSystem
+from .finite_horizon import TimeVaryingLaw
 
 
 @dataclass(frozen=True, eq=False)
-class OutputTracker:
-    """Gains, forcing terms and cost-to-go constants of the output tracker for one reference."""
+class OutputTracker(TimeVaryingLaw):
+    """Gains, forcing terms and cost-to-go constants of the output tracker for one reference.
+
+    ``control(k, x)`` gives ``du_k = -K_k x + ff_k``.
+    """
 
     system: LinearSystem
     reference: FloatArray
@@ -37,17 +41,6 @@ class OutputTracker:
     s: FloatArray
     c: FloatArray
     feedforward: FloatArray
-
-    @property
-    def horizon(self) -> int:
-        """Number of control steps ``N``."""
-        return int(self.K.shape[0])
-
-    def control(self, k: int, x: FloatArray) -> FloatArray:
-        """``du_k = -K_k x + ff_k`` (broadcast over leading axes of ``x``)."""
-        if not 0 <= k < self.horizon:
-            raise InvalidValueError(f"k must be in 0..{self.horizon - 1}; got {k}")
-        return -x @ self.K[k].T + self.feedforward[k]
 
     def optimal_cost(self, x0: ArrayLike) -> float:
         """``J* = 1/2 x0^T P_0 x0 - s_0^T x0 + c_0``."""
