@@ -13,11 +13,18 @@ from ...._types import ComplexArray, FloatArray
 from ...._validation import as_vector, positive_scalar, readonly, weight_matrix, whole_number
 from ....errors import DimensionError, InvalidValueError
 from ....estimation.inversion_ude import LOWPASS_TIME_CONSTANT, InversionUDE, design_inversion_ude
-from ....linalg import is_schur_stable, matrix_rank
+from ....linalg import matrix_rank
 from ....models.linear import LinearSystem
 from ....models.ultrastick import INPUT_DELAY_STEPS, SAMPLE_TIME, WASHOUT_CORNER
 from ...controller import ModelBasedController, StateReconstruction
-from .prediction import CONTROLLED_OUTPUTS, _closed_loop, _disturbance_prediction, prediction_matrices
+from .prediction import (
+    CONTROLLED_OUTPUTS,
+    _closed_loop,
+    _disturbance_prediction,
+    prediction_matrices,
+    reference_maps,
+    static_gains,
+)
 
 DISTURBANCE_HORIZON = 2
 """``Hp = Hu = 2`` of the disturbance variant, counted after the delay (see :func:`design_mpc_disturbance`)."""
@@ -337,34 +344,17 @@ def design_mpc_disturbance(
     M1 = np.linalg.solve(H, Theta.T @ Q_bar)[:m]
     N1 = np.linalg.solve(H, moves_to_levels.T @ S_bar @ held)[:m]
 
-    selector = np.zeros((3, 2))  # [phi_ref, r_bar_ref] -> [0, phi_ref, r_bar_ref]
-    selector[1, 0] = selector[2, 1] = 1.0
-    slope = np.minimum(np.arange(delay, horizon), 1.0)  # T[k+i] = r[k+1] + min(i - 1, 1) (r[k+1] - r[k])
-    Lambda_1 = np.kron((1.0 + slope)[:, None], selector)
-    Lambda_2 = np.kron(slope[:, None], selector)
-
-    K_x = M1 @ Psi
-    K_u = np.eye(m) - M1 @ Upsilon - N1
-    K_r1 = M1 @ Lambda_1
-    K_r2 = M1 @ Lambda_2
+    # T[k+i] = r[k+1] + min(i - 1, 1) (r[k+1] - r[k])
+    Lambda_1, Lambda_2 = reference_maps(np.minimum(np.arange(delay, horizon), 1.0))
+    K_x, K_u, K_r1, K_r2, eigenvalues = static_gains(
+        A, B, M1, N1, Psi, Upsilon, Lambda_1, Lambda_2, S_w,
+        "the disturbance MPC loop on the prediction model is not Schur stable (spectral radius {radius:.6g} "
+        f"on [xi, u[k-1]]) with horizon_prediction = {Hp}, horizon_control = {Hu}, delay_steps = {delay}")
     K_d = -M1 @ Omega + N1 @ N_d
-    closed = _closed_loop(A, B, K_x, K_u)
-    finite = bool(np.all(np.isfinite(closed)))
-    eigenvalues = np.linalg.eigvals(closed) if finite else np.full(closed.shape[0], np.nan, dtype=complex)
-    if not finite or not is_schur_stable(closed):
-        radius = float(np.max(np.abs(eigenvalues))) if finite else float("nan")
-        hint = "increase R (slower moves), lengthen horizon_prediction, or change the Q and S weights"
-        if not np.any(S_w):
-            hint = ("give S > 0 (without an input-level weight the cost cannot see a steady yaw-rate trim, which "
-                    "leaves an eigenvalue at 1), or " + hint)
-        raise InvalidValueError(
-            f"the disturbance MPC loop on the prediction model is not Schur stable (spectral radius {radius:.6g} "
-            f"on [xi, u[k-1]]) with horizon_prediction = {Hp}, horizon_control = {Hu}, delay_steps = {delay}; {hint}"
-        )
     arrays = {"C_z": C_z, "Q": Q_w, "R": R_w, "S": S_w, "Psi": Psi, "Upsilon": Upsilon, "Theta": Theta,
               "Omega": Omega, "Lambda_1": Lambda_1, "Lambda_2": Lambda_2, "M1": M1, "N1": N1, "N_d": N_d,
               "K_x": K_x, "K_u": K_u, "K_r1": K_r1, "K_r2": K_r2, "K_d": K_d}
     return MPCDisturbanceDesign(aircraft=plane, prediction_model=model, estimator=estimator, delay_steps=delay,
                                 washout_corner=corner, horizon_prediction=Hp, horizon_control=Hu,
                                 **{k: readonly(v) for k, v in arrays.items()},
-                                closed_loop_eigenvalues=readonly(np.asarray(eigenvalues, dtype=complex)))
+                                closed_loop_eigenvalues=readonly(eigenvalues))

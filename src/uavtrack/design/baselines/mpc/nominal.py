@@ -11,10 +11,9 @@ from numpy.typing import ArrayLike
 from ...._types import ComplexArray, FloatArray
 from ...._validation import readonly, weight_matrix, whole_number
 from ....errors import DimensionError, InvalidValueError
-from ....linalg import is_schur_stable
 from ....models.linear import LinearSystem
 from ...controller import ModelBasedController, StateReconstruction
-from .prediction import _closed_loop, prediction_matrices
+from .prediction import _closed_loop, prediction_matrices, reference_maps, static_gains
 
 DEFAULT_HORIZON = 2
 """``Hp = Hu = N = 2`` as in the thesis."""
@@ -243,32 +242,15 @@ def design_mpc(
     M1 = np.linalg.solve(H, Theta.T @ Q_bar)[:m]
     N1 = np.linalg.solve(H, moves_to_levels.T @ S_bar @ held)[:m]
 
-    selector = np.zeros((3, 2))  # [phi_ref, r_bar_ref] -> [0, phi_ref, r_bar_ref]
-    selector[1, 0] = selector[2, 1] = 1.0
-    slope = np.minimum(np.arange(Hp), 1.0)  # T[k+i] = r[k+1] + c_i (r[k+1] - r[k]) with c = 0, 1, 1, ...
-    Lambda_1 = np.kron((1.0 + slope)[:, None], selector)
-    Lambda_2 = np.kron(slope[:, None], selector)
-
-    K_x = M1 @ Psi
-    K_u = np.eye(m) - M1 @ Upsilon - N1
-    K_r1 = M1 @ Lambda_1
-    K_r2 = M1 @ Lambda_2
-    closed = _closed_loop(A, B, K_x, K_u)
-    finite = bool(np.all(np.isfinite(closed)))
-    eigenvalues = np.linalg.eigvals(closed) if finite else np.full(closed.shape[0], np.nan, dtype=complex)
-    if not finite or not is_schur_stable(closed):
-        radius = float(np.max(np.abs(eigenvalues))) if finite else float("nan")
-        hint = "increase R (slower moves), lengthen horizon_prediction, or change the Q and S weights"
-        if not np.any(S_w):
-            hint = ("give S > 0 (without an input-level weight the cost cannot see a steady yaw-rate trim, which "
-                    "leaves an eigenvalue at 1), or " + hint)
-        raise InvalidValueError(
-            f"the MPC loop on the design model is not Schur stable (spectral radius {radius:.6g} on "
-            f"[x, u[k-1]]) with horizon_prediction = {Hp}, horizon_control = {Hu}; {hint}"
-        )
+    # T[k+i] = r[k+1] + c_i (r[k+1] - r[k]) with c = 0, 1, 1, ...
+    Lambda_1, Lambda_2 = reference_maps(np.minimum(np.arange(Hp), 1.0))
+    K_x, K_u, K_r1, K_r2, eigenvalues = static_gains(
+        A, B, M1, N1, Psi, Upsilon, Lambda_1, Lambda_2, S_w,
+        "the MPC loop on the design model is not Schur stable (spectral radius {radius:.6g} on "
+        f"[x, u[k-1]]) with horizon_prediction = {Hp}, horizon_control = {Hu}")
     arrays = {"C_z": C_z, "Q": Q_w, "R": R_w, "S": S_w, "Psi": Psi, "Upsilon": Upsilon, "Theta": Theta,
               "Lambda_1": Lambda_1, "Lambda_2": Lambda_2, "M1": M1, "N1": N1, "K_x": K_x, "K_u": K_u,
               "K_r1": K_r1, "K_r2": K_r2}
     return MPCDesign(system=system, horizon_prediction=Hp, horizon_control=Hu,
                      **{k: readonly(v) for k, v in arrays.items()},
-                     closed_loop_eigenvalues=readonly(np.asarray(eigenvalues, dtype=complex)))
+                     closed_loop_eigenvalues=readonly(eigenvalues))

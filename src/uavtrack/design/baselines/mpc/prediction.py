@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...._types import FloatArray
+from ....errors import InvalidValueError
+from ....linalg import is_schur_stable
 
 CONTROLLED_OUTPUTS = ("p", "phi", "r_bar")
 """Rows of ``C_z``."""
@@ -59,3 +61,41 @@ def _disturbance_prediction(A: FloatArray, G: FloatArray, C_z: FloatArray, horiz
 
 def _closed_loop(A: FloatArray, B: FloatArray, K_x: FloatArray, K_u: FloatArray) -> FloatArray:
     return np.block([[A - B @ K_x, B @ K_u], [-K_x, K_u]])
+
+
+def reference_maps(slope: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``Lambda_1``, ``Lambda_2`` with ``T = Lambda_1 r[k+1] - Lambda_2 r[k]`` for the predicted samples.
+
+    ``slope[i]`` is the extrapolation factor of sample ``i`` (``T_i = r[k+1] + slope_i (r[k+1] - r[k])``);
+    the references ``[phi_ref, r_bar_ref]`` map onto the controlled outputs ``[p, phi, r_bar]``.
+    """
+    selector = np.zeros((3, 2))  # [phi_ref, r_bar_ref] -> [0, phi_ref, r_bar_ref]
+    selector[1, 0] = selector[2, 1] = 1.0
+    return np.kron((1.0 + slope)[:, None], selector), np.kron(slope[:, None], selector)
+
+
+def static_gains(A: FloatArray, B: FloatArray, M1: FloatArray, N1: FloatArray, Psi: FloatArray,
+                 Upsilon: FloatArray, Lambda_1: FloatArray, Lambda_2: FloatArray, S_w: FloatArray,
+                 loop: str) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Collapse the first move into ``K_x, K_u, K_r1, K_r2`` and check the loop on ``(A, B)``.
+
+    Returns the gains and the closed-loop eigenvalues. Raises :class:`InvalidValueError` (its message
+    starts with ``loop``, e.g. ``"the MPC loop on the design model ... on [x, u[k-1]]"`` plus the
+    horizons) when the loop is not Schur stable.
+    """
+    m = B.shape[1]
+    K_x = M1 @ Psi
+    K_u = np.eye(m) - M1 @ Upsilon - N1
+    K_r1 = M1 @ Lambda_1
+    K_r2 = M1 @ Lambda_2
+    closed = _closed_loop(A, B, K_x, K_u)
+    finite = bool(np.all(np.isfinite(closed)))
+    eigenvalues = np.linalg.eigvals(closed) if finite else np.full(closed.shape[0], np.nan, dtype=complex)
+    if not finite or not is_schur_stable(closed):
+        radius = float(np.max(np.abs(eigenvalues))) if finite else float("nan")
+        hint = "increase R (slower moves), lengthen horizon_prediction, or change the Q and S weights"
+        if not np.any(S_w):
+            hint = ("give S > 0 (without an input-level weight the cost cannot see a steady yaw-rate trim, which "
+                    "leaves an eigenvalue at 1), or " + hint)
+        raise InvalidValueError(loop.format(radius=radius) + f"; {hint}")
+    return K_x, K_u, K_r1, K_r2, np.asarray(eigenvalues, dtype=complex)
