@@ -46,3 +46,73 @@ SYMMETRY_RTOL = 1e-10
 
 DEFINITENESS_RTOL = 1e-12
 """Relative tolerance (to the matrix norm) of the (semi)definiteness checks of weights."""
+
+STANDARD_GRAVITY = 9.80665
+"""Standard gravity g in m/s^2; the accelerometer reads the specific force ``(0, 0, -g)`` at rest, level."""
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
+    """Wrap angles to ``[-pi, pi)``: ``wrap(a) = (a + pi) mod 2 pi - pi`` (attitude spec §2)."""
+    return np.mod(np.asarray(angle, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+
+
+def rotation_body_to_ned(q_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation matrix ``R_nb(q)`` (body FRD to NED) of unit quaternions ``(..., 4)`` -> ``(..., 3, 3)``.
+
+    Hamilton convention, scalar first: ``v_n = q ⊗ (0, v_b) ⊗ q*`` (attitude spec §2). ``R_bn = R_nbᵀ`` is
+    the thesis' ``T_BE(q)``, "earth to body".
+    """
+    q = np.asarray(q_wxyz, dtype=float)
+    q0, q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    rows = [
+        [q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
+        [2 * (q1 * q2 + q0 * q3), q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3, 2 * (q2 * q3 - q0 * q1)],
+        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3],
+    ]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def euler_to_quaternion(phi: np.ndarray | float, theta: np.ndarray | float, psi: np.ndarray | float) -> np.ndarray:
+    """Unit quaternion ``(..., 4)`` of ZYX Euler angles: ``R_nb = Rz(psi) Ry(theta) Rx(phi)``."""
+    cr, sr = np.cos(np.asarray(phi, dtype=float) / 2), np.sin(np.asarray(phi, dtype=float) / 2)
+    cp, sp = np.cos(np.asarray(theta, dtype=float) / 2), np.sin(np.asarray(theta, dtype=float) / 2)
+    cy, sy = np.cos(np.asarray(psi, dtype=float) / 2), np.sin(np.asarray(psi, dtype=float) / 2)
+    return np.stack(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ],
+        axis=-1,
+    )
+
+
+def quaternion_to_euler(q_wxyz: np.ndarray) -> np.ndarray:
+    """ZYX Euler angles ``(..., 3)`` = ``(phi, theta, psi)`` of quaternions ``(..., 4)`` (attitude spec §2).
+
+    ``psi`` lies in ``(-pi, pi]``; ``theta = asin(clip(2 (q0 q2 - q1 q3)))``.
+    """
+    q = np.asarray(q_wxyz, dtype=float)
+    q0, q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    phi = np.arctan2(2 * (q0 * q1 + q2 * q3), 1 - 2 * (q1 * q1 + q2 * q2))
+    theta = np.arcsin(np.clip(2 * (q0 * q2 - q1 * q3), -1.0, 1.0))
+    psi = np.arctan2(2 * (q0 * q3 + q1 * q2), q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3)
+    return np.stack([phi, theta, psi], axis=-1)
+
+
+def quaternion_multiply(p_wxyz: np.ndarray, q_wxyz: np.ndarray) -> np.ndarray:
+    """Hamilton product ``p ⊗ q`` of quaternions ``(..., 4)``, scalar first."""
+    p = np.asarray(p_wxyz, dtype=float)
+    q = np.asarray(q_wxyz, dtype=float)
+    p0, p1, p2, p3 = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    q0, q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack(
+        [
+            p0 * q0 - p1 * q1 - p2 * q2 - p3 * q3,
+            p0 * q1 + p1 * q0 + p2 * q3 - p3 * q2,
+            p0 * q2 - p1 * q3 + p2 * q0 + p3 * q1,
+            p0 * q3 + p1 * q2 - p2 * q1 + p3 * q0,
+        ],
+        axis=-1,
+    )

@@ -1,0 +1,187 @@
+"""Alignment of a flight log to the IMU steps that the filter loop consumes (attitude spec §4.5, §5.3, §11.1).
+
+Each non-IMU sample is attached to the first IMU step at or after its time stamp (GPS shifted by
+``gps_delay_s``). Air data and throttle are held (the latest sample at or before the step). GPS validity
+is judged once per epoch: the range check and the frozen-receiver check of §5.3.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavtrack._types import FloatArray
+from uavtrack.errors import InvalidValueError, LogFormatError
+from uavtrack.estimation.logs.types import FlightLog
+
+from .loop import GPS_INVALID, GPS_NONE, GPS_STALE, GPS_VALID
+
+__all__ = ["PreparedSamples", "gps_validity", "prepare_samples"]
+
+_MAX_GPS_SPEED = 100.0
+_GOOD_FIX = 3
+
+
+@dataclass(frozen=True)
+class PreparedSamples:
+    """Per-IMU-step arrays of one log (NaN where a step has no such sample)."""
+
+    t: FloatArray
+    gyro: FloatArray
+    accel: FloatArray
+    mag: FloatArray
+    mag_new: np.ndarray
+    ias: FloatArray
+    throttle: FloatArray
+    sideslip: FloatArray
+    gps_code: np.ndarray
+    gps_vel: FloatArray
+    force_mode: np.ndarray
+    gps_epoch_times: FloatArray
+
+
+def gps_validity(log: FlightLog) -> np.ndarray:
+    """Per-epoch GPS code: valid, invalid (range or fix check) or stale (position frozen) (spec §5.3)."""
+    gps = log.gps
+    n = gps.t.size
+    finite = (
+        np.isfinite(gps.lat_deg) & np.isfinite(gps.lon_deg) & np.isfinite(gps.alt_m) & np.isfinite(gps.vel_ned).all(1)
+    )
+    with np.errstate(invalid="ignore"):
+        in_range = (np.abs(gps.lat_deg) <= 90.0) & (np.abs(gps.lon_deg) <= 180.0)
+        in_range &= np.linalg.norm(np.nan_to_num(gps.vel_ned, nan=np.inf), axis=1) < _MAX_GPS_SPEED
+    fix = gps.fix if gps.fix is not None else np.full(n, np.nan)
+    good_fix = ~np.isfinite(fix) | (fix >= _GOOD_FIX)
+    moved = np.ones(n, dtype=bool)
+    if n > 1:
+        moved[1:] = (gps.lat_deg[1:] != gps.lat_deg[:-1]) | (gps.lon_deg[1:] != gps.lon_deg[:-1])
+    code = np.full(n, GPS_INVALID, dtype=np.int64)
+    ok = finite & in_range & good_fix
+    code[ok & moved] = GPS_VALID
+    code[ok & ~moved] = GPS_STALE
+    return code
+
+
+def _attach(t_imu: FloatArray, t_other: FloatArray) -> np.ndarray:
+    """Index of the first IMU step at or after each time (``t_imu.size`` when after the last)."""
+    return np.searchsorted(t_imu, t_other, side="left")
+
+
+def _held(t_imu: FloatArray, t_other: FloatArray, values: FloatArray) -> FloatArray:
+    """The latest value at or before each IMU step (NaN before the first)."""
+    index = np.searchsorted(t_other, t_imu, side="right") - 1
+    out = np.full(t_imu.size, np.nan)
+    have = index >= 0
+    out[have] = values[index[have]]
+    return out
+
+
+def _check_intervals(name: str, intervals: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+    checked = []
+    for pair in intervals:
+        if len(pair) != 2 or not (np.isfinite(pair[0]) and np.isfinite(pair[1])) or pair[1] <= pair[0]:
+            raise InvalidValueError(f"{name}: expected (t0, t1) pairs in s with t0 < t1, found {pair!r}")
+        checked.append((float(pair[0]), float(pair[1])))
+    return checked
+
+
+def _forced_modes(t: FloatArray, force_modes: Sequence[tuple[float, int]] | None) -> np.ndarray:
+    out = np.zeros(t.size, dtype=np.int64)
+    if not force_modes:
+        return out
+    schedule = sorted(force_modes)
+    for t0, mode in schedule:
+        if int(mode) not in (0, 2, 3, 4, 5) or not np.isfinite(t0):
+            raise InvalidValueError(
+                f"force_modes: expected (t_s, mode) pairs with mode in 2..5 (0 = automatic), found {(t0, mode)!r}"
+            )
+        out[t >= t0] = int(mode)
+    return out
+
+
+def prepare_samples(
+    log: FlightLog,
+    *,
+    gps_delay_s: float = 0.0,
+    t_start: float | None = None,
+    t_end: float | None = None,
+    drop_gps: Sequence[tuple[float, float]] | None = None,
+    force_modes: Sequence[tuple[float, int]] | None = None,
+    strict: bool = False,
+) -> PreparedSamples:
+    """Attach every stream of ``log`` to its IMU steps (spec §11.1, §11.3).
+
+    Parameters
+    ----------
+    drop_gps
+        ``(t0, t1)`` intervals whose GPS epochs are removed (target T8).
+    force_modes
+        ``(t_s, mode)`` pairs: from ``t_s`` on, the mode is forced (0 returns to automatic switching).
+    strict
+        Raise :class:`LogFormatError` at the first IMU time stamp that does not increase.
+    """
+    imu = log.imu
+    keep = np.ones(imu.t.size, dtype=bool)
+    if t_start is not None:
+        keep &= imu.t >= t_start
+    if t_end is not None:
+        keep &= imu.t <= t_end
+    if not keep.any():
+        raise InvalidValueError(
+            f"t_start/t_end: expected a window that holds IMU samples ({imu.t[0]:.3f}..{imu.t[-1]:.3f} s), "
+            f"found {t_start}..{t_end}"
+        )
+    t = imu.t[keep]
+    if strict:
+        bad = np.flatnonzero(np.diff(t) <= 0)
+        if bad.size:
+            i = int(bad[0]) + 1
+            raise LogFormatError(
+                f"imu.t: expected increasing time stamps, found t[{i}] = {t[i]:.6f} s "
+                f"after t[{i - 1}] = {t[i - 1]:.6f} s"
+            )
+    n = t.size
+
+    mag = np.full((n, 3), np.nan)
+    mag_new = np.zeros(n, dtype=bool)
+    index = _attach(t, log.mag.t)
+    inside = index < n
+    mag[index[inside]] = log.mag.field[inside]
+    mag_new[index[inside]] = True
+
+    gps_code = np.full(n, GPS_NONE, dtype=np.int64)
+    gps_vel = np.full((n, 3), np.nan)
+    codes = gps_validity(log)
+    epoch_t = log.gps.t + gps_delay_s
+    selected = np.ones(epoch_t.size, dtype=bool)
+    for t0, t1 in _check_intervals("drop_gps", drop_gps or ()):
+        selected &= ~((log.gps.t >= t0) & (log.gps.t <= t1))
+    index = _attach(t, epoch_t)
+    use = selected & (index < n) & (index >= 0) & (epoch_t >= t[0])
+    gps_code[index[use]] = codes[use]
+    gps_vel[index[use]] = log.gps.vel_ned[use]
+
+    if log.air is not None:
+        ias = _held(t, log.air.t, log.air.speed)
+        sideslip = _held(t, log.air.t, log.air.aos) if log.air.aos is not None else np.full(n, np.nan)
+    else:
+        ias = np.full(n, np.nan)
+        sideslip = np.full(n, np.nan)
+    throttle = _held(t, log.throttle.t, log.throttle.value) if log.throttle is not None else np.full(n, np.nan)
+
+    return PreparedSamples(
+        t=np.ascontiguousarray(t),
+        gyro=np.ascontiguousarray(imu.gyro[keep]),
+        accel=np.ascontiguousarray(imu.accel[keep]),
+        mag=mag,
+        mag_new=mag_new,
+        ias=ias,
+        throttle=throttle,
+        sideslip=sideslip,
+        gps_code=gps_code,
+        gps_vel=gps_vel,
+        force_mode=_forced_modes(t, force_modes),
+        gps_epoch_times=np.ascontiguousarray(log.gps.t[use]),
+    )
