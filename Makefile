@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-EXTRAS := test,robust
+EXTRAS := test,robust,compare,fast,logs
 
 .PHONY: demo test lint bench clean
 

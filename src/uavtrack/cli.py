@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from contextlib import nullcontext as _nullcontext
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -294,6 +295,75 @@ def quadrotor(
             console.print(f"FAILED {scenario_id}: {c.name}: {c.value} {c.relation} {c.threshold}", highlight=False,
                           markup=False)
         console.print(f"wrote {out}/", highlight=False)
+    if failed:
+        raise typer.Exit(code=1)
+
+
+class LogFormatChoice(StrEnum):
+    """Values of ``uavtrack estimate --format``."""
+
+    auto = "auto"
+    thor = "thor"
+    inertialnav = "inertialnav"
+    apm_mat = "apm-mat"
+    ulog = "ulog"
+
+
+class BackendChoice(StrEnum):
+    """Values of ``uavtrack estimate --backend``."""
+
+    auto = "auto"
+    numpy = "numpy"
+    numba = "numba"
+
+
+@app.command()
+def estimate(
+    log: Annotated[Path, typer.Argument(help="flight log (.mat Thor / InertialNav / Mission Planner, .ulg)")],
+    log_format: Annotated[LogFormatChoice, typer.Option("--format", help="log format")] = LogFormatChoice.auto,
+    variant: Annotated[str, typer.Option(help="filter variant: additive")] = "additive",
+    preset: Annotated[str, typer.Option(help="thesis (multi-mode) or ref42 (the thesis' ref. [42])")] = "thesis",
+    drop_gps: Annotated[list[str] | None, typer.Option("--drop-gps", help="remove GPS epochs in T0:T1 s (repeatable)")
+                        ] = None,
+    compare: Annotated[str, typer.Option(help="comma-separated baselines to run too: ahrs,ref42")] = "",
+    backend: Annotated[BackendChoice, typer.Option(help="numpy, numba, or auto (numba for long logs)")
+                       ] = BackendChoice.auto,
+    out: Annotated[Path, typer.Option(help="output directory")] = Path("results/estimate"),
+    no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no summary table")] = False,
+) -> None:
+    """Attitude and wind estimation on a flight log; exit code 0 only when every applicable target passes."""
+    from .estimation.attitude import AttitudeEKFConfig
+    from .experiments.estimate import parse_drop_gps, run_estimate, write_estimate
+
+    try:
+        config = AttitudeEKFConfig(variant=variant, preset=preset)  # type: ignore[arg-type]
+    except ValueError as exc:
+        _fail(exc)
+        return
+    try:
+        with errors.status(f"estimating {log.name}", spinner="dots") if not quiet else _nullcontext():
+            run = run_estimate(log, log_format=log_format.value, config=config,
+                               drop_gps=parse_drop_gps(drop_gps or []), compare=compare.split(","),
+                               backend=backend.value)
+            paths = write_estimate(run, out, figures=not no_figures)
+    except (UavtrackError, ImportError) as exc:
+        _fail(exc)
+        return
+    failed = [t for t in run.targets if not t.passed]
+    if not quiet:
+        table = Table(title=escape(f"estimate {log.name} ({run.log_format}, {run.result.backend})"))
+        for heading in ("target", "value", "threshold", "passed"):
+            table.add_column(heading)
+        for target in run.targets:
+            value = target.value
+            shown = f"{value:.4g}" if isinstance(value, float) else str(value)
+            table.add_row(escape(target.id), shown, escape(str(target.threshold)), "yes" if target.passed else "NO")
+        Console(width=TABLE_WIDTH).print(table)
+        for event in run.result.events:
+            console.print(f"mode {event.from_mode} -> {event.to_mode} at {event.t:.2f} s ({event.reason})",
+                          highlight=False, markup=False)
+        console.print(f"wrote {len(paths)} files to {out}/", highlight=False)
     if failed:
         raise typer.Exit(code=1)
 

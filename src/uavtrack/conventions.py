@@ -91,13 +91,20 @@ def euler_to_quaternion(phi: np.ndarray | float, theta: np.ndarray | float, psi:
 def quaternion_to_euler(q_wxyz: np.ndarray) -> np.ndarray:
     """ZYX Euler angles ``(..., 3)`` = ``(phi, theta, psi)`` of quaternions ``(..., 4)`` (attitude spec §2).
 
-    ``psi`` lies in ``(-pi, pi]``; ``theta = asin(clip(2 (q0 q2 - q1 q3)))``.
+    ``psi`` lies in ``(-pi, pi]``; ``theta = asin(clip(2 (q0 q2 - q1 q3)))``. At ``theta = ±90°`` (gimbal
+    lock) ``phi`` is reported as 0 and the rotation about the vertical goes into ``psi``.
     """
     q = np.asarray(q_wxyz, dtype=float)
     q0, q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    sine = 2 * (q0 * q2 - q1 * q3)
     phi = np.arctan2(2 * (q0 * q1 + q2 * q3), 1 - 2 * (q1 * q1 + q2 * q2))
-    theta = np.arcsin(np.clip(2 * (q0 * q2 - q1 * q3), -1.0, 1.0))
+    theta = np.arcsin(np.clip(sine, -1.0, 1.0))
     psi = np.arctan2(2 * (q0 * q3 + q1 * q2), q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3)
+    # gimbal lock: only psi -/+ phi is defined; report phi = 0 and put the rotation in psi
+    locked = np.abs(sine) >= 1.0 - 1e-12
+    if np.any(locked):
+        phi = np.where(locked, 0.0, phi)
+        psi = np.where(locked, wrap_angle(-2.0 * np.sign(sine) * np.arctan2(q1, q0)), psi)
     return np.stack([phi, theta, psi], axis=-1)
 
 

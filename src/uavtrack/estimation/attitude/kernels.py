@@ -169,12 +169,24 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
         return math.atan2(d_east, d_north), math.sqrt(d2), J
 
     @jit
+    def wrap(angle: float) -> float:
+        """``(a + π) mod 2π − π``."""
+        return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+    @jit
     def euler_of(q: np.ndarray) -> np.ndarray:
         """ZYX Euler angles ``(φ, θ, ψ)`` of a unit quaternion (spec §2)."""
         q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
         out = np.empty(3)
+        sine = 2.0 * (q0 * q2 - q1 * q3)
+        if abs(sine) >= 1.0 - 1e-12:
+            # gimbal lock: only ψ ∓ φ is defined; report φ = 0 and put the rotation in ψ
+            out[0] = 0.0
+            out[1] = math.copysign(0.5 * math.pi, sine)
+            out[2] = wrap(-2.0 * math.copysign(1.0, sine) * math.atan2(q1, q0))
+            return out
         out[0] = math.atan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
-        out[1] = math.asin(min(1.0, max(-1.0, 2.0 * (q0 * q2 - q1 * q3))))
+        out[1] = math.asin(sine)
         out[2] = math.atan2(2.0 * (q0 * q3 + q1 * q2), q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3)
         return out
 
@@ -199,11 +211,6 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
         m_lx = m[0] * ct + m[1] * sf * st + m[2] * cf * st
         m_ly = m[1] * cf - m[2] * sf
         return math.atan2(-m_ly, m_lx)
-
-    @jit
-    def wrap(angle: float) -> float:
-        """``(a + π) mod 2π − π``."""
-        return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
     @jit
     def inverse_small(S: np.ndarray) -> np.ndarray:

@@ -263,6 +263,9 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         best_g = np.zeros(3)
         best_a = np.zeros(3)
         best_m = np.zeros(3)
+        all_count = 0
+        all_dip_sine = 0.0
+        all_norm = 0.0
         t_first = t[0] if n > 0 else 0.0
 
         for k in range(n):
@@ -346,6 +349,9 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
             if mode == M_INIT:
                 usable = gyro_ok and acc_ok and mag_ok
                 if usable:
+                    all_count += 1
+                    all_dip_sine += (-(f @ mk) / (f_norm * m_norm) - all_dip_sine) / all_count
+                    all_norm += (m_norm - all_norm) / all_count
                     if count == 0:
                         t_window = tk
                     count += 1
@@ -403,6 +409,16 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         P[6, 6] = 0.0
                     h_n = quaternion_rotate(x[:4], mean_m / math.sqrt(mean_m @ mean_m))
                     m_ref_norm = math.sqrt(mean_m @ mean_m)
+                    if degraded:
+                        # the quietest window of a handled start is not still: take the dip (the angle
+                        # between the gravity direction and the field, which needs no attitude) and the
+                        # field magnitude from every usable mode-1 sample instead
+                        sine = min(1.0, max(-1.0, all_dip_sine))
+                        cosine = math.sqrt(1.0 - sine * sine)
+                        h_n[0] = cosine * math.cos(par[PAR_DECLINATION])
+                        h_n[1] = cosine * math.sin(par[PAR_DECLINATION])
+                        h_n[2] = sine
+                        m_ref_norm = all_norm
                     last_gyro = w.copy()
                     init_report[0] = t_window if complete else np.nan
                     init_report[1] = tk

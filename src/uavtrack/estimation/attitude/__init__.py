@@ -1,0 +1,26 @@
+"""Multi-mode quaternion attitude EKF with wind / airspeed-scale estimation (attitude spec, thesis Chapter 4)."""
+
+from .config import AttitudeEKFConfig
+from .flags import EventReason, Mode, Sensor, StatusFlag, Submode
+from .result import AttitudeResult, ModeEvent, WindTrack
+from .runner import available_backends, parameter_vector, run_attitude_ekf, run_prepared, run_ref42
+from .samples import PreparedSamples, prepare_samples
+
+__all__ = [
+    "AttitudeEKFConfig",
+    "AttitudeResult",
+    "EventReason",
+    "Mode",
+    "ModeEvent",
+    "PreparedSamples",
+    "Sensor",
+    "StatusFlag",
+    "Submode",
+    "WindTrack",
+    "available_backends",
+    "parameter_vector",
+    "prepare_samples",
+    "run_attitude_ekf",
+    "run_prepared",
+    "run_ref42",
+]

@@ -1,0 +1,146 @@
+"""Flight-log readers: every format into one :class:`FlightLog` in uavtrack conventions (attitude spec §11).
+
+These are the only I/O modules of the estimators. :func:`read_log` picks the reader by content
+(:func:`detect_format`, §11.4 "CLI"): a ``.ulg`` file (or the ULog magic bytes) is ULog; a ``.mat``
+holding ``flight_data`` and ``flight_info`` is UMN Thor, one holding ``IMUtime`` and ``angRate`` is
+InertialNav, one holding ``IMU`` and ``IMU_label`` is a Mission Planner export.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from uavtrack.errors import LogFormatError
+
+from .apm_mat import read_apm_mat
+from .inertialnav import read_inertialnav_mat
+from .thor import prepare_thor, read_umn_thor
+from .types import (
+    AirStream,
+    FlightLog,
+    GpsStream,
+    ImuStream,
+    MagStream,
+    ReferenceStream,
+    ThrottleStream,
+    TimedChannel,
+    TruthStream,
+)
+from .ulog import PyulogMissingError, read_ulog
+from .utils import LogUnitWarning, fit_hard_iron, gps_epochs, mat_variables, require_file, sha256_of
+
+__all__ = [
+    "FORMATS",
+    "AirStream",
+    "FlightLog",
+    "GpsStream",
+    "ImuStream",
+    "LogUnitWarning",
+    "MagStream",
+    "PyulogMissingError",
+    "ReferenceStream",
+    "ThrottleStream",
+    "TimedChannel",
+    "TruthStream",
+    "detect_format",
+    "fit_hard_iron",
+    "gps_epochs",
+    "prepare_thor",
+    "read_apm_mat",
+    "read_inertialnav_mat",
+    "read_log",
+    "read_ulog",
+    "read_umn_thor",
+    "sha256_of",
+]
+
+ULOG_MAGIC = b"ULog\x01\x12\x35"
+
+_MAT_SIGNATURES: tuple[tuple[str, tuple[str, str]], ...] = (
+    ("thor", ("flight_data", "flight_info")),
+    ("inertialnav", ("IMUtime", "angRate")),
+    ("apm-mat", ("IMU", "IMU_label")),
+)
+
+
+def _read_thor_prepared(path: str | Path) -> FlightLog:
+    return prepare_thor(read_umn_thor(path))
+
+
+FORMATS: dict[str, Callable[[str | Path], FlightLog]] = {
+    "thor": _read_thor_prepared,
+    "inertialnav": read_inertialnav_mat,
+    "apm-mat": read_apm_mat,
+    "ulog": read_ulog,
+}
+"""Format name -> reader; "thor" returns ``prepare_thor(read_umn_thor(path))`` (§11.4 "CLI")."""
+
+
+def detect_format(path: str | Path) -> str:
+    """The format name of a log file, decided by its content (§11.4 "CLI", ``--format auto``).
+
+    Parameters
+    ----------
+    path
+        The log file.
+
+    Returns
+    -------
+    str
+        One of ``"thor"``, ``"inertialnav"``, ``"apm-mat"``, ``"ulog"``.
+
+    Raises
+    ------
+    LogFormatError
+        A missing file; a ``.npz`` simulated log (not read by this package yet); or a file that matches
+        no format, with what was looked for.
+    """
+    source = require_file(path)
+    with source.open("rb") as handle:
+        head = handle.read(len(ULOG_MAGIC))
+    if source.suffix.lower() == ".ulg" or head == ULOG_MAGIC:
+        return "ulog"
+    if source.suffix.lower() == ".npz":
+        raise LogFormatError(
+            f"{source}: a .npz simulated log (written by 'uavtrack fly', flight-simulation.md) is not read by "
+            "uavtrack.estimation.logs yet"
+        )
+    looked_for = "; ".join(f"{' and '.join(names)} ({name})" for name, names in _MAT_SIGNATURES)
+    variables = mat_variables(source)
+    if variables is None:
+        raise LogFormatError(
+            f"{source}: not a known flight log: no ULog header ({ULOG_MAGIC!r}) or .ulg name, and not readable "
+            f"as a MATLAB v5 file; looked for .mat variables {looked_for}"
+        )
+    for name, names in _MAT_SIGNATURES:
+        if all(variable in variables for variable in names):
+            return name
+    found = ", ".join(sorted(variables)[:12]) or "none"
+    raise LogFormatError(f"{source}: a .mat file of no known layout: looked for {looked_for}; found variables {found}")
+
+
+def read_log(path: str | Path, format: str = "auto") -> FlightLog:
+    """Read a flight log of any supported format (§11.4).
+
+    Parameters
+    ----------
+    path
+        The log file.
+    format
+        ``"auto"`` (decide by content, :func:`detect_format`) or one of :data:`FORMATS`:
+        ``"thor"`` (read and prepared, :func:`prepare_thor`), ``"inertialnav"``, ``"apm-mat"``, ``"ulog"``.
+
+    Returns
+    -------
+    FlightLog
+
+    Raises
+    ------
+    LogFormatError
+        An unknown format name, or any error of :func:`detect_format` and the readers.
+    """
+    name = detect_format(path) if format == "auto" else format
+    if name not in FORMATS:
+        raise LogFormatError(f"format: expected 'auto' or one of {', '.join(FORMATS)}, found {format!r}")
+    return FORMATS[name](path)
