@@ -352,7 +352,8 @@ def estimate(
         return
     failed = [t for t in run.targets if not t.passed]
     if not quiet:
-        table = Table(title=escape(f"estimate {log.name} ({run.log_format}, {run.result.backend})"))
+        table = Table(title=escape(f"estimate {log.name}"), title_justify="left",
+                      caption=escape(f"format {run.log_format}, backend {run.result.backend}"), caption_justify="left")
         for heading in ("target", "value", "threshold", "passed"):
             table.add_column(heading)
         for target in run.targets:

@@ -42,6 +42,8 @@ class AttitudeEKFConfig(BaseModel):
     mag_ground: Literal["heading", "vector"] = "heading"
     sigma_acc_ground: float = Field(default=0.01, gt=0, description="gravity-direction noise in modes 2/5, unit vector")
     sigma_acc_no_gps: float = Field(default=0.10, gt=0, description="airspeed-corrected gravity noise in mode 4")
+    air_gravity: bool = Field(default=False, description="also fuse the airspeed-corrected gravity in mode 3 (beyond)")
+    sigma_acc_air: float = Field(default=0.2, gt=0, description="airspeed-corrected gravity noise in mode 3")
     acc_norm_gate: float = Field(default=0.3, gt=0, description="skip gravity updates when | |f|/g - 1 | exceeds this")
     mag_norm_gate: float = Field(default=0.3, gt=0, description="skip mag when |m| is this fraction off reference")
     sigma_course0_deg: float = Field(default=4.0, gt=0, description="GPS course noise floor, deg")
@@ -83,5 +85,8 @@ class AttitudeEKFConfig(BaseModel):
     gyro_range: float | None = Field(default=None, gt=0, description="gyro full scale, rad/s (None: unknown)")
     accel_range: float | None = Field(default=None, gt=0, description="accelerometer full scale, m/s^2 (None: unknown)")
 
-    ref42_sigma_mag: float = Field(default=0.015, gt=0, description="ref. [42] magnetometer noise, unit vector")
-    ref42_sigma_acc: float = Field(default=0.10, gt=0, description="ref. [42] accelerometer noise, unit vector")
+    # ref. [42] noises, frozen from a grid search on Thor flight 75 (sigma_mag in {0.015, ..., 0.5} x sigma_acc in
+    # {0.05, ..., 0.4}, best sum of roll/pitch/yaw RMS on 215-380 s, scored on 380-579 s: 1.42 / 1.17 / 2.63 deg).
+    # Larger values keep improving the fit window: the filter then tends to plain gyro integration.
+    ref42_sigma_mag: float = Field(default=0.5, gt=0, description="ref. [42] magnetometer noise, unit vector")
+    ref42_sigma_acc: float = Field(default=0.4, gt=0, description="ref. [42] accelerometer noise, unit vector")

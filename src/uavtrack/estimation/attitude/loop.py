@@ -34,9 +34,9 @@ __all__ = ["INNOVATION_COLUMNS", "N_PARAMETERS", "build_filter"]
     PAR_P0_ATTITUDE, PAR_P0_BIAS, PAR_P0_BIAS_DEGRADED, PAR_WIND_CORRECTION, PAR_SIGMA_IAS,
     PAR_WIND_Q_SPEED, PAR_WIND_Q_DIRECTION, PAR_WIND_Q_SCALE, PAR_WIND_READY_UPDATES, PAR_WIND_READY_SIGMA,
     PAR_WIND_READY_SPREAD, PAR_DT_GAP, PAR_GYRO_RANGE, PAR_ACC_RANGE, PAR_SINGLE_MODE, PAR_USE_GPS,
-    PAR_GRAVITY, PAR_USE_SIDESLIP,
-) = range(55)
-N_PARAMETERS = 55
+    PAR_GRAVITY, PAR_USE_SIDESLIP, PAR_AIR_GRAVITY, PAR_SIGMA_ACC_AIR,
+) = range(57)
+N_PARAMETERS = 57
 """Length of the parameter vector."""
 
 INNOVATION_COLUMNS = (
@@ -348,10 +348,11 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
             # ---------------- mode 1: initialization (spec §5.2) ----------------
             if mode == M_INIT:
                 usable = gyro_ok and acc_ok and mag_ok
-                if usable:
+                if usable and abs(f_norm / g0 - 1.0) <= par[PAR_ACC_NORM_GATE]:
                     all_count += 1
                     all_dip_sine += (-(f @ mk) / (f_norm * m_norm) - all_dip_sine) / all_count
                     all_norm += (m_norm - all_norm) / all_count
+                if usable:
                     if count == 0:
                         t_window = tk
                     count += 1
@@ -447,12 +448,19 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     continue
                 q_out[k] = x[:4]
                 b_out[k] = x[4:]
+                # the σ of the initial belief, as on every later step (σ is NaN only while mode 1 runs)
+                xi0 = xi_matrix(x[:4])
+                P_theta0 = 4.0 * (np.ascontiguousarray(xi0.T) @ np.ascontiguousarray(P[:4, :4]) @ xi0)
+                for j in range(3):
+                    sig_out[k, j] = math.sqrt(max(P_theta0[j, j], 0.0))
+                    sig_out[k, 3 + j] = math.sqrt(max(P[4 + j, 4 + j], 0.0))
                 continue
 
             # ---------------- prediction (spec §3.2-3.3) ----------------
             b = x[4:7].copy()
             q_prev = x[:4].copy()
             P_prev = P.copy()
+            gyro_prev = last_gyro.copy()
             q1, Phi, G = heun_step(q_prev, last_gyro - b, w - b, dt)
             F = _EYE7.copy()
             F[:4, :4] = Phi
@@ -467,7 +475,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
             x[:4] = q1
             normalize_and_project(x, P)
             last_gyro = w.copy()
-            if k % _HYGIENE_EVERY == 0:
+            if k % _HYGIENE_EVERY == 0 and math.isfinite(P.sum()):
                 covariance_hygiene(P, x[:4], not estimate_yaw_bias)
 
             # ---------------- mode switching (spec §5.3) ----------------
@@ -507,6 +515,12 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     n_events += 1
                 regain_count = 0
                 mode = new_mode
+                # a lockout needs continuous rejection within one mode (§4.6): the updates change model at a
+                # switch, and a sensor unused since (ground gravity before take-off, say) is not locked out
+                reject_mag = np.nan
+                reject_acc = np.nan
+                reject_course = np.nan
+                reject_wind = np.nan
 
             # ---------------- updates (spec §4.6 order: mag, then acc or course) ----------------
             submode = SUB_B if mode == M_AIR_GPS else SUB_NONE
@@ -556,7 +570,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         flags |= F_RECOVERY
                         reject_mag = np.nan
 
-            gravity_mode = ground or mode == M_AIR_NO_GPS
+            gravity_mode = ground or mode == M_AIR_NO_GPS or (mode == M_AIR_GPS and par[PAR_AIR_GRAVITY] > 0.5)
             if gravity_mode and acc_ok and not acc_saturated:
                 if ground and abs(f_norm / g0 - 1.0) > par[PAR_ACC_NORM_GATE]:
                     flags |= F_ACC_DYNAMIC
@@ -575,7 +589,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         corrected[1] = rate[2] * speed - f[1]
                         corrected[2] = -rate[1] * speed - f[2]
                         y = corrected / math.sqrt(corrected @ corrected)
-                        sigma_a = par[PAR_SIGMA_ACC_NO_GPS]
+                        sigma_a = par[PAR_SIGMA_ACC_NO_GPS] if mode == M_AIR_NO_GPS else par[PAR_SIGMA_ACC_AIR]
                         sensor = S_AIRSPEED_GRAVITY
                     recovery = (not math.isnan(reject_acc)) and tk - reject_acc >= par[PAR_LOCKOUT_ACC]
                     if recovery:
@@ -645,7 +659,10 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     cw, sw = math.cos(xw[1]), math.sin(xw[1])
                     d_n = v_n - xw[0] * cw
                     d_e = v_e - xw[0] * sw
-                    dn = math.sqrt(d_n * d_n + d_e * d_e)
+                    # the air-relative speed includes the vertical velocity (still air vertically): in a climb
+                    # the horizontal triangle of spec §6 is off by 1 - cos(gamma) and can lock onto a false wind
+                    v_d = gps_vel[k, 2] if math.isfinite(gps_vel[k, 2]) else 0.0
+                    dn = math.sqrt(d_n * d_n + d_e * d_e + v_d * v_d)
                     if dn > 1e-6:
                         Hw = np.empty(3)
                         Hw[0] = (d_n * cw + d_e * sw) / dn
@@ -704,6 +721,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                 x[:4] = q_prev
                 x[4:] = b
                 P[:, :] = P_prev
+                last_gyro = gyro_prev
                 flags |= F_NUMERIC_FAULT
 
             q = x[:4]

@@ -135,6 +135,8 @@ def parameter_vector(cfg: AttitudeEKFConfig, log: FlightLog | None = None) -> np
         lp.PAR_USE_GPS: 0.0 if ref42 else 1.0,
         lp.PAR_GRAVITY: STANDARD_GRAVITY,
         lp.PAR_USE_SIDESLIP: float(cfg.use_sideslip),
+        lp.PAR_AIR_GRAVITY: float(cfg.air_gravity and not ref42),
+        lp.PAR_SIGMA_ACC_AIR: cfg.sigma_acc_air,
     }
     for index, value in values.items():
         par[index] = value
@@ -151,10 +153,13 @@ def run_prepared(
 ) -> AttitudeResult:
     """Run the loop on prepared samples (used by the benchmark to time the filter alone)."""
     filt, used = _filter(backend)
-    out = filt.filter_log(
-        samples.t, samples.gyro, samples.accel, samples.mag, samples.mag_new, samples.ias, samples.throttle,
-        samples.sideslip, samples.gps_code, samples.gps_vel, samples.force_mode, par,
-    )
+    # the loop detects and reverts a step that turns non-finite (NUMERIC_FAULT, spec §10): the floating-point
+    # warnings of such a step are expected on the NumPy backend, as the compiled one raises none
+    with np.errstate(all="ignore"):
+        out = filt.filter_log(
+            samples.t, samples.gyro, samples.accel, samples.mag, samples.mag_new, samples.ias, samples.throttle,
+            samples.sideslip, samples.gps_code, samples.gps_vel, samples.force_mode, par,
+        )
     q, bias, sigma, mode, submode, flags, wind, ready, events, _, innovations, _, init = out
     init_report = {
         "window_start_s": float(init[0]),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -78,12 +79,23 @@ def _held(t_imu: FloatArray, t_other: FloatArray, values: FloatArray) -> FloatAr
     return out
 
 
+def _pair(name: str, entry: Any, expected: str) -> tuple[float, float]:
+    """One ``(a, b)`` entry of ``name`` as two floats; a malformed entry raises :class:`InvalidValueError`."""
+    try:
+        first, second = entry
+        return float(first), float(second)
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"{name}: expected {expected}, found {entry!r}") from exc
+
+
 def _check_intervals(name: str, intervals: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+    expected = "(t0, t1) pairs in s with t0 < t1"
     checked = []
     for pair in intervals:
-        if len(pair) != 2 or not (np.isfinite(pair[0]) and np.isfinite(pair[1])) or pair[1] <= pair[0]:
-            raise InvalidValueError(f"{name}: expected (t0, t1) pairs in s with t0 < t1, found {pair!r}")
-        checked.append((float(pair[0]), float(pair[1])))
+        t0, t1 = _pair(name, pair, expected)
+        if not (np.isfinite(t0) and np.isfinite(t1)) or t1 <= t0:
+            raise InvalidValueError(f"{name}: expected {expected}, found {pair!r}")
+        checked.append((t0, t1))
     return checked
 
 
@@ -91,13 +103,15 @@ def _forced_modes(t: FloatArray, force_modes: Sequence[tuple[float, int]] | None
     out = np.zeros(t.size, dtype=np.int64)
     if not force_modes:
         return out
-    schedule = sorted(force_modes)
-    for t0, mode in schedule:
-        if int(mode) not in (0, 2, 3, 4, 5) or not np.isfinite(t0):
-            raise InvalidValueError(
-                f"force_modes: expected (t_s, mode) pairs with mode in 2..5 (0 = automatic), found {(t0, mode)!r}"
-            )
-        out[t >= t0] = int(mode)
+    expected = "(t_s, mode) pairs with mode in 2..5 (0 = automatic)"
+    schedule = []
+    for entry in force_modes:
+        t0, mode = _pair("force_modes", entry, expected)
+        if not np.isfinite(t0) or mode not in (0.0, 2.0, 3.0, 4.0, 5.0):
+            raise InvalidValueError(f"force_modes: expected {expected}, found {entry!r}")
+        schedule.append((t0, int(mode)))
+    for t0, mode in sorted(schedule):
+        out[t >= t0] = mode
     return out
 
 
