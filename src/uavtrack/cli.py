@@ -321,7 +321,7 @@ class BackendChoice(StrEnum):
 def estimate(
     log: Annotated[Path, typer.Argument(help="flight log (.mat Thor / InertialNav / Mission Planner, .ulg)")],
     log_format: Annotated[LogFormatChoice, typer.Option("--format", help="log format")] = LogFormatChoice.auto,
-    variant: Annotated[str, typer.Option(help="filter variant: additive")] = "additive",
+    variant: Annotated[str, typer.Option(help="filter variant: additive (thesis) or mekf")] = "additive",
     preset: Annotated[str, typer.Option(help="thesis (multi-mode) or ref42 (the thesis' ref. [42])")] = "thesis",
     drop_gps: Annotated[list[str] | None, typer.Option("--drop-gps", help="remove GPS epochs in T0:T1 s (repeatable)")
                         ] = None,

@@ -120,7 +120,7 @@ def test_cli_estimate_writes_files_and_figures(data_dir: Path, tmp_path: Path) -
     [
         (["--drop-gps", "12"], "--drop-gps"),
         (["--compare", "nope"], "--compare"),
-        (["--variant", "mekf"], "variant"),
+        (["--variant", "bogus"], "variant"),
     ],
 )
 def test_cli_estimate_bad_options_exit_2(data_dir: Path, tmp_path: Path, arguments: list[str], message: str) -> None:

@@ -23,7 +23,7 @@ class AttitudeEKFConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    variant: Literal["additive"] = Field(default="additive", description="additive quaternion state (§3.4)")
+    variant: Literal["additive", "mekf"] = Field(default="additive", description="additive state or MEKF (§3.4)")
     preset: Literal["thesis", "ref42"] = "thesis"
 
     init_s: float = Field(default=10.0, gt=0, description="mode-1 averaging window, s")

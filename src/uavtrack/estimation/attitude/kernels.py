@@ -91,6 +91,23 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
         return q_next, Phi, G
 
     @jit
+    def quaternion_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Hamilton product ``p ⊗ q`` (scalar first)."""
+        out = np.empty(4)
+        out[0] = p[0] * q[0] - p[1] * q[1] - p[2] * q[2] - p[3] * q[3]
+        out[1] = p[0] * q[1] + p[1] * q[0] + p[2] * q[3] - p[3] * q[2]
+        out[2] = p[0] * q[2] - p[1] * q[3] + p[2] * q[0] + p[3] * q[1]
+        out[3] = p[0] * q[3] + p[1] * q[2] - p[2] * q[1] + p[3] * q[0]
+        return out
+
+    @jit
+    def quaternion_conjugate(q: np.ndarray) -> np.ndarray:
+        """``q*``."""
+        out = np.empty(4)
+        out[0], out[1], out[2], out[3] = q[0], -q[1], -q[2], -q[3]
+        return out
+
+    @jit
     def rotation_ned_to_body(q: np.ndarray) -> np.ndarray:
         """``R_bn(q) = R_nb(q)ᵀ``, the thesis' ``T_BE(q)`` (spec §2)."""
         q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
@@ -235,6 +252,8 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
         xi_matrix=xi_matrix,
         heun_step=heun_step,
         rotation_ned_to_body=rotation_ned_to_body,
+        quaternion_product=quaternion_product,
+        quaternion_conjugate=quaternion_conjugate,
         h_vector=h_vector,
         h_gravity=h_gravity,
         h_yaw=h_yaw,

@@ -34,9 +34,9 @@ __all__ = ["INNOVATION_COLUMNS", "N_PARAMETERS", "build_filter"]
     PAR_P0_ATTITUDE, PAR_P0_BIAS, PAR_P0_BIAS_DEGRADED, PAR_WIND_CORRECTION, PAR_SIGMA_IAS,
     PAR_WIND_Q_SPEED, PAR_WIND_Q_DIRECTION, PAR_WIND_Q_SCALE, PAR_WIND_READY_UPDATES, PAR_WIND_READY_SIGMA,
     PAR_WIND_READY_SPREAD, PAR_DT_GAP, PAR_GYRO_RANGE, PAR_ACC_RANGE, PAR_SINGLE_MODE, PAR_USE_GPS,
-    PAR_GRAVITY, PAR_USE_SIDESLIP, PAR_AIR_GRAVITY, PAR_SIGMA_ACC_AIR,
-) = range(57)
-N_PARAMETERS = 57
+    PAR_GRAVITY, PAR_USE_SIDESLIP, PAR_AIR_GRAVITY, PAR_SIGMA_ACC_AIR, PAR_MEKF,
+) = range(58)
+N_PARAMETERS = 58
 """Length of the parameter vector."""
 
 INNOVATION_COLUMNS = (
@@ -86,6 +86,7 @@ _MIN_STILL_TEST_S = 0.5
 _HYGIENE_EVERY = 25
 _EYE3 = np.eye(3)
 _EYE4 = np.eye(4)
+_EYE6 = np.eye(6)
 _EYE7 = np.eye(7)
 
 
@@ -103,6 +104,8 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
     wrap = kernels.wrap
     inverse_small = kernels.inverse_small
     rotation_ned_to_body = kernels.rotation_ned_to_body
+    quaternion_product = kernels.quaternion_product
+    quaternion_conjugate = kernels.quaternion_conjugate
     xi_matrix = kernels.xi_matrix
 
     @jit
@@ -186,6 +189,136 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         return True, nis, ratio, S
 
     @jit
+    def gated_update_mekf(
+        x: np.ndarray, P: np.ndarray, H4: np.ndarray, nu: np.ndarray, R: np.ndarray, gate: float, force: bool,
+    ) -> tuple[bool, float, float, Any]:
+        """Gated Joseph-form update of the MEKF error state ``(δθ, δb)`` (spec §3.4), then the reset.
+
+        ``H_θ = H_q · ½Ξ(q̂)``; after the update ``q̂ ← normalize(q̂ ⊗ (1, ½δθ))`` and ``b ← b + δb``.
+        """
+        H = np.zeros((H4.shape[0], 6))
+        H[:, :3] = H4 @ (0.5 * xi_matrix(x[:4]))
+        PHt = P @ np.ascontiguousarray(H.T)
+        S = H @ PHt + R
+        S_inv = inverse_small(S)
+        nis = nu @ S_inv @ nu
+        ratio = nis / gate
+        if not math.isfinite(ratio) or (ratio > 1.0 and not force):
+            return False, nis, ratio, S
+        K = PHt @ S_inv
+        dx = K @ nu
+        A = _EYE6 - K @ H
+        P[:, :] = A @ P @ np.ascontiguousarray(A.T) + K @ R @ np.ascontiguousarray(K.T)
+        P[:, :] = 0.5 * (P + P.T)
+        half = np.empty(4)
+        half[0] = 1.0
+        half[1], half[2], half[3] = 0.5 * dx[0], 0.5 * dx[1], 0.5 * dx[2]
+        q = quaternion_product(x[:4], half)
+        x[:4] = q / math.sqrt(q @ q)
+        x[4:] += dx[3:]
+        return True, nis, ratio, S
+
+    @jit
+    def update(
+        x: np.ndarray, P: np.ndarray, H4: np.ndarray, nu: np.ndarray, R: np.ndarray, gate: float, force: bool,
+        mekf: bool,
+    ) -> tuple[bool, float, float, Any]:
+        """The gated update of the variant in use."""
+        if mekf:
+            return gated_update_mekf(x, P, H4, nu, R, gate, force)
+        return gated_update(x, P, H4, nu, R, gate, force)
+
+    @jit
+    def inflate(P: np.ndarray, q: np.ndarray, sigma: float, mekf: bool) -> None:
+        """Add ``sigma²`` per attitude axis (lockout recovery, P0)."""
+        if mekf:
+            for j in range(3):
+                P[j, j] += sigma * sigma
+        else:
+            inflate_attitude(P, q, sigma)
+
+    @jit
+    def mekf_transition(q: np.ndarray, w_k: np.ndarray, w_k1: np.ndarray, dt: float) -> tuple[Any, Any, Any]:
+        """MEKF transition of the error state ``(δθ, δb)`` over one Heun step (spec §3.4).
+
+        Returns the normalized ``q̂_{k+1}``, ``F = [[R(Δq)ᵀ, G_θ], [0, I]]`` with ``Δq = q̂_k* ⊗ q̂_{k+1}`` and the
+        exact ``G_θ = 2 Ξ(q̂_{k+1})ᵀ G_k / |q_{k+1}|``.
+        """
+        q1, _, G = heun_step(q, w_k, w_k1, dt)
+        norm = math.sqrt(q1 @ q1)
+        q_next = q1 / norm
+        delta = quaternion_product(quaternion_conjugate(q), q_next)
+        F = _EYE6.copy()
+        F[:3, :3] = rotation_ned_to_body(delta)
+        G_theta = 2.0 * (np.ascontiguousarray(xi_matrix(q_next).T) @ G) / norm
+        F[:3, 3:] = G_theta
+        return q_next, F, G_theta
+
+    @jit
+    def predict(
+        x: np.ndarray, P: np.ndarray, w0: np.ndarray, w1: np.ndarray, dt: float, sigma_g: float, rw: float,
+        estimate_yaw_bias: bool, mekf: bool,
+    ) -> None:
+        """Heun step of q̂ and the covariance prediction of either variant (spec §3.3, §3.4)."""
+        q_prev = x[:4].copy()
+        b = x[4:7]
+        if mekf:
+            q_next, F, G_theta = mekf_transition(q_prev, w0 - b, w1 - b, dt)
+            P[:, :] = F @ P @ np.ascontiguousarray(F.T)
+            P[:3, :3] += (sigma_g * sigma_g) * (G_theta @ np.ascontiguousarray(G_theta.T))
+            P[3, 3] += rw
+            P[4, 4] += rw
+            if estimate_yaw_bias:
+                P[5, 5] += rw
+            P[:, :] = 0.5 * (P + P.T)
+            x[:4] = q_next
+            return
+        q1, Phi, G = heun_step(q_prev, w0 - b, w1 - b, dt)
+        F = _EYE7.copy()
+        F[:4, :4] = Phi
+        F[:4, 4:] = G
+        P[:, :] = F @ P @ np.ascontiguousarray(F.T)
+        P[:4, :4] += (sigma_g * sigma_g) * (G @ np.ascontiguousarray(G.T))
+        P[4, 4] += rw
+        P[5, 5] += rw
+        if estimate_yaw_bias:
+            P[6, 6] += rw
+        x[:4] = q1
+        normalize_and_project(x, P)
+
+    @jit
+    def hygiene(P: np.ndarray, q: np.ndarray, fixed_yaw_bias: bool, mekf: bool) -> None:
+        """Eigenvalue floor of the covariance of either variant (spec §3.3)."""
+        if not mekf:
+            covariance_hygiene(P, q, fixed_yaw_bias)
+            return
+        completed = P.copy()
+        if fixed_yaw_bias:
+            completed[5, 5] += 1.0
+        values, vectors = np.linalg.eigh(completed)
+        if values.min() > 1e-12:
+            return
+        repaired = (vectors * np.maximum(values, 1e-12)) @ vectors.T
+        if fixed_yaw_bias:
+            repaired[5, :] = 0.0
+            repaired[:, 5] = 0.0
+        P[:, :] = 0.5 * (repaired + repaired.T)
+
+    @jit
+    def write_sigma(out: np.ndarray, P: np.ndarray, q: np.ndarray, mekf: bool) -> None:
+        """Attitude σ in body axes and bias σ into one output row."""
+        if mekf:
+            for j in range(3):
+                out[j] = math.sqrt(max(P[j, j], 0.0))
+                out[3 + j] = math.sqrt(max(P[3 + j, 3 + j], 0.0))
+            return
+        xi = xi_matrix(q)
+        P_theta = 4.0 * (np.ascontiguousarray(xi.T) @ np.ascontiguousarray(P[:4, :4]) @ xi)
+        for j in range(3):
+            out[j] = math.sqrt(max(P_theta[j, j], 0.0))
+            out[3 + j] = math.sqrt(max(P[4 + j, 4 + j], 0.0))
+
+    @jit
     def quaternion_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``R_nb(q) v`` (body to NED)."""
         return rotation_ned_to_body(q).T @ v
@@ -223,9 +356,12 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         gate1 = par[PAR_GATE_DOF1]
         gate2 = par[PAR_GATE_DOF2]
 
+        mekf = par[PAR_MEKF] > 0.5
+        n_err = 6 if mekf else 7
+        bias0 = 3 if mekf else 4
         x = np.zeros(7)
         x[0] = 1.0
-        P = np.zeros((7, 7))
+        P = np.zeros((n_err, n_err))
         xw = np.zeros(3)
         xw[0], xw[2] = 1.0, 1.0
         Pw = np.zeros((3, 3))
@@ -394,7 +530,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     psi0 = wrap(level_heading(mean_m, phi0, theta0) + par[PAR_DECLINATION])
                     x[:4] = quaternion_of_euler(phi0, theta0, psi0)
                     P[:, :] = 0.0
-                    inflate_attitude(P, x[:4], par[PAR_P0_ATTITUDE])
+                    inflate(P, x[:4], par[PAR_P0_ATTITUDE], mekf)
                     if degraded:
                         x[4] = par[PAR_BIAS_PRIOR_P]
                         x[5] = par[PAR_BIAS_PRIOR_Q]
@@ -405,9 +541,9 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         x[4:] = mean_g
                         p0b = par[PAR_P0_BIAS]
                     for j in range(3):
-                        P[4 + j, 4 + j] = p0b * p0b
+                        P[bias0 + j, bias0 + j] = p0b * p0b
                     if not estimate_yaw_bias:
-                        P[6, 6] = 0.0
+                        P[bias0 + 2, bias0 + 2] = 0.0
                     h_n = quaternion_rotate(x[:4], mean_m / math.sqrt(mean_m @ mean_m))
                     m_ref_norm = math.sqrt(mean_m @ mean_m)
                     if degraded:
@@ -449,11 +585,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                 q_out[k] = x[:4]
                 b_out[k] = x[4:]
                 # the σ of the initial belief, as on every later step (σ is NaN only while mode 1 runs)
-                xi0 = xi_matrix(x[:4])
-                P_theta0 = 4.0 * (np.ascontiguousarray(xi0.T) @ np.ascontiguousarray(P[:4, :4]) @ xi0)
-                for j in range(3):
-                    sig_out[k, j] = math.sqrt(max(P_theta0[j, j], 0.0))
-                    sig_out[k, 3 + j] = math.sqrt(max(P[4 + j, 4 + j], 0.0))
+                write_sigma(sig_out[k], P, x[:4], mekf)
                 continue
 
             # ---------------- prediction (spec §3.2-3.3) ----------------
@@ -461,22 +593,11 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
             q_prev = x[:4].copy()
             P_prev = P.copy()
             gyro_prev = last_gyro.copy()
-            q1, Phi, G = heun_step(q_prev, last_gyro - b, w - b, dt)
-            F = _EYE7.copy()
-            F[:4, :4] = Phi
-            F[:4, 4:] = G
-            Q = np.zeros((7, 7))
-            Q[:4, :4] = (sigma_g * sigma_g) * (G @ G.T)
             rw = par[PAR_SIGMA_BIAS_RW] * par[PAR_SIGMA_BIAS_RW] * dt
-            Q[4, 4] = rw
-            Q[5, 5] = rw
-            Q[6, 6] = rw if estimate_yaw_bias else 0.0
-            P[:, :] = F @ P @ np.ascontiguousarray(F.T) + Q
-            x[:4] = q1
-            normalize_and_project(x, P)
+            predict(x, P, last_gyro, w, dt, sigma_g, rw, estimate_yaw_bias, mekf)
             last_gyro = w.copy()
             if k % _HYGIENE_EVERY == 0 and math.isfinite(P.sum()):
-                covariance_hygiene(P, x[:4], not estimate_yaw_bias)
+                hygiene(P, x[:4], not estimate_yaw_bias, mekf)
 
             # ---------------- mode switching (spec §5.3) ----------------
             new_mode = mode
@@ -532,7 +653,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                 else:
                     recovery = (not math.isnan(reject_mag)) and tk - reject_mag >= par[PAR_LOCKOUT_MAG]
                     if recovery:
-                        inflate_attitude(P, x[:4], par[PAR_RECOVERY])
+                        inflate(P, x[:4], par[PAR_RECOVERY], mekf)
                     if ground and par[PAR_MAG_GROUND_VECTOR] < 0.5:
                         eul = euler_of(x[:4])
                         psi_m = level_heading(mk, eul[0], eul[1]) + math.atan2(h_n[1], h_n[0])
@@ -544,7 +665,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         R = np.empty((1, 1))
                         R[0, 0] = sigma_psi * sigma_psi
                         H4 = Hy.reshape(1, 4)
-                        accepted, nis, ratio, S = gated_update(x, P, H4, nu, R, gate1, recovery)
+                        accepted, nis, ratio, S = update(x, P, H4, nu, R, gate1, recovery, mekf)
                         sensor = S_MAG_HEADING
                     else:
                         if ground:
@@ -556,7 +677,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         h, H4 = h_vector(x[:4], h_n)
                         nu = mk / m_norm - h
                         R = (sigma_m * sigma_m) * _EYE3
-                        accepted, nis, ratio, S = gated_update(x, P, H4, nu, R, gate2, recovery)
+                        accepted, nis, ratio, S = update(x, P, H4, nu, R, gate2, recovery, mekf)
                         sensor = S_MAG_VECTOR
                     n_innov = log_innovation(innov, n_innov, tk, sensor, mode, submode, nu, S, nis, ratio,
                                              accepted, recovery)
@@ -593,11 +714,11 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         sensor = S_AIRSPEED_GRAVITY
                     recovery = (not math.isnan(reject_acc)) and tk - reject_acc >= par[PAR_LOCKOUT_ACC]
                     if recovery:
-                        inflate_attitude(P, x[:4], par[PAR_RECOVERY])
+                        inflate(P, x[:4], par[PAR_RECOVERY], mekf)
                     h, H4 = h_gravity(x[:4])
                     nu = y - h
                     R = (sigma_a * sigma_a) * _EYE3
-                    accepted, nis, ratio, S = gated_update(x, P, H4, nu, R, gate2, recovery)
+                    accepted, nis, ratio, S = update(x, P, H4, nu, R, gate2, recovery, mekf)
                     n_innov = log_innovation(innov, n_innov, tk, sensor, mode, submode, nu, S, nis, ratio,
                                              accepted, recovery)
                     if accepted:
@@ -631,13 +752,13 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         r_chi += J_w @ np.ascontiguousarray(Pw[:2, :2]) @ J_w
                     recovery = (not math.isnan(reject_course)) and tk - reject_course >= par[PAR_LOCKOUT_COURSE]
                     if recovery:
-                        inflate_attitude(P, x[:4], par[PAR_RECOVERY])
+                        inflate(P, x[:4], par[PAR_RECOVERY], mekf)
                     psi_hat, Hy = h_yaw(x[:4])
                     nu = np.empty(1)
                     nu[0] = wrap(chi - psi_hat)
                     R = np.empty((1, 1))
                     R[0, 0] = r_chi
-                    accepted, nis, ratio, S = gated_update(x, P, Hy.reshape(1, 4), nu, R, gate1, recovery)
+                    accepted, nis, ratio, S = update(x, P, Hy.reshape(1, 4), nu, R, gate1, recovery, mekf)
                     n_innov = log_innovation(innov, n_innov, tk, S_COURSE, mode, SUB_A, nu, S, nis, ratio,
                                              accepted, recovery)
                     if accepted:
@@ -727,11 +848,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
             q = x[:4]
             q_out[k] = q
             b_out[k] = x[4:]
-            xi = xi_matrix(q)
-            P_theta = 4.0 * (np.ascontiguousarray(xi.T) @ np.ascontiguousarray(P[:4, :4]) @ xi)
-            for j in range(3):
-                sig_out[k, j] = math.sqrt(max(P_theta[j, j], 0.0))
-                sig_out[k, 3 + j] = math.sqrt(max(P[4 + j, 4 + j], 0.0))
+            write_sigma(sig_out[k], P, q, mekf)
             mode_out[k] = mode
             sub_out[k] = submode
             flag_out[k] = flags
@@ -745,4 +862,10 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         return (q_out, b_out, sig_out, mode_out, sub_out, flag_out, wind_out, ready_out, events[:n_events],
                 n_events, innov[:n_innov], n_innov, init_report)
 
-    return SimpleNamespace(filter_log=filter_log, gated_update=gated_update, kernels=kernels)
+    return SimpleNamespace(
+        filter_log=filter_log,
+        gated_update=gated_update,
+        gated_update_mekf=gated_update_mekf,
+        mekf_transition=mekf_transition,
+        kernels=kernels,
+    )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from functools import cache
 from types import SimpleNamespace
@@ -137,6 +138,7 @@ def parameter_vector(cfg: AttitudeEKFConfig, log: FlightLog | None = None) -> np
         lp.PAR_USE_SIDESLIP: float(cfg.use_sideslip),
         lp.PAR_AIR_GRAVITY: float(cfg.air_gravity and not ref42),
         lp.PAR_SIGMA_ACC_AIR: cfg.sigma_acc_air,
+        lp.PAR_MEKF: float(cfg.variant == "mekf"),
     }
     for index, value in values.items():
         par[index] = value
@@ -155,7 +157,9 @@ def run_prepared(
     filt, used = _filter(backend)
     # the loop detects and reverts a step that turns non-finite (NUMERIC_FAULT, spec §10): the floating-point
     # warnings of such a step are expected on the NumPy backend, as the compiled one raises none
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        # numba's advice on small non-contiguous products, printed while it compiles, is not for the user
+        warnings.filterwarnings("ignore", message=".*is faster on contiguous arrays.*")
         out = filt.filter_log(
             samples.t, samples.gyro, samples.accel, samples.mag, samples.mag_new, samples.ias, samples.throttle,
             samples.sideslip, samples.gps_code, samples.gps_vel, samples.force_mode, par,
