@@ -326,7 +326,7 @@ def estimate(
     drop_gps: Annotated[list[str] | None, typer.Option("--drop-gps", help="remove GPS epochs in T0:T1 s (repeatable)")
                         ] = None,
     compare: Annotated[str, typer.Option(help="comma-separated baselines to run too: ahrs,ref42")] = "",
-    backend: Annotated[BackendChoice, typer.Option(help="numpy, numba, or auto (numba for long logs)")
+    backend: Annotated[BackendChoice, typer.Option(help="numpy, numba, or auto (numba for logs over 400,000 steps)")
                        ] = BackendChoice.auto,
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/estimate"),
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,

@@ -33,7 +33,8 @@ def test_thor_meets_every_target_t1_to_t9(thor_run) -> None:
     expected = {f"T1.{a}" for a in ("roll", "pitch", "yaw")} | {"T2.p", "T2.q", "T3.roll", "T3.pitch", "T4.mean",
                                                                  "T4.std", "T5.init", "T5.takeoff", "T5.landing",
                                                                  "T5.no_other_switch", "T7.speed", "T7.direction",
-                                                                 "T7.scale", "T9.mag_nis", "T9.course_nis"}
+                                                                 "T7.scale", "T9.mag_nis", "T9.course_nis",
+                                                                 "T1.held_out.yaw", "T1.swapped_fit.yaw"}
     assert expected <= set(targets)
     failed = {k: (t.value, t.threshold) for k, t in targets.items() if k[:3] != "T10" and not t.passed}
     assert not failed

@@ -138,13 +138,13 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
     @jit
     def normalize_and_project(x: np.ndarray, P: np.ndarray) -> None:
         """Normalize q and project the quaternion block, ``P ← J P Jᵀ``, ``J = (I − q̂q̂ᵀ)/|q|`` (spec §3.3)."""
-        norm = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3])
-        x[:4] /= norm
         q = x[:4].copy()
-        J = (_EYE4 - np.outer(q, q)) / norm
+        norm = math.sqrt(q @ q)
+        q /= norm
+        x[:4] = q
+        J = (_EYE4 - q.reshape(4, 1) * q.reshape(1, 4)) / norm
         P[:4, :] = J @ P[:4, :]
         P[:, :4] = np.ascontiguousarray(P[:, :4]) @ J
-        P[:, :] = 0.5 * (P + P.T)
 
     @jit
     def covariance_hygiene(P: np.ndarray, q: np.ndarray, fixed_yaw_bias: bool) -> None:
@@ -186,6 +186,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         A[:, :4] -= K @ H4
         P[:, :] = A @ P @ np.ascontiguousarray(A.T) + K @ R @ np.ascontiguousarray(K.T)
         normalize_and_project(x, P)
+        P[:, :] = 0.5 * (P + P.T)
         return True, nis, ratio, S
 
     @jit
@@ -285,6 +286,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
             P[6, 6] += rw
         x[:4] = q1
         normalize_and_project(x, P)
+        P[:, :] = 0.5 * (P + P.T)
 
     @jit
     def hygiene(P: np.ndarray, q: np.ndarray, fixed_yaw_bias: bool, mekf: bool) -> None:
@@ -305,18 +307,17 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         P[:, :] = 0.5 * (repaired + repaired.T)
 
     @jit
-    def write_sigma(out: np.ndarray, P: np.ndarray, q: np.ndarray, mekf: bool) -> None:
-        """Attitude σ in body axes and bias σ into one output row."""
+    def store_covariance(out: np.ndarray, P: np.ndarray, mekf: bool) -> None:
+        """Keep the attitude block (4×4 additive, 3×3 MEKF, flattened) and the bias variances of one step.
+
+        The σ in body axes are formed from these after the loop, vectorized (:func:`covariance_sigmas`).
+        """
         if mekf:
-            for j in range(3):
-                out[j] = math.sqrt(max(P[j, j], 0.0))
-                out[3 + j] = math.sqrt(max(P[3 + j, 3 + j], 0.0))
-            return
-        xi = xi_matrix(q)
-        P_theta = 4.0 * (np.ascontiguousarray(xi.T) @ np.ascontiguousarray(P[:4, :4]) @ xi)
-        for j in range(3):
-            out[j] = math.sqrt(max(P_theta[j, j], 0.0))
-            out[3 + j] = math.sqrt(max(P[4 + j, 4 + j], 0.0))
+            out[:9] = P[:3, :3].ravel()
+            out[16], out[17], out[18] = P[3, 3], P[4, 4], P[5, 5]
+        else:
+            out[:16] = P[:4, :4].ravel()
+            out[16], out[17], out[18] = P[4, 4], P[5, 5], P[6, 6]
 
     @jit
     def quaternion_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -338,7 +339,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         g0 = par[PAR_GRAVITY]
         q_out = np.full((n, 4), np.nan)
         b_out = np.full((n, 3), np.nan)
-        sig_out = np.full((n, 6), np.nan)
+        sig_out = np.full((n, 19), np.nan)
         mode_out = np.zeros(n, dtype=np.int64)
         sub_out = np.zeros(n, dtype=np.int64)
         flag_out = np.zeros(n, dtype=np.int64)
@@ -585,7 +586,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                 q_out[k] = x[:4]
                 b_out[k] = x[4:]
                 # the σ of the initial belief, as on every later step (σ is NaN only while mode 1 runs)
-                write_sigma(sig_out[k], P, x[:4], mekf)
+                store_covariance(sig_out[k], P, mekf)
                 continue
 
             # ---------------- prediction (spec §3.2-3.3) ----------------
@@ -848,7 +849,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
             q = x[:4]
             q_out[k] = q
             b_out[k] = x[4:]
-            write_sigma(sig_out[k], P, q, mekf)
+            store_covariance(sig_out[k], P, mekf)
             mode_out[k] = mode
             sub_out[k] = submode
             flag_out[k] = flags

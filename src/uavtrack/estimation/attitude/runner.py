@@ -51,13 +51,20 @@ def available_backends() -> dict[str, str | None]:
     return {"numpy": None, "numba": None}
 
 
-def _filter(backend: Backend) -> tuple[SimpleNamespace, str]:
+AUTO_NUMBA_STEPS = 400_000
+"""``backend="auto"`` compiles with numba only for logs of more steps than this: compiling takes about 40 s,
+which the NumPy backend (about 120 µs per step) spends on 400,000 steps; a process that has compiled once
+uses numba for every length."""
+
+
+def _filter(backend: Backend, steps: int) -> tuple[SimpleNamespace, str]:
     if backend not in ("auto", "numpy", "numba"):
         raise InvalidValueError(f"backend: expected 'auto', 'numpy' or 'numba', found {backend!r}")
     missing = available_backends()["numba"]
     if backend == "numba" and missing:
         raise InvalidValueError(f"backend='numba': {missing}")
-    if backend == "numba" or (backend == "auto" and missing is None):
+    compiled = _numba_filter.cache_info().currsize > 0
+    if backend == "numba" or (backend == "auto" and missing is None and (steps > AUTO_NUMBA_STEPS or compiled)):
         return _numba_filter(), "numba"
     return _numpy_filter(), "numpy"
 
@@ -145,6 +152,27 @@ def parameter_vector(cfg: AttitudeEKFConfig, log: FlightLog | None = None) -> np
     return par
 
 
+def covariance_sigmas(q_wxyz: np.ndarray, covariance: np.ndarray, *, mekf: bool) -> np.ndarray:
+    """Attitude σ in body axes and bias σ ``(N, 6)`` from the loop's stored covariance blocks ``(N, 19)``.
+
+    Additive variant: ``P_θ = 4 Ξ(q)ᵀ P_qq Ξ(q)`` (``δq = ½Ξ(q) δθ``); MEKF: the error-state diagonal.
+    """
+    n = q_wxyz.shape[0]
+    if mekf:
+        attitude = np.einsum("nii->ni", covariance[:, :9].reshape(n, 3, 3))
+    else:
+        q0, q1, q2, q3 = (q_wxyz[:, i] for i in range(4))
+        xi = np.stack([
+            np.stack([-q1, -q2, -q3], axis=-1), np.stack([q0, -q3, q2], axis=-1),
+            np.stack([q3, q0, -q1], axis=-1), np.stack([-q2, q1, q0], axis=-1),
+        ], axis=1)
+        p_qq = covariance[:, :16].reshape(n, 4, 4)
+        attitude = 4.0 * np.einsum("nai,nab,nbi->ni", xi, p_qq, xi)
+    variances = np.concatenate([attitude, covariance[:, 16:19]], axis=1)
+    with np.errstate(invalid="ignore"):
+        return np.sqrt(np.maximum(variances, 0.0))
+
+
 def run_prepared(
     samples: PreparedSamples,
     cfg: AttitudeEKFConfig,
@@ -154,7 +182,7 @@ def run_prepared(
     label: str = "uavtrack",
 ) -> AttitudeResult:
     """Run the loop on prepared samples (used by the benchmark to time the filter alone)."""
-    filt, used = _filter(backend)
+    filt, used = _filter(backend, samples.t.size)
     # the loop detects and reverts a step that turns non-finite (NUMERIC_FAULT, spec §10): the floating-point
     # warnings of such a step are expected on the NumPy backend, as the compiled one raises none
     with np.errstate(all="ignore"), warnings.catch_warnings():
@@ -164,7 +192,8 @@ def run_prepared(
             samples.t, samples.gyro, samples.accel, samples.mag, samples.mag_new, samples.ias, samples.throttle,
             samples.sideslip, samples.gps_code, samples.gps_vel, samples.force_mode, par,
         )
-    q, bias, sigma, mode, submode, flags, wind, ready, events, _, innovations, _, init = out
+    q, bias, covariance, mode, submode, flags, wind, ready, events, _, innovations, _, init = out
+    sigma = covariance_sigmas(q, covariance, mekf=cfg.variant == "mekf")
     init_report = {
         "window_start_s": float(init[0]),
         "t_end_s": float(init[1]),
@@ -223,7 +252,7 @@ def run_attitude_ekf(
     strict : bool
         Raise :class:`~uavtrack.errors.LogFormatError` on non-increasing time stamps instead of dropping them.
     backend : {"auto", "numpy", "numba"}
-        "auto" uses numba when installed.
+        "auto" uses numba when it is installed and the log is long (see ``AUTO_NUMBA_STEPS``), NumPy otherwise.
     """
     cfg = cfg or AttitudeEKFConfig()
     if not isinstance(log, FlightLog):

@@ -8,9 +8,9 @@ from pathlib import Path
 
 from ...errors import InvalidValueError
 from ...estimation.attitude import AttitudeEKFConfig, AttitudeResult, run_attitude_ekf, run_ref42
-from ...estimation.logs import detect_format, read_log
+from ...estimation.logs import detect_format, prepare_thor, read_log, read_umn_thor
 from ...estimation.logs.types import FlightLog
-from .targets import Target, generic_targets, swisslog_targets, thor_targets
+from .targets import THOR_SWAPPED_FIT, Target, generic_targets, swisslog_targets, thor_targets
 
 __all__ = ["AHRS_TUNED_NOISES", "COMPARABLE", "EstimateRun", "parse_drop_gps", "run_estimate"]
 
@@ -59,10 +59,10 @@ def _compare_names(compare: Sequence[str]) -> list[str]:
 
 
 def _targets(run_format: str, log: FlightLog, result: AttitudeResult, drop_gps: list[tuple[float, float]],
-             compared: dict[str, AttitudeResult]) -> list[Target]:
+             compared: dict[str, AttitudeResult], swapped: tuple[AttitudeResult, FlightLog] | None) -> list[Target]:
     source = str(log.meta.get("source", ""))
     if run_format == "thor":
-        return thor_targets(result, log, drop_gps=drop_gps, compared=compared)
+        return thor_targets(result, log, drop_gps=drop_gps, compared=compared, swapped=swapped)
     if run_format == "inertialnav" and "swisslog1" in Path(source).name.lower():
         return swisslog_targets(result) + generic_targets(result)
     return generic_targets(result)
@@ -92,5 +92,9 @@ def run_estimate(
             from ...estimation.attitude.ahrs_adapter import run_ahrs_ekf
 
             compared[name] = run_ahrs_ekf(log, result, noises=AHRS_TUNED_NOISES)
-    targets = _targets(used_format, log, result, intervals, compared)
+    swapped = None
+    if used_format == "thor" and not intervals:
+        swapped_log = prepare_thor(read_umn_thor(path), fit_window=THOR_SWAPPED_FIT)
+        swapped = (run_attitude_ekf(swapped_log, cfg, backend=backend), swapped_log)  # type: ignore[arg-type]
+    targets = _targets(used_format, log, result, intervals, compared, swapped)
     return EstimateRun(Path(path), used_format, log, cfg, result, compared, tuple(targets), tuple(intervals))

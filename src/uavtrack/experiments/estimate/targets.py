@@ -30,6 +30,11 @@ __all__ = ["Target", "generic_targets", "swisslog_targets", "thor_targets"]
 
 AXES = ("roll", "pitch", "yaw")
 THOR_AIR = (215.0, 579.0)
+THOR_HELD_OUT = (380.0, 579.0)
+"""Air window not used by the hard-iron fit of the default preparation (213-380 s)."""
+THOR_SWAPPED_FIT = (380.0, 579.0)
+THOR_SWAPPED_SCORE = (215.0, 380.0)
+"""The swapped check of spec §8.3 step 2: fit the magnetometer on 380-579 s, score on 215-380 s."""
 THOR_BIAS_WINDOW = (300.0, 579.0)
 THOR_QUIET_WINDOWS = [(15.0, 20.0), (110.0, 120.0), (130.0, 175.0), (640.0, 650.0), (675.0, 685.0)]
 THOR_WIND_WINDOW = (240.0, 530.0)
@@ -204,8 +209,12 @@ def _comparison_targets(result: AttitudeResult, log: FlightLog, compared: dict[s
 
 
 def thor_targets(result: AttitudeResult, log: FlightLog, *, drop_gps: list[tuple[float, float]] | None = None,
-                 compared: dict[str, AttitudeResult] | None = None) -> list[Target]:
+                 compared: dict[str, AttitudeResult] | None = None,
+                 swapped: tuple[AttitudeResult, FlightLog] | None = None) -> list[Target]:
     """T1-T10 of spec §8.3 on the prepared Thor log (T10 only with ``compared``).
+
+    T1 is also scored on the air window the magnetometer fit did not see (``T1.held_out``) and, with
+    ``swapped`` (the run on the log prepared with the fit on 380-579 s), on 215-380 s (``T1.swapped_fit``).
 
     With ``drop_gps`` the run is the T8 experiment, scored by T5 (without the no-other-switch check) and T8.
     """
@@ -214,7 +223,11 @@ def thor_targets(result: AttitudeResult, log: FlightLog, *, drop_gps: list[tuple
         timeline = [t for t in _mode_timeline(result) if t.id != "T5.no_other_switch"]
         targets = timeline + _gps_drop_targets(result, log, drop_gps[0])
     else:
-        targets = _rms_targets("T1", result, log, THOR_AIR, (2.0, 2.0, 5.0)) + _bias_targets(result, log)
+        targets = _rms_targets("T1", result, log, THOR_AIR, (2.0, 2.0, 5.0))
+        targets += _rms_targets("T1.held_out", result, log, THOR_HELD_OUT, (2.0, 2.0, 5.0))
+        if swapped is not None:
+            targets += _rms_targets("T1.swapped_fit", swapped[0], swapped[1], THOR_SWAPPED_SCORE, (2.0, 2.0, 5.0))
+        targets += _bias_targets(result, log)
         targets += _ground_targets(result, log) + _mode_timeline(result) + _switch_targets(result, log)
         targets += _wind_targets(result) + _nis_targets(result)
     if compared:
