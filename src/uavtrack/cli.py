@@ -51,7 +51,7 @@ ControllerChoice = StrEnum("ControllerChoice", {name.replace("-", "_"): name for
 
 
 def _fail(exc: Exception) -> None:
-    errors.print(f"[bold red]error:[/] {exc}", highlight=False)
+    errors.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
     raise typer.Exit(code=2)
 
 
@@ -367,6 +367,76 @@ def estimate(
         console.print(f"wrote {len(paths)} files to {out}/", highlight=False)
     if failed:
         raise typer.Exit(code=1)
+
+
+robustness_app = typer.Typer(no_args_is_help=True, help="Stochastic robustness campaigns (thesis Chapter 5).")
+app.add_typer(robustness_app, name="robustness")
+
+
+class RobustController(StrEnum):
+    """Values of ``uavtrack robustness run --controller``."""
+
+    lq_tracker = "lq-tracker"
+    minimax = "minimax"
+
+
+@robustness_app.command("run")
+def robustness_run(
+    controller: Annotated[RobustController, typer.Option(help="tracker to campaign")] = RobustController.lq_tracker,
+    levels: Annotated[str, typer.Option(help="levels in %: START:STOP:STEP or a comma list")] = "0:90:5",
+    limit_corners: Annotated[int | None, typer.Option(min=1, help="first N corners of each level (quick runs)")
+                             ] = None,
+    workers: Annotated[int | None, typer.Option(min=1, help="worker processes (default: one per CPU)")] = None,
+    scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address tcp://HOST:PORT")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="complete an interrupted campaign in --out")] = False,
+    seed: Annotated[int, typer.Option(min=0, help="seed of the measurement noise")] = 0,
+    chunk: Annotated[int, typer.Option(min=1, help="corners per chunk")] = 2048,
+    out: Annotated[Path, typer.Option(help="campaign folder")] = Path("results/robustness"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="final summary only")] = False,
+) -> None:
+    """Run a campaign: every corner of every level, stability, saturation, settling; ``summary.json``."""
+    from .experiments.robustness import ProgressPrinter
+    from .experiments.robustness.campaign import RobustnessConfig
+    from .experiments.robustness.job import levels_from_text, run_robustness
+
+    try:
+        grid = levels_from_text(levels, controller.value)
+        config = RobustnessConfig(controller=controller.value, levels_pct=grid, limit_corners=limit_corners,
+                                  seed=seed, chunk_size=chunk)
+        printer = ProgressPrinter("LQ" if controller is RobustController.lq_tracker else "MM", quiet=quiet)
+        outcome, summary = run_robustness(config, out, resume=resume, workers=workers, scheduler=scheduler,
+                                          progress=printer)
+    except (UavtrackError, ImportError, ValueError) as exc:
+        _fail(exc)
+        return
+    printer.summary(outcome)
+    if summary is not None and not quiet:
+        table = Table(title=escape(f"robustness {controller.value}"), title_justify="left")
+        for heading in ("level %", "n_valid", "PI", "PI upper", "P_sat", "Ts1 max s", "Ts2 max s"):
+            table.add_column(heading)
+        for i, level in enumerate(summary["levels_pct"]):
+            row = [summary[key][i] for key in ("n_valid", "PI", "PI_upper", "P_sat", "Ts1_max_s", "Ts2_max_s")]
+            table.add_row(f"{level:g}", *("-" if v is None else f"{v:.4g}" for v in row))
+        Console(width=TABLE_WIDTH).print(table)
+        console.print(f"wrote {out}/summary.json, comparison.md and report/", highlight=False)
+    if outcome.exit_code:
+        raise typer.Exit(code=outcome.exit_code)
+
+
+@robustness_app.command("report")
+def robustness_report(
+    out: Annotated[Path, typer.Argument(help="campaign folder")],
+    no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the figures")] = False,
+) -> None:
+    """Rebuild ``summary.json`` from the chunk files; write ``comparison.md`` and the figures."""
+    from .experiments.robustness.job import report_campaign
+
+    try:
+        report_campaign(out, figures=not no_figures)
+    except (UavtrackError, OSError, ValueError) as exc:
+        _fail(exc)
+        return
+    console.print((out / "comparison.md").read_text(), highlight=False, markup=False)
 
 
 def main() -> None:

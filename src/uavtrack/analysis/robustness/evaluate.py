@@ -1,0 +1,179 @@
+"""Per-chunk computation and per-level aggregation of a robustness campaign (robustness spec §2, §2.5).
+
+:func:`evaluate_corners` is a pure function of the campaign setup and a corner range of one level: corner
+values → validity → truth plants → closed loops → stability and steady-state gain → saturating
+simulation of the stable corners → per-corner arrays and the chunk's envelopes. :func:`summarize_level`
+turns the per-corner arrays of a whole level (in corner order) into counts, probabilities with
+Clopper-Pearson bounds and extremes with their corner ids.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..._types import FloatArray
+from ...conventions import SCHUR_MARGIN
+from ...design.controller import Controller
+from ...sim.batch import PlantBatch
+from ...sim.corner_plants import corner_plants
+from ...sim.robust_engine import (
+    ENVELOPE_SIGNALS,
+    NORM_SIGNALS,
+    CornerRun,
+    closed_loop_matrices,
+    simulate_corners,
+    spectral_radii,
+)
+from ...sim.scenario import Scenario
+from .corners import corner_values, valid_mask
+from .parameters import UncertainParameter
+from .statistics import clopper_pearson
+
+__all__ = ["CampaignSetup", "evaluate_corners", "summarize_level"]
+
+
+@dataclass(frozen=True, eq=False)
+class CampaignSetup:
+    """What every chunk of a campaign shares: the parameter set, the controller, the scenario, the effects."""
+
+    parameters: tuple[UncertainParameter, ...]
+    controller: Controller
+    scenario: Scenario
+    noise: FloatArray | None
+    saw: FloatArray | None
+    te_rule: str = "clamp"
+
+
+def _subset(plants: PlantBatch, index: np.ndarray) -> PlantBatch:
+    return PlantBatch(A=plants.A[index], B=plants.B[index], G=plants.G[index], C=plants.C[index], dt=plants.dt,
+                      input_delay=plants.input_delay, input_limits=plants.input_limits, name=plants.name)
+
+
+def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: int) -> dict[str, np.ndarray]:
+    """Per-corner results of corners ``start..stop-1`` of one level (spec §2.1-§2.4).
+
+    Returns arrays ``corner, valid, stable, marginal, rho, diverged, saturated, settling (N, 2), norms (N, 5),
+    gain (N, 2)`` (the steady roll per unit roll reference and per unit yaw-rate reference, Gr(1,1) and
+    Gr(1,2)) and the chunk envelopes ``envelope_min/max (K, 5)`` over its stable, non-diverged corners.
+    Corners that are not simulated hold NaN metrics.
+    """
+    corners = np.arange(start, stop, dtype=np.int64)
+    n = corners.size
+    values = corner_values(setup.parameters, level_pct, corners, te_rule=setup.te_rule)  # type: ignore[arg-type]
+    valid = valid_mask(values, setup.parameters)
+    out: dict[str, np.ndarray] = {
+        "corner": corners,
+        "valid": valid,
+        "stable": np.zeros(n, dtype=bool),
+        "marginal": np.zeros(n, dtype=bool),
+        "rho": np.full(n, np.nan),
+        "diverged": np.zeros(n, dtype=bool),
+        "saturated": np.zeros(n, dtype=bool),
+        "settling": np.full((n, 2), np.nan),
+        "norms": np.full((n, len(NORM_SIGNALS)), np.nan),
+        "gain": np.full((n, 2), np.nan),
+    }
+    steps = setup.scenario.steps
+    envelope_min = np.full((steps, len(ENVELOPE_SIGNALS)), np.nan)
+    envelope_max = np.full((steps, len(ENVELOPE_SIGNALS)), np.nan)
+    index = np.flatnonzero(valid)
+    if index.size:
+        names = [p.name for p in setup.parameters]
+        plants = corner_plants({name: values[index, j] for j, name in enumerate(names)}, setup.scenario.dt)
+        A_cl, B_ref = closed_loop_matrices(plants, setup.controller)
+        rho, _ = spectral_radii(A_cl)
+        out["rho"][index] = rho
+        marginal = np.abs(rho - 1.0) <= SCHUR_MARGIN
+        stable = (rho < 1.0 - SCHUR_MARGIN) & ~marginal
+        out["marginal"][index] = marginal
+        out["stable"][index] = stable
+        stable_index = np.flatnonzero(stable)
+        if stable_index.size:
+            identity = np.eye(A_cl.shape[-1])
+            try:
+                steady = np.linalg.solve(identity - A_cl[stable_index], B_ref[stable_index])
+                out["gain"][index[stable_index]] = steady[:, 2, :]
+            except np.linalg.LinAlgError:
+                pass
+            members = stable_index
+            run: CornerRun | None = simulate_corners(_subset(plants, members), setup.controller, setup.scenario,
+                                                     noise=setup.noise, saw=setup.saw)
+            if run is not None and run.diverged.any():
+                # the chunk is run again without the diverged corners, so no envelope holds their trajectories
+                out["diverged"][index[members[run.diverged]]] = True
+                members = members[~run.diverged]
+                run = simulate_corners(_subset(plants, members), setup.controller, setup.scenario,
+                                       noise=setup.noise, saw=setup.saw) if members.size else None
+            if run is not None and members.size:
+                target = index[members]
+                out["saturated"][target] = run.saturated
+                out["settling"][target] = run.settling
+                out["norms"][target] = run.norms
+                envelope_min, envelope_max = run.envelope_min, run.envelope_max
+    out["envelope_min"] = envelope_min
+    out["envelope_max"] = envelope_max
+    return out
+
+
+def _extreme(values: FloatArray, corners: np.ndarray, use: np.ndarray) -> dict[str, Any]:
+    finite = use & np.isfinite(values)
+    if not finite.any():
+        return {"min": None, "max": None, "argmin": None, "argmax": None}
+    picked = np.flatnonzero(finite)
+    low, high = picked[np.argmin(values[picked])], picked[np.argmax(values[picked])]
+    return {"min": float(values[low]), "max": float(values[high]), "argmin": int(corners[low]),
+            "argmax": int(corners[high])}
+
+
+def summarize_level(arrays: dict[str, np.ndarray], confidence: float = 0.95) -> dict[str, Any]:
+    """Counts, probabilities with Clopper-Pearson bounds and extremes of one level (spec §2.5).
+
+    ``PI = (n_unstable + n_marginal) / n_valid``; ``P_sat`` and ``P_NS`` are over the stable, non-diverged
+    corners; extremes skip unsettled (infinite) times, which ``P_NS`` counts.
+    """
+    corners, valid = arrays["corner"], arrays["valid"]
+    stable, marginal, diverged = arrays["stable"], arrays["marginal"], arrays["diverged"]
+    n_all = int(corners.size)
+    n_valid = int(valid.sum())
+    n_marginal = int((valid & marginal).sum())
+    n_unstable = int((valid & ~stable).sum()) - n_marginal
+    simulated = valid & stable & ~diverged
+    n_sim = int(simulated.sum())
+    n_sat = int((simulated & arrays["saturated"]).sum())
+    not_settled = simulated & ~np.all(np.isfinite(arrays["settling"]), axis=1)
+    n_ns = int(not_settled.sum())
+
+    def probability(k: int, n: int) -> tuple[float | None, float | None, float | None]:
+        if n == 0:
+            return None, None, None
+        lower, upper = clopper_pearson(k, n, confidence)
+        return k / n, float(lower), float(upper)
+
+    PI, PI_lower, PI_upper = probability(n_unstable + n_marginal, n_valid)
+    P_sat, P_sat_lower, P_sat_upper = probability(n_sat, n_sim)
+    P_NS, _, _ = probability(n_ns, n_sim)
+    settled = simulated & ~not_settled
+    summary: dict[str, Any] = {
+        "n_all": n_all, "n_valid": n_valid, "n_invalid": n_all - n_valid, "n_unstable": n_unstable,
+        "n_marginal": n_marginal, "n_diverged": int((valid & diverged).sum()), "n_sat": n_sat,
+        "n_not_settled": n_ns,
+        "PI": PI, "PI_lower": PI_lower, "PI_upper": PI_upper,
+        "PI_sim": None if n_valid == 0 else (n_unstable + n_marginal + int((valid & diverged).sum())) / n_valid,
+        "P_sat": P_sat, "P_sat_lower": P_sat_lower, "P_sat_upper": P_sat_upper, "P_NS": P_NS,
+        "rho_max": _extreme(arrays["rho"], corners, valid)["max"],
+    }
+    for w, name in enumerate(("Ts1", "Ts2")):
+        extreme = _extreme(arrays["settling"][:, w], corners, settled)
+        summary[f"{name}_max_s"] = extreme["max"]
+        summary[f"{name}_argmax"] = extreme["argmax"]
+    for j, name in enumerate(NORM_SIGNALS):
+        extreme = _extreme(arrays["norms"][:, j], corners, simulated)
+        summary[f"norm_{name}_min"], summary[f"norm_{name}_max"] = extreme["min"], extreme["max"]
+        summary[f"norm_{name}_argmax"] = extreme["argmax"]
+    for j, name in enumerate(("Gr11", "Gr12")):
+        extreme = _extreme(arrays["gain"][:, j], corners, valid & stable)
+        summary[f"{name}_min"], summary[f"{name}_max"] = extreme["min"], extreme["max"]
+    return summary

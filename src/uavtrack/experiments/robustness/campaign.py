@@ -1,0 +1,112 @@
+"""The robustness campaign of the LQ and minimax trackers: configuration, chunk task, summary (spec §1-§3).
+
+:func:`robustness_chunk` is the top-level task the driver sends to workers: a pure function of the
+campaign configuration (a JSON-ready dict) and a :class:`~.plan.ChunkSpec`. Each process builds the
+nominal controller, the scenario and the noise once per configuration and keeps them (``lru_cache``).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from ...analysis.robustness.corners import corner_count, lag_time
+from ...analysis.robustness.effects import common_noise, saw
+from ...analysis.robustness.evaluate import CampaignSetup, evaluate_corners, summarize_level
+from ...analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
+from ...sim.scenario import roll_doublet
+from ..config import CONFIGS
+from .plan import ChunkSpec, canonical_json
+
+__all__ = ["ENGINE_VERSION", "RobustnessConfig", "assemble_levels", "robustness_chunk", "summary_from_levels"]
+
+ENGINE_VERSION = "1"
+"""Enters the campaign hash: bump it when a result of the engine changes."""
+
+CONTROLLER_PARAMETERS = {"lq-tracker": LQ_PARAMETERS, "minimax": MM_PARAMETERS}
+
+
+class RobustnessConfig(BaseModel):
+    """A robustness campaign (spec §1.3-§1.7, §3): controller, level grid, corners, effects, seed."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    controller: Literal["lq-tracker", "minimax"] = "lq-tracker"
+    levels_pct: tuple[float, ...] = tuple(float(level) for level in range(0, 95, 5))
+    limit_corners: int | None = Field(default=None, ge=1, description="first N corners of each level")
+    seed: int = Field(default=0, ge=0)
+    noise_mode: Literal["common", "off"] = "common"
+    saw: bool = True
+    saw_centering: Literal["thesis", "mean"] = "thesis"
+    te_rule: Literal["clamp", "linear"] = "clamp"
+    disturbances: bool | None = Field(default=None, description="torque steps (default: minimax only)")
+    chunk_size: int = Field(default=2048, ge=1)
+
+    def parameters(self) -> tuple[Any, ...]:
+        """The uncertain parameter set of the controller (12 for LQ, 15 for minimax)."""
+        return CONTROLLER_PARAMETERS[self.controller]
+
+    def corners_per_level(self) -> int:
+        """``2^n``, or ``limit_corners`` when smaller."""
+        full = corner_count(len(self.parameters()))
+        return full if self.limit_corners is None else min(full, self.limit_corners)
+
+    def with_disturbances(self) -> bool:
+        """Whether the scenario has the torque steps."""
+        return self.controller == "minimax" if self.disturbances is None else self.disturbances
+
+    def hashed(self) -> dict[str, Any]:
+        """Everything a result depends on (the campaign hash is taken over this)."""
+        return {"engine_version": ENGINE_VERSION, **self.model_dump(mode="json")}
+
+
+@lru_cache(maxsize=4)
+def _setup(config_json: str) -> CampaignSetup:
+    config = RobustnessConfig.model_validate_json(config_json)
+    scenario = roll_doublet(disturbances=config.with_disturbances())
+    noise = common_noise(config.seed, scenario.steps) if config.noise_mode == "common" else None
+    saw_signal = saw(np.arange(scenario.steps), centering=config.saw_centering) if config.saw else None
+    return CampaignSetup(parameters=config.parameters(), controller=CONFIGS[config.controller]().controller(),
+                         scenario=scenario, noise=noise, saw=saw_signal, te_rule=config.te_rule)
+
+
+def robustness_chunk(spec: ChunkSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Per-corner arrays of one chunk (the driver's task; spec §4.4)."""
+    settings = {key: value for key, value in config.items() if key != "engine_version"}
+    setup = _setup(canonical_json(settings))
+    return evaluate_corners(setup, spec.level_pct, spec.start, spec.stop)
+
+
+def assemble_levels(chunks: list[tuple[ChunkSpec, dict[str, np.ndarray]]]) -> dict[int, dict[str, np.ndarray]]:
+    """Per-level arrays in corner order from the chunks (envelopes combined by min / max, exact)."""
+    by_level: dict[int, list[tuple[ChunkSpec, dict[str, np.ndarray]]]] = {}
+    for spec, arrays in chunks:
+        by_level.setdefault(spec.level_index, []).append((spec, arrays))
+    levels = {}
+    for index, items in sorted(by_level.items()):
+        items.sort(key=lambda item: item[0].start)
+        joined = {key: np.concatenate([a[key] for _, a in items]) for key in items[0][1]
+                  if not key.startswith("envelope")}
+        with np.errstate(invalid="ignore"):
+            joined["envelope_min"] = np.fmin.reduce([a["envelope_min"] for _, a in items])
+            joined["envelope_max"] = np.fmax.reduce([a["envelope_max"] for _, a in items])
+        levels[index] = joined
+    return levels
+
+
+def summary_from_levels(config: RobustnessConfig, levels: dict[int, dict[str, np.ndarray]]) -> dict[str, Any]:
+    """``summary.json``: per-level arrays under ``levels_pct, n_all, n_valid, n_unstable, PI, ...`` (spec §3)."""
+    rows = [summarize_level(levels[i]) for i in sorted(levels)]
+    summary: dict[str, Any] = {
+        "controller": config.controller,
+        "levels_pct": [config.levels_pct[i] for i in sorted(levels)],
+        "T_e_s": [lag_time(level_pct=config.levels_pct[i], rule=config.te_rule) for i in sorted(levels)],
+        "corners_per_level": config.corners_per_level(),
+        "limited": config.limit_corners is not None,
+    }
+    for key in rows[0] if rows else ():
+        summary[key] = [row[key] for row in rows]
+    return summary

@@ -1,0 +1,96 @@
+"""Figures and ``comparison.md`` of a robustness campaign (robustness spec §3)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..analysis.robustness.comparison import thesis_comparison
+
+__all__ = ["comparison_markdown", "write_robustness_figures"]
+
+
+def _array(summary: dict[str, Any], key: str) -> np.ndarray:
+    return np.array([np.nan if v is None else v for v in summary[key]], dtype=float)
+
+
+def comparison_markdown(summary: dict[str, Any]) -> str:
+    """``comparison.md``: our campaign next to the thesis' numbers, and the per-level table."""
+    lines = [
+        f"# Robustness campaign: {summary['controller']}",
+        "",
+        "Our model is rebuilt from public UMN data and our gains are our own designs, so these numbers may",
+        "legitimately differ from the thesis; the table shows the differences, it does not force agreement.",
+        "",
+    ]
+    if summary.get("limited"):
+        first = summary["corners_per_level"]
+        lines += [f"Only the first {first} corners of each level (in corner-id order) were run.", ""]
+    lines += ["| metric | thesis | ours |", "|---|---|---|"]
+    lines += [f"| {row.metric} | {row.thesis} | {row.ours} |" for row in thesis_comparison(summary)]
+    header = ("level %", "T_e s", "n_valid", "n_unstable", "PI", "PI upper 95 %", "P_sat", "P_NS", "Ts1 max s",
+              "Ts2 max s", "Gr11 min", "Gr11 max")
+    lines += ["", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+
+    def cell(value: Any, digits: int = 4) -> str:
+        if value is None:
+            return "–"
+        if isinstance(value, float):
+            return f"{value:.{digits}g}"
+        return str(value)
+
+    for i, level in enumerate(summary["levels_pct"]):
+        keys = ("T_e_s", "n_valid", "n_unstable", "PI", "PI_upper", "P_sat", "P_NS", "Ts1_max_s", "Ts2_max_s",
+                "Gr11_min", "Gr11_max")
+        lines.append(f"| {level:g} | " + " | ".join(cell(summary[key][i]) for key in keys) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_robustness_figures(out: Path, summary: dict[str, Any]) -> list[Path]:
+    """``probabilities.png`` (PI and P_sat with 95 % bands), ``settling.png`` and ``gains.png`` (spec §3)."""
+    out.mkdir(parents=True, exist_ok=True)
+    levels = np.asarray(summary["levels_pct"], dtype=float)
+    written = []
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for key, label, color in (("PI", "PI (instability)", "C3"), ("P_sat", "P_sat (saturation)", "C0")):
+        value = _array(summary, key)
+        ax.plot(levels, value, "o-", color=color, label=label)
+        lower, upper = _array(summary, f"{key}_lower"), _array(summary, f"{key}_upper")
+        ax.fill_between(levels, lower, upper, color=color, alpha=0.2)
+    ax.set_xlabel("uncertainty level L [%] (Np at 2L)")
+    ax.set_ylabel("probability")
+    ax.set_title(f"{summary['controller']}: probabilities with 95 % Clopper-Pearson bands")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    written.append(out / "probabilities.png")
+    fig.savefig(written[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for key, label in (("Ts1_max_s", "max Ts1 (0 → +20°)"), ("Ts2_max_s", "max Ts2 (+20 → −20°)")):
+        ax.plot(levels, _array(summary, key), "o-", label=label)
+    ax.set_xlabel("uncertainty level L [%]")
+    ax.set_ylabel("settling time [s] (settled corners)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    written.append(out / "settling.png")
+    fig.savefig(written[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.fill_between(levels, _array(summary, "Gr11_min"), _array(summary, "Gr11_max"), alpha=0.3, label="Gr(1,1) range")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_xlabel("uncertainty level L [%]")
+    ax.set_ylabel("steady roll per unit roll reference")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    written.append(out / "gains.png")
+    fig.savefig(written[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return written

@@ -1,0 +1,194 @@
+"""Batched closed-loop engine of the robustness campaign (robustness spec §2.1-§2.4, §4.2).
+
+Every corner of a chunk is one member of a :class:`~uavtrack.sim.batch.PlantBatch`; the controller is the
+shared nominal design on the controller protocol, so any controller can be campaigned unchanged.
+
+* :func:`closed_loop_matrices` finds ``A_cl`` (and the constant-reference input matrix) of every corner by
+  probing the unsaturated one-step map with unit vectors: plant and controller are linear below the
+  limits, so the columns are exact to rounding.
+* :func:`simulate_corners` runs the saturating loop with measurement noise and the GPS saw on ``φ̂`` and
+  streams the metrics (settling, saturation, 2-norms, envelopes): no trajectory is stored unless asked.
+  Per-corner products use ``einsum`` (spec §4.2). Every 25 samples a divergence guard stops corners whose
+  state is non-finite or above ``1e6``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._types import FloatArray
+from ..design.controller import Controller
+from ..errors import DimensionError
+from .batch import PlantBatch
+from .scenario import Scenario
+
+__all__ = ["CornerRun", "closed_loop_matrices", "simulate_corners", "spectral_radii"]
+
+_PROBE = 1e-3
+_GUARD_EVERY = 25
+_DIVERGENCE_BOUND = 1e6
+ENVELOPE_SIGNALS = ("phi", "r", "p", "delta_a", "delta_r")
+NORM_SIGNALS = ("e_phi", "p", "r", "delta_a", "delta_r")
+
+
+def _apply(M: FloatArray, v: FloatArray) -> FloatArray:
+    """Per-corner ``M v`` for ``M (N, a, b)`` and ``v (N, ..., b)``."""
+    if v.ndim == 2:
+        return np.einsum("nij,nj->ni", M, v)
+    return np.einsum("nij,nkj->nki", M, v)
+
+
+def closed_loop_matrices(plants: PlantBatch, controller: Controller) -> tuple[FloatArray, FloatArray]:
+    """``A_cl (N, n + n_c, n + n_c)`` and ``B_ref (N, n + n_c, 2)`` of the unsaturated closed loops (spec §2.1).
+
+    The joint state is ``z = [x_plant, controller memory]``; ``B_ref`` is the response of one step to a
+    constant reference (``r_k = r_{k+1}``), so ``z_ss = (I − A_cl)⁻¹ B_ref r``.
+    """
+    N, n = plants.A.shape[0], plants.A.shape[-1]
+    nc = controller.initial_memory(()).shape[-1]  # the whole memory (the UDE keeps y and a command buffer)
+    nz = n + nc
+    probe = _PROBE * np.broadcast_to(np.eye(nz), (N, nz, nz)).copy()
+    x, memory = probe[..., :n], probe[..., n:]
+    zero_ref = np.zeros(2)
+    # the controller sees a flat batch of N·nz probes (its memory layout assumes one batch axis)
+    y = _apply(plants.C, x).reshape(N * nz, -1)
+    u, memory_next = controller.step(np.ascontiguousarray(memory.reshape(N * nz, nc)), y, zero_ref, zero_ref)
+    u = u.reshape(N, nz, -1)
+    x_next = _apply(plants.A, x) + _apply(plants.B, u)
+    columns = np.concatenate([x_next, memory_next.reshape(N, nz, nc)], axis=-1) / _PROBE
+    A_cl = np.ascontiguousarray(np.swapaxes(columns, 1, 2))
+    ref_columns = []
+    for j in range(2):
+        ref = np.zeros(2)
+        ref[j] = _PROBE
+        u, memory_next = controller.step(controller.initial_memory((N,)), np.zeros((N, plants.C.shape[1])), ref, ref)
+        x_next = _apply(plants.B, u)
+        ref_columns.append(np.concatenate([x_next, memory_next], axis=-1) / _PROBE)
+    return A_cl, np.stack(ref_columns, axis=-1)
+
+
+def spectral_radii(A_cl: FloatArray) -> tuple[FloatArray, np.ndarray]:
+    """Spectral radius and dominant eigenvalue of each closed loop (batched ``eigvals``, spec §2.2)."""
+    eigenvalues = np.linalg.eigvals(A_cl)
+    index = np.argmax(np.abs(eigenvalues), axis=-1)
+    dominant = np.take_along_axis(eigenvalues, index[:, None], axis=-1)[:, 0]
+    return np.abs(dominant), dominant
+
+
+@dataclass(frozen=True)
+class CornerRun:
+    """Streamed results of :func:`simulate_corners`.
+
+    ``settling (N, 2)`` Ts1, Ts2 in s (inf: not settled); ``saturated (N,)``; ``norms (N, 5)`` 2-norms of
+    ``NORM_SIGNALS`` (rad, rad/s); ``diverged (N,)``; ``envelope_min/max (K, 5)`` of ``ENVELOPE_SIGNALS`` over
+    the non-diverged corners; ``traces`` the kept trajectories ``{signal: (n_keep, K)}``.
+    """
+
+    settling: FloatArray
+    saturated: np.ndarray
+    norms: FloatArray
+    diverged: np.ndarray
+    envelope_min: FloatArray
+    envelope_max: FloatArray
+    traces: dict[str, FloatArray]
+
+
+def _settling_windows(scenario: Scenario) -> list[tuple[int, int, float]]:
+    """``(k_change, k_end, target)`` of the two roll steps of the doublet (spec §2.4)."""
+    phi_ref = scenario.reference[:, 0]
+    changes = np.flatnonzero(np.diff(phi_ref) != 0) + 1
+    ends = [*changes[1:], phi_ref.size][: changes.size]
+    return [(int(k), int(e), float(phi_ref[k])) for k, e in zip(changes, ends, strict=True)]
+
+
+def simulate_corners(
+    plants: PlantBatch,
+    controller: Controller,
+    scenario: Scenario,
+    *,
+    noise: FloatArray | None = None,
+    saw: FloatArray | None = None,
+    keep: np.ndarray | None = None,
+    band: float = 0.05,
+) -> CornerRun:
+    """Saturating closed-loop runs of every corner with streamed metrics (spec §2.4, §4.2).
+
+    Parameters
+    ----------
+    noise
+        Measurement noise on ``[p, r, φ̂]``: ``(K, 3)`` shared by all corners or ``(N, K, 3)``.
+    saw
+        The 4 Hz GPS saw on ``φ̂`` ``(K,)`` in rad.
+    keep
+        Indices of corners whose full trajectories are returned.
+    """
+    N = plants.A.shape[0]
+    K = scenario.steps
+    if noise is not None and noise.shape[-2:] != (K, 3):
+        raise DimensionError(f"noise: expected shape (K, 3) or (N, K, 3) with K = {K}, found {noise.shape}")
+    x = np.zeros((N, plants.A.shape[-1]))
+    memory = controller.initial_memory((N,))
+    ref = scenario.reference
+    ref_next = np.vstack([ref[1:], ref[-1:]])
+    limits = np.asarray(plants.input_limits)
+    windows = _settling_windows(scenario)
+    last_outside = np.full((N, len(windows)), -1, dtype=np.int64)
+    sum_squares = np.zeros((N, len(NORM_SIGNALS)))
+    saturated = np.zeros(N, dtype=bool)
+    alive = np.ones(N, dtype=bool)
+    env_min = np.full((K, len(ENVELOPE_SIGNALS)), np.inf)
+    env_max = np.full((K, len(ENVELOPE_SIGNALS)), -np.inf)
+    keep_index = np.asarray([] if keep is None else keep, dtype=int)
+    traces = {name: np.full((keep_index.size, K), np.nan) for name in ENVELOPE_SIGNALS}
+    signals = np.empty((N, len(ENVELOPE_SIGNALS)))
+    with np.errstate(all="ignore"):
+        for k in range(K):
+            y = _apply(plants.C, x)
+            if noise is not None:
+                y = y + (noise[k] if noise.ndim == 2 else noise[:, k])
+            if saw is not None:
+                y[:, 2] += saw[k]
+            u, memory = controller.step(memory, y, ref[k], ref_next[k])
+            saturated |= np.any(np.abs(u) >= limits * (1.0 - 1e-12), axis=-1) & alive
+            phi = x[:, 2]
+            signals[:, 0], signals[:, 1], signals[:, 2] = phi, x[:, 1], x[:, 0]
+            signals[:, 3], signals[:, 4] = u[:, 0], u[:, 1]
+            error = phi - ref[k, 0]
+            sum_squares[:, 0] += error * error
+            sum_squares[:, 1:] += signals[:, [2, 1, 3, 4]] ** 2
+            for w, (start, end, target) in enumerate(windows):
+                if start <= k < end:
+                    outside = np.abs(phi - target) > band * abs(target)
+                    last_outside[outside, w] = k
+            live = signals[alive]
+            if live.size:
+                env_min[k] = live.min(axis=0)
+                env_max[k] = live.max(axis=0)
+            for name_index, name in enumerate(ENVELOPE_SIGNALS):
+                if keep_index.size:
+                    traces[name][:, k] = signals[keep_index, name_index]
+            x = _apply(plants.A, x) + _apply(plants.B, u) + _apply(plants.G, np.broadcast_to(scenario.disturbance[k],
+                                                                                              (N, 2)))
+            if (k + 1) % _GUARD_EVERY == 0 or k == K - 1:
+                bad = alive & ~np.all(np.isfinite(x) & (np.abs(x) < _DIVERGENCE_BOUND), axis=-1)
+                if bad.any():
+                    alive &= ~bad
+                    x[bad] = 0.0
+                    memory[bad] = 0.0
+    dt = scenario.dt
+    settling = np.full((N, 2), np.nan)
+    for w, (start, end, _) in enumerate(windows):
+        last = last_outside[:, w]
+        settled_at = np.where(last < 0, start, last + 1)
+        settling[:, w] = np.where(last >= end - 1, np.inf, (settled_at - start) * dt)
+    return CornerRun(
+        settling=settling,
+        saturated=saturated,
+        norms=np.sqrt(sum_squares),
+        diverged=~alive,
+        envelope_min=env_min,
+        envelope_max=env_max,
+        traces=traces,
+    )

@@ -1,0 +1,177 @@
+"""The corner plants, the batched closed-loop engine and the per-chunk evaluation (robustness spec §2, §4.2, §7)."""
+
+from __future__ import annotations
+
+import warnings
+from functools import cache
+
+import numpy as np
+import pytest
+
+from uavtrack.analysis.robustness.corners import corner_values
+from uavtrack.analysis.robustness.evaluate import CampaignSetup, evaluate_corners, summarize_level
+from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
+from uavtrack.analysis.robustness.statistics import settling_time
+from uavtrack.experiments.config import CONFIGS
+from uavtrack.models.linear import pade_delay, second_order_lag, series
+from uavtrack.models.plant import SampledPlant
+from uavtrack.models.ultrastick import INPUT_LIMITS, INPUTS, LateralParameters, lateral_model
+from uavtrack.sim.batch import PlantBatch
+from uavtrack.sim.corner_plants import corner_plants
+from uavtrack.sim.engine import simulate
+from uavtrack.sim.robust_engine import closed_loop_matrices, simulate_corners, spectral_radii
+from uavtrack.sim.scenario import roll_doublet
+
+NAMES = [p.name for p in LQ_PARAMETERS]
+
+
+@cache
+def _controller(name: str = "lq-tracker"):
+    return CONFIGS[name]().controller()
+
+
+def _values(level: float, corners: np.ndarray, parameters=LQ_PARAMETERS) -> dict[str, np.ndarray]:
+    values = corner_values(parameters, level, corners)
+    return {p.name: values[:, j] for j, p in enumerate(parameters)}
+
+
+def _member(plants: PlantBatch, k: int) -> SampledPlant:
+    from uavtrack.models.linear import LinearSystem
+
+    system = LinearSystem(A=plants.A[k], B=plants.B[k], C=plants.C[k], G=plants.G[k], dt=plants.dt)
+    return SampledPlant(system, 0, INPUT_LIMITS, "corner")
+
+
+@pytest.mark.parametrize("corner", [0, 1234, 4095])
+def test_corner_plant_matches_an_independent_series_construction(corner: int) -> None:
+    """Airframe + actuators + Padé built with the package's LinearSystem tools, ZOH: same step response."""
+    values = _values(35.0, np.array([corner]))
+    plants = corner_plants(values)
+    v = {k: float(a[0]) for k, a in values.items()}
+    params = LateralParameters(**{k: v[k] for k in ("Lp", "Lr", "Np", "Nr", "Lda", "Ldr", "Nda", "Ndr")})
+    chain = series(pade_delay(v["T_d"], INPUTS), series(second_order_lag(1.0 / v["T_act"], v["xi_act"], INPUTS),
+                                                        lateral_model(params)))
+    reference = chain.discretize(0.04)
+    for j in range(2):
+        x_a = np.zeros(plants.A.shape[-1])
+        x_b = np.zeros(reference.n)
+        for _ in range(60):
+            x_a = plants.A[0] @ x_a + plants.B[0][:, j]
+            x_b = reference.A @ x_b + reference.B[:, j]
+            np.testing.assert_allclose(x_a[:3], reference.C[:3] @ x_b if reference.C.shape[0] >= 3 else x_b[:3],
+                                       atol=1e-9, rtol=1e-9)
+
+
+def test_estimate_lag_is_the_identity_at_zero_and_a_first_order_lag_otherwise() -> None:
+    values = _values(35.0, np.array([0, 1 << 11]))  # bit 11 = T_e: lower (0) and upper (0.084 s)
+    assert values["T_e"][0] == 0.0 and values["T_e"][1] == pytest.approx(0.084)
+    plants = corner_plants(values)
+    np.testing.assert_array_equal(plants.C[0, 2], np.eye(plants.A.shape[-1])[2])
+    a = np.exp(-0.04 / 0.084)
+    assert plants.C[1, 2, 2] == pytest.approx(1 - a) and plants.C[1, 2, -1] == pytest.approx(a)
+
+
+def test_engine_equals_the_single_plant_simulator_on_saturating_corners() -> None:
+    """16 corners at 60 % through the batched engine and one by one through ``simulate``: equal to 1e-12.
+
+    Corners 66, 70, 322 and 326 saturate at this level (found by a scan of the level)."""
+    corners = np.r_[66, 70, 322, 326, np.arange(0, 4096, 341)[:12]]
+    plants = corner_plants(_values(60.0, corners))
+    controller = _controller()
+    A_cl, _ = closed_loop_matrices(plants, controller)
+    rho, _ = spectral_radii(A_cl)
+    stable = np.flatnonzero(rho < 1 - 1e-9)
+    assert stable.size >= 8
+    sub = PlantBatch(A=plants.A[stable], B=plants.B[stable], G=plants.G[stable], C=plants.C[stable], dt=0.04,
+                     input_delay=0, input_limits=plants.input_limits, name="x")
+    scenario = roll_doublet()
+    run = simulate_corners(sub, controller, scenario, keep=np.arange(stable.size))
+    saturating = 0
+    for i in range(stable.size):
+        single = simulate(_member(sub, i), controller, scenario)
+        np.testing.assert_allclose(run.traces["phi"][i], single.x[:, 2], atol=1e-12)
+        np.testing.assert_allclose(run.traces["delta_a"][i], single.u[:, 0], atol=1e-12)
+        assert run.saturated[i] == bool(single.saturated.any())
+        saturating += int(run.saturated[i])
+        for w, (t_change, t_end, target) in enumerate(((5.0, 32.0, 20.0), (32.0, 50.0, -20.0))):
+            expected = settling_time(scenario.t, single.x[:, 2], t_change, t_end, np.radians(target))
+            assert run.settling[i, w] == pytest.approx(float(expected), abs=1e-9)
+        e_phi = single.x[:, 2] - scenario.reference[:, 0]
+        assert run.norms[i, 0] == pytest.approx(np.sqrt(np.sum(e_phi**2)), rel=1e-12)
+    assert saturating >= 1
+
+
+def test_closed_loop_matrix_reproduces_the_unsaturated_simulation() -> None:
+    plants = corner_plants(_values(35.0, np.array([5, 77])))
+    controller = _controller()
+    A_cl, _ = closed_loop_matrices(plants, controller)
+    x0 = np.zeros(plants.A.shape[-1])
+    x0[0], x0[2] = 0.02, 0.01
+    single = simulate(_member(plants, 1), controller, roll_doublet(duration=2.0), x0=x0)
+    z = np.concatenate([x0, controller.initial_memory(())])
+    for k in range(40):
+        np.testing.assert_allclose(z[: x0.size], single.x[k], atol=1e-12)
+        z = A_cl[1] @ z
+
+
+def test_divergence_guard_flags_an_unstable_corner_without_warnings() -> None:
+    plants = corner_plants(_values(90.0, np.arange(64)))
+    controller = _controller()
+    rho, _ = spectral_radii(closed_loop_matrices(plants, controller)[0])
+    unstable = np.flatnonzero(rho > 1.01)
+    stable = np.flatnonzero(rho < 0.999)
+    assert unstable.size and stable.size
+    members = np.array([stable[0], unstable[0], stable[1]])
+    sub = PlantBatch(A=plants.A[members], B=plants.B[members], G=plants.G[members], C=plants.C[members],
+                     dt=0.04, input_delay=0, input_limits=plants.input_limits, name="x")
+    alone = PlantBatch(A=plants.A[members[[0, 2]]], B=plants.B[members[[0, 2]]], G=plants.G[members[[0, 2]]],
+                       C=plants.C[members[[0, 2]]], dt=0.04, input_delay=0, input_limits=plants.input_limits,
+                       name="y")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        run = simulate_corners(sub, controller, roll_doublet())
+        reference = simulate_corners(alone, controller, roll_doublet())
+    assert run.diverged.tolist() == [False, True, False]
+    np.testing.assert_array_equal(run.settling[[0, 2]], reference.settling)
+
+
+@pytest.mark.parametrize(("name", "parameters"), [("lq-tracker", LQ_PARAMETERS), ("minimax", MM_PARAMETERS)])
+def test_nominal_level_zero_is_stable_unsaturated_and_identical_in_every_corner(name, parameters) -> None:
+    """Spec §7 item 1 on the full parameter sets (first 64 corners of level 0)."""
+    setup = CampaignSetup(parameters=parameters, controller=_controller(name),
+                          scenario=roll_doublet(disturbances=name == "minimax"), noise=None, saw=None)
+    arrays = evaluate_corners(setup, 0.0, 0, 64)
+    summary = summarize_level(arrays)
+    assert summary["PI"] == 0.0 and summary["P_sat"] == 0.0
+    for key in ("rho", "settling", "norms", "gain"):
+        assert np.all(arrays[key] == arrays[key][0]), key
+
+
+def test_minimax_keeps_the_nominal_steady_roll_gain_at_every_stable_corner() -> None:
+    """Spec §2.3: the UDE makes the loop's steady state the nominal one, so Gr(1,1) = 1 to rounding."""
+    setup = CampaignSetup(parameters=MM_PARAMETERS, controller=_controller("minimax"),
+                          scenario=roll_doublet(duration=1.0, disturbances=True), noise=None, saw=None)
+    arrays = evaluate_corners(setup, 35.0, 0, 64)
+    stable = arrays["stable"]
+    assert stable.sum() > 32
+    np.testing.assert_allclose(arrays["gain"][stable, 0], 1.0, atol=1e-9)
+
+
+def test_lq_steady_roll_gain_moves_with_the_model_error() -> None:
+    setup = CampaignSetup(parameters=LQ_PARAMETERS, controller=_controller(), scenario=roll_doublet(duration=1.0),
+                          noise=None, saw=None)
+    nominal = evaluate_corners(setup, 0.0, 0, 1)["gain"][0, 0]
+    varied = evaluate_corners(setup, 50.0, 0, 64)["gain"][:, 0]
+    assert nominal == pytest.approx(1.0, abs=1e-9)
+    assert np.nanmax(np.abs(varied - 1.0)) > 1e-3
+
+
+def test_chunk_results_do_not_depend_on_the_chunk_size() -> None:
+    setup = CampaignSetup(parameters=LQ_PARAMETERS, controller=_controller(), scenario=roll_doublet(duration=10.0),
+                          noise=None, saw=None)
+    whole = evaluate_corners(setup, 35.0, 0, 21)
+    for size in (1, 7):
+        parts = [evaluate_corners(setup, 35.0, start, min(start + size, 21)) for start in range(0, 21, size)]
+        for key in ("valid", "stable", "rho", "settling", "norms", "gain", "saturated"):
+            joined = np.concatenate([p[key] for p in parts])
+            np.testing.assert_allclose(joined, whole[key], rtol=0, atol=1e-12, err_msg=key)

@@ -1,0 +1,118 @@
+"""`uavtrack robustness run` / `report` with the real physics: summary keys, nominal PI, determinism across
+executors (in-process, process pool, Dask), and a real SIGKILL followed by --resume (robustness spec §3, §4.5-§4.6)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from uavtrack.cli import app
+
+runner = CliRunner()
+SMALL = ["--levels", "0,35,60", "--limit-corners", "96", "--chunk", "32", "--quiet"]
+SUMMARY_KEYS = {"levels_pct", "n_all", "n_valid", "n_unstable", "PI", "PI_lower", "PI_upper", "P_sat", "Ts1_max_s",
+                "Ts2_max_s"}
+
+
+def _hashes(out: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted((out / "chunks").glob("*.npz"))}
+
+
+def _run(out: Path, *extra: str) -> None:
+    result = runner.invoke(app, ["robustness", "run", *SMALL, "--out", str(out), *extra])
+    assert result.exit_code == 0, result.output
+
+
+@pytest.fixture(scope="module")
+def inline_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("inline") / "lq"
+    _run(out)
+    return out
+
+
+def test_summary_has_the_spec_keys_and_a_stable_nominal(inline_run: Path) -> None:
+    summary = json.loads((inline_run / "summary.json").read_text())
+    assert set(summary) >= SUMMARY_KEYS
+    assert summary["levels_pct"] == [0.0, 35.0, 60.0]
+    assert summary["n_all"] == [96, 96, 96]
+    assert summary["PI"][0] == 0.0 and summary["P_sat"][0] == 0.0
+    assert summary["PI_upper"][0] == pytest.approx(1 - 0.025 ** (1 / 96))
+    assert summary["T_e_s"] == pytest.approx([0.0, 0.084, 0.144])
+    text = (inline_run / "comparison.md").read_text()
+    assert "largest level with PI = 0" in text and "first 96 corners" in text
+    assert {p.name for p in (inline_run / "report").glob("*.png")} == {"probabilities.png", "settling.png",
+                                                                       "gains.png"}
+
+
+def test_report_rebuilds_the_same_summary(inline_run: Path) -> None:
+    before = (inline_run / "summary.json").read_text()
+    result = runner.invoke(app, ["robustness", "report", str(inline_run), "--no-figures"])
+    assert result.exit_code == 0, result.output
+    assert (inline_run / "summary.json").read_text() == before
+
+
+def test_process_pool_gives_byte_identical_chunks(inline_run: Path, tmp_path: Path) -> None:
+    _run(tmp_path / "pool", "--workers", "2")
+    assert _hashes(tmp_path / "pool") == _hashes(inline_run)
+
+
+def test_dask_cluster_gives_byte_identical_chunks(inline_run: Path, tmp_path: Path, cluster: str) -> None:
+    _run(tmp_path / "dask", "--scheduler", cluster)
+    assert _hashes(tmp_path / "dask") == _hashes(inline_run)
+
+
+def test_sigkill_then_resume_completes_to_byte_identical_files(inline_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "killed"
+    command = [sys.executable, "-m", "uavtrack.cli", "robustness", "run", *SMALL, "--out", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list((out / "chunks").glob("*.npz"))) < 2:
+        if process.poll() is not None:
+            break
+        time.sleep(0.05)
+    if process.poll() is None:
+        os.kill(process.pid, signal.SIGKILL)
+    process.wait(timeout=30)
+    committed = len(list((out / "chunks").glob("*.npz")))
+    assert 2 <= committed < 9, f"kill landed after {committed} of 9 chunks"
+    _run(out, "--resume")
+    assert _hashes(out) == _hashes(inline_run)
+    done = [json.loads(line)["chunk_id"] for line in (out / "done.jsonl").read_text().splitlines()]
+    assert sorted(done) == sorted(set(done)) and len(done) == 9
+
+
+def test_resume_with_other_settings_is_refused(inline_run: Path) -> None:
+    result = runner.invoke(app, ["robustness", "run", *SMALL, "--seed", "5", "--resume", "--out", str(inline_run)])
+    assert result.exit_code == 2
+    assert "seed" in result.output
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["--levels", "35,0"], "--levels"),
+        (["--levels", "0,100"], "Lp"),
+        (["--levels", ""], "--levels"),
+    ],
+)
+def test_bad_levels_exit_2(tmp_path: Path, arguments: list[str], message: str) -> None:
+    result = runner.invoke(app, ["robustness", "run", "--limit-corners", "4", *arguments, "--out", str(tmp_path)])
+    assert result.exit_code == 2
+    assert message in result.output
+
+
+def test_scheduler_without_dask_names_the_extra(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    result = runner.invoke(app, ["robustness", "run", *SMALL, "--scheduler", "tcp://127.0.0.1:1",
+                                 "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    assert "uavtrack[cluster]" in result.output
