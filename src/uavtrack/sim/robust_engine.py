@@ -24,13 +24,13 @@ from ..errors import DimensionError
 from .batch import PlantBatch
 from .scenario import Scenario
 
-__all__ = ["CornerRun", "closed_loop_matrices", "simulate_corners", "spectral_radii"]
+__all__ = ["CornerRun", "closed_loop_matrices", "reference_matrices", "simulate_corners", "spectral_radii"]
 
 _PROBE = 1e-3
 _GUARD_EVERY = 25
 _DIVERGENCE_BOUND = 1e6
 ENVELOPE_SIGNALS = ("phi", "r", "p", "delta_a", "delta_r")
-NORM_SIGNALS = ("e_phi", "p", "r", "delta_a", "delta_r")
+NORM_SIGNALS = ("e_phi", "r", "p", "delta_a", "delta_r")
 
 
 def _apply(M: FloatArray, v: FloatArray) -> FloatArray:
@@ -59,14 +59,25 @@ def closed_loop_matrices(plants: PlantBatch, controller: Controller) -> tuple[Fl
     x_next = _apply(plants.A, x) + _apply(plants.B, u)
     columns = np.concatenate([x_next, memory_next.reshape(N, nz, nc)], axis=-1) / _PROBE
     A_cl = np.ascontiguousarray(np.swapaxes(columns, 1, 2))
-    ref_columns = []
-    for j in range(2):
-        ref = np.zeros(2)
-        ref[j] = _PROBE
-        u, memory_next = controller.step(controller.initial_memory((N,)), np.zeros((N, plants.C.shape[1])), ref, ref)
-        x_next = _apply(plants.B, u)
-        ref_columns.append(np.concatenate([x_next, memory_next], axis=-1) / _PROBE)
-    return A_cl, np.stack(ref_columns, axis=-1)
+    B_now, B_next = reference_matrices(plants, controller)
+    return A_cl, B_now + B_next
+
+
+def reference_matrices(plants: PlantBatch, controller: Controller) -> tuple[FloatArray, FloatArray]:
+    """Input matrices ``(N, n + n_c, 2)`` of ``r_k`` and of ``r_{k+1}`` in the unsaturated closed loop."""
+    N = plants.A.shape[0]
+    matrices = []
+    for which in range(2):
+        columns = []
+        for j in range(2):
+            probe = np.zeros(2)
+            probe[j] = _PROBE
+            now, ahead = (probe, np.zeros(2)) if which == 0 else (np.zeros(2), probe)
+            u, memory_next = controller.step(controller.initial_memory((N,)), np.zeros((N, plants.C.shape[1])),
+                                             now, ahead)
+            columns.append(np.concatenate([_apply(plants.B, u), memory_next], axis=-1) / _PROBE)
+        matrices.append(np.stack(columns, axis=-1))
+    return matrices[0], matrices[1]
 
 
 def spectral_radii(A_cl: FloatArray) -> tuple[FloatArray, np.ndarray]:
@@ -143,9 +154,25 @@ def simulate_corners(
     keep_index = np.asarray([] if keep is None else keep, dtype=int)
     traces = {name: np.full((keep_index.size, K), np.nan) for name in ENVELOPE_SIGNALS}
     signals = np.empty((N, len(ENVELOPE_SIGNALS)))
+    squares = np.empty_like(signals)
+    disturbance = np.asarray(scenario.disturbance)
+    disturbed = np.any(disturbance != 0.0, axis=1)
+    all_alive = True
+    n_x, m = plants.A.shape[-1], plants.B.shape[-1]
+    step_matrix = np.ascontiguousarray(np.concatenate([plants.A, plants.B], axis=2))  # M = [A | B] (spec §4.2)
+    stacked = np.zeros((N, n_x + m))
+    # measurements that are states except the last row (the corner plants: p, r and the lagged φ̂) skip a product
+    p_y = plants.C.shape[1]
+    direct = bool(np.all(plants.C[:, : p_y - 1, :] == np.eye(p_y - 1, n_x)[None]))
+    last_row = np.ascontiguousarray(plants.C[:, -1, :])
     with np.errstate(all="ignore"):
         for k in range(K):
-            y = _apply(plants.C, x)
+            if direct:
+                y = np.empty((N, p_y))
+                y[:, : p_y - 1] = x[:, : p_y - 1]
+                y[:, -1] = np.einsum("nj,nj->n", last_row, x)
+            else:
+                y = _apply(plants.C, x)
             if noise is not None:
                 y = y + (noise[k] if noise.ndim == 2 else noise[:, k])
             if saw is not None:
@@ -155,26 +182,31 @@ def simulate_corners(
             phi = x[:, 2]
             signals[:, 0], signals[:, 1], signals[:, 2] = phi, x[:, 1], x[:, 0]
             signals[:, 3], signals[:, 4] = u[:, 0], u[:, 1]
+            np.multiply(signals, signals, out=squares)
             error = phi - ref[k, 0]
-            sum_squares[:, 0] += error * error
-            sum_squares[:, 1:] += signals[:, [2, 1, 3, 4]] ** 2
+            squares[:, 0] = error * error
+            sum_squares += squares
             for w, (start, end, target) in enumerate(windows):
                 if start <= k < end:
                     outside = np.abs(phi - target) > band * abs(target)
                     last_outside[outside, w] = k
-            live = signals[alive]
+            live = signals if all_alive else signals[alive]
             if live.size:
                 env_min[k] = live.min(axis=0)
                 env_max[k] = live.max(axis=0)
             for name_index, name in enumerate(ENVELOPE_SIGNALS):
                 if keep_index.size:
                     traces[name][:, k] = signals[keep_index, name_index]
-            x = _apply(plants.A, x) + _apply(plants.B, u) + _apply(plants.G, np.broadcast_to(scenario.disturbance[k],
-                                                                                              (N, 2)))
+            stacked[:, :n_x] = x
+            stacked[:, n_x:] = u
+            x = np.einsum("nij,nj->ni", step_matrix, stacked)
+            if disturbed[k]:
+                x += np.einsum("nij,j->ni", plants.G, disturbance[k])
             if (k + 1) % _GUARD_EVERY == 0 or k == K - 1:
                 bad = alive & ~np.all(np.isfinite(x) & (np.abs(x) < _DIVERGENCE_BOUND), axis=-1)
                 if bad.any():
                     alive &= ~bad
+                    all_alive = False
                     x[bad] = 0.0
                     memory[bad] = 0.0
     dt = scenario.dt
