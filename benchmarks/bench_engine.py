@@ -1,7 +1,8 @@
 """The robustness engine against what a user would write instead, on the same corners, in one run.
 
 Corners: the LQ campaign's level 35 %, the first stable ones in corner-id order. Cases (robustness spec §5):
-(a) the batched saturating engine (``simulate_corners``), (b) a loop of single-plant runs of the package's
+(a) the batched saturating engine (``simulate_corners`` with the controller's linear form, as the campaign
+runs it), (b) a loop of single-plant runs of the package's
 simulator (``uavtrack.sim.simulate``, the per-corner oracle), (c) a loop of python-control
 ``forced_response`` on each corner's linear closed loop, and (d) the same linear loops batched with
 ``einsum``. One JSON line per case on stdout; the ratios are the headline; the exit status is non-zero
@@ -29,6 +30,7 @@ from uavtrack.models.ultrastick import INPUT_LIMITS
 from uavtrack.sim.batch import PlantBatch
 from uavtrack.sim.corner_plants import corner_plants
 from uavtrack.sim.engine import simulate
+from uavtrack.sim.linear_form import linear_form
 from uavtrack.sim.robust_engine import closed_loop_matrices, reference_matrices, simulate_corners, spectral_radii
 from uavtrack.sim.scenario import roll_doublet
 
@@ -84,8 +86,9 @@ def main() -> int:
     env = _environment()
     ok = True
 
+    form = linear_form(controller, n_measured=3)
     start = time.perf_counter()
-    run = simulate_corners(plants, controller, scenario, keep=np.arange(looped_n))
+    run = simulate_corners(plants, controller, scenario, keep=np.arange(looped_n), form=form)
     batched_s = time.perf_counter() - start
     batched_rate = plants.A.shape[0] * K / batched_s
 

@@ -22,6 +22,7 @@ from .._types import FloatArray
 from ..design.controller import Controller
 from ..errors import DimensionError
 from .batch import PlantBatch
+from .linear_form import LinearForm
 from .scenario import Scenario
 
 __all__ = ["CornerRun", "closed_loop_matrices", "reference_matrices", "simulate_corners", "spectral_radii"]
@@ -123,6 +124,7 @@ def simulate_corners(
     saw: FloatArray | None = None,
     keep: np.ndarray | None = None,
     band: float = 0.05,
+    form: LinearForm | None = None,
 ) -> CornerRun:
     """Saturating closed-loop runs of every corner with streamed metrics (spec §2.4, §4.2).
 
@@ -134,6 +136,9 @@ def simulate_corners(
         The 4 Hz GPS saw on ``φ̂`` ``(K,)`` in rad.
     keep
         Indices of corners whose full trajectories are returned.
+    form
+        The controller's :class:`~uavtrack.sim.linear_form.LinearForm`: the loop then applies its shared
+        matrices with ``einsum`` instead of calling the controller (same result, chunk-size invariant).
     """
     N = plants.A.shape[0]
     K = scenario.steps
@@ -177,7 +182,7 @@ def simulate_corners(
                 y = y + (noise[k] if noise.ndim == 2 else noise[:, k])
             if saw is not None:
                 y[:, 2] += saw[k]
-            u, memory = controller.step(memory, y, ref[k], ref_next[k])
+            u, memory = (form or controller).step(memory, y, ref[k], ref_next[k])
             saturated |= np.any(np.abs(u) >= limits * (1.0 - 1e-12), axis=-1) & alive
             phi = x[:, 2]
             signals[:, 0], signals[:, 1], signals[:, 2] = phi, x[:, 1], x[:, 0]

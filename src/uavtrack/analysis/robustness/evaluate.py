@@ -19,6 +19,7 @@ from ...conventions import SCHUR_MARGIN
 from ...design.controller import Controller
 from ...sim.batch import PlantBatch
 from ...sim.corner_plants import corner_plants
+from ...sim.linear_form import LinearForm, closed_loop_from_form
 from ...sim.robust_engine import (
     ENVELOPE_SIGNALS,
     NORM_SIGNALS,
@@ -45,6 +46,7 @@ class CampaignSetup:
     noise: FloatArray | None
     saw: FloatArray | None
     te_rule: str = "clamp"
+    form: LinearForm | None = None
 
 
 def _subset(plants: PlantBatch, index: np.ndarray) -> PlantBatch:
@@ -83,7 +85,10 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
     if index.size:
         names = [p.name for p in setup.parameters]
         plants = corner_plants({name: values[index, j] for j, name in enumerate(names)}, setup.scenario.dt)
-        A_cl, B_ref = closed_loop_matrices(plants, setup.controller)
+        if setup.form is not None:
+            A_cl, B_ref = closed_loop_from_form(plants.A, plants.B, plants.C, setup.form)
+        else:
+            A_cl, B_ref = closed_loop_matrices(plants, setup.controller)
         rho, _ = spectral_radii(A_cl)
         out["rho"][index] = rho
         marginal = np.abs(rho - 1.0) <= SCHUR_MARGIN
@@ -100,13 +105,13 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
                 pass
             members = stable_index
             run: CornerRun | None = simulate_corners(_subset(plants, members), setup.controller, setup.scenario,
-                                                     noise=setup.noise, saw=setup.saw)
+                                                     noise=setup.noise, saw=setup.saw, form=setup.form)
             if run is not None and run.diverged.any():
                 # the chunk is run again without the diverged corners, so no envelope holds their trajectories
                 out["diverged"][index[members[run.diverged]]] = True
                 members = members[~run.diverged]
                 run = simulate_corners(_subset(plants, members), setup.controller, setup.scenario,
-                                       noise=setup.noise, saw=setup.saw) if members.size else None
+                                       noise=setup.noise, saw=setup.saw, form=setup.form) if members.size else None
             if run is not None and members.size:
                 target = index[members]
                 out["saturated"][target] = run.saturated

@@ -17,13 +17,14 @@ from ...analysis.robustness.corners import corner_count, lag_time
 from ...analysis.robustness.effects import common_noise, saw
 from ...analysis.robustness.evaluate import CampaignSetup, evaluate_corners, summarize_level
 from ...analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
+from ...sim.linear_form import linear_form
 from ...sim.scenario import roll_doublet
 from ..config import CONFIGS
 from .plan import ChunkSpec, canonical_json
 
 __all__ = ["ENGINE_VERSION", "RobustnessConfig", "assemble_levels", "robustness_chunk", "summary_from_levels"]
 
-ENGINE_VERSION = "1"
+ENGINE_VERSION = "2"
 """Enters the campaign hash: bump it when a result of the engine changes."""
 
 CONTROLLER_PARAMETERS = {"lq-tracker": LQ_PARAMETERS, "minimax": MM_PARAMETERS}
@@ -69,8 +70,9 @@ def _setup(config_json: str) -> CampaignSetup:
     scenario = roll_doublet(disturbances=config.with_disturbances())
     noise = common_noise(config.seed, scenario.steps) if config.noise_mode == "common" else None
     saw_signal = saw(np.arange(scenario.steps), centering=config.saw_centering) if config.saw else None
-    return CampaignSetup(parameters=config.parameters(), controller=CONFIGS[config.controller]().controller(),
-                         scenario=scenario, noise=noise, saw=saw_signal, te_rule=config.te_rule)
+    controller = CONFIGS[config.controller]().controller()
+    return CampaignSetup(parameters=config.parameters(), controller=controller, scenario=scenario, noise=noise,
+                         saw=saw_signal, te_rule=config.te_rule, form=linear_form(controller, n_measured=3))
 
 
 def robustness_chunk(spec: ChunkSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
