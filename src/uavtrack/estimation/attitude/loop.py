@@ -130,6 +130,20 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         return row + 1
 
     @jit
+    def after_attempt(accepted: bool, recovery: bool, rejected_since: float, t: float, rejected_flag: int
+                      ) -> tuple[int, float]:
+        """Flags of an update attempt and the new start of its continuous rejection (spec §4.6 lockout)."""
+        flags = 0
+        since = np.nan
+        if not accepted:
+            flags |= rejected_flag
+            since = t if math.isnan(rejected_since) else rejected_since
+        if recovery:
+            flags |= F_RECOVERY
+            since = np.nan
+        return flags, since
+
+    @jit
     def inflate_attitude(P: np.ndarray, q: np.ndarray, sigma: float) -> None:
         """Add ``sigma²`` per attitude axis mapped through ``½Ξ(q)`` (spec §4.6, §5.2)."""
         half_xi = 0.5 * xi_matrix(q)
@@ -682,15 +696,8 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         sensor = S_MAG_VECTOR
                     n_innov = log_innovation(innov, n_innov, tk, sensor, mode, submode, nu, S, nis, ratio,
                                              accepted, recovery)
-                    if accepted:
-                        reject_mag = np.nan
-                    else:
-                        flags |= F_REJECTED_MAG
-                        if math.isnan(reject_mag):
-                            reject_mag = tk
-                    if recovery:
-                        flags |= F_RECOVERY
-                        reject_mag = np.nan
+                    attempt_flags, reject_mag = after_attempt(accepted, recovery, reject_mag, tk, F_REJECTED_MAG)
+                    flags |= attempt_flags
 
             gravity_mode = ground or mode == M_AIR_NO_GPS or (mode == M_AIR_GPS and par[PAR_AIR_GRAVITY] > 0.5)
             if gravity_mode and acc_ok and not acc_saturated:
@@ -722,15 +729,8 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     accepted, nis, ratio, S = update(x, P, H4, nu, R, gate2, recovery, mekf)
                     n_innov = log_innovation(innov, n_innov, tk, sensor, mode, submode, nu, S, nis, ratio,
                                              accepted, recovery)
-                    if accepted:
-                        reject_acc = np.nan
-                    else:
-                        flags |= F_REJECTED_ACC
-                        if math.isnan(reject_acc):
-                            reject_acc = tk
-                    if recovery:
-                        flags |= F_RECOVERY
-                        reject_acc = np.nan
+                    attempt_flags, reject_acc = after_attempt(accepted, recovery, reject_acc, tk, F_REJECTED_ACC)
+                    flags |= attempt_flags
 
             if mode == M_AIR_GPS and code == GPS_VALID:
                 v_n, v_e = gps_vel[k, 0], gps_vel[k, 1]
@@ -762,16 +762,11 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     accepted, nis, ratio, S = update(x, P, Hy.reshape(1, 4), nu, R, gate1, recovery, mekf)
                     n_innov = log_innovation(innov, n_innov, tk, S_COURSE, mode, SUB_A, nu, S, nis, ratio,
                                              accepted, recovery)
+                    attempt_flags, reject_course = after_attempt(accepted, recovery, reject_course, tk,
+                                                                 F_REJECTED_COURSE)
+                    flags |= attempt_flags
                     if accepted:
                         submode = SUB_A
-                        reject_course = np.nan
-                    else:
-                        flags |= F_REJECTED_COURSE
-                        if math.isnan(reject_course):
-                            reject_course = tk
-                    if recovery:
-                        flags |= F_RECOVERY
-                        reject_course = np.nan
 
                 # wind / pitot-scale filter (spec §6)
                 ground_speed_ok = ground_speed >= 3.0
@@ -826,11 +821,9 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                                 and math.sqrt(Pw[0, 0]) <= par[PAR_WIND_READY_SIGMA]
                                 and spread >= par[PAR_WIND_READY_SPREAD]
                             )
-                            reject_wind = np.nan
-                        else:
-                            flags |= F_REJECTED_WIND
-                            if math.isnan(reject_wind):
-                                reject_wind = tk
+                        attempt_flags, reject_wind = after_attempt(accepted_w, recovery, reject_wind, tk,
+                                                                   F_REJECTED_WIND)
+                        flags |= attempt_flags
                         nu_w = np.empty(1)
                         nu_w[0] = residual
                         S_w = np.empty((1, 1))
