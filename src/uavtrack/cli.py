@@ -17,7 +17,7 @@ from rich.table import Table
 
 from .design import LQTracker
 from .design.minimax import MinimaxTracker
-from .errors import UavtrackError
+from .errors import InvalidValueError, UavtrackError
 from .experiments import resolve_plants, run_comparison
 from .experiments.compare import default_configs
 from .experiments.config import CONFIGS, ControllerConfig, load_config
@@ -437,6 +437,47 @@ def robustness_report(
         _fail(exc)
         return
     console.print((out / "comparison.md").read_text(), highlight=False, markup=False)
+
+
+@robustness_app.command("replay")
+def robustness_replay(
+    out: Annotated[Path, typer.Argument(help="campaign folder")],
+    corner: Annotated[str, typer.Option(help="LEVEL_POSITION,CORNER (e.g. 7,1234: the L07 chunks, corner 1234)")],
+) -> None:
+    """Re-simulate one corner with its trajectories; writes ``DIR/replay/L<i>_C<c>.png``."""
+    from .experiments.robustness.job import replay_corner
+    from .reporting.robustness_report import write_replay_figure
+
+    try:
+        position, corner_id = (int(part) for part in corner.split(","))
+    except ValueError:
+        _fail(InvalidValueError(f"--corner: expected LEVEL_POSITION,CORNER such as 7,1234, found {corner!r}"))
+        return
+    try:
+        replay = replay_corner(out, position, corner_id)
+    except (UavtrackError, OSError, ValueError) as exc:
+        _fail(exc)
+        return
+    path = write_replay_figure(out / "replay" / f"L{position:02d}_C{corner_id:06d}.png", replay)
+    console.print(f"level {replay['level_pct']:g} %, corner {corner_id}: Ts = {replay['settling_s']} s, "
+                  f"saturated {replay['saturated']}; wrote {path}", highlight=False, markup=False)
+
+
+@robustness_app.command("export")
+def robustness_export(
+    out: Annotated[Path, typer.Argument(help="campaign folder")],
+    csv_path: Annotated[Path | None, typer.Option("--csv", help="output CSV (default DIR/corners.csv)")] = None,
+) -> None:
+    """Every corner's results (validity, stability, ρ, saturation, settling, norms, gains) as one CSV."""
+    from .experiments.robustness.job import export_corners
+
+    target = csv_path or out / "corners.csv"
+    try:
+        rows = export_corners(out, target)
+    except (UavtrackError, OSError, ValueError) as exc:
+        _fail(exc)
+        return
+    console.print(f"wrote {rows} corners to {target}", highlight=False, markup=False)
 
 
 def main() -> None:

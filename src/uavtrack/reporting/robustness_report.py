@@ -13,7 +13,7 @@ import numpy as np
 
 from ..analysis.robustness.comparison import thesis_comparison
 
-__all__ = ["comparison_markdown", "write_robustness_figures"]
+__all__ = ["comparison_markdown", "write_replay_figure", "write_robustness_figures"]
 
 
 def _array(summary: dict[str, Any], key: str) -> np.ndarray:
@@ -94,3 +94,29 @@ def write_robustness_figures(out: Path, summary: dict[str, Any]) -> list[Path]:
     fig.savefig(written[-1], dpi=110, bbox_inches="tight")
     plt.close(fig)
     return written
+
+
+def write_replay_figure(path: Path, replay: dict[str, Any]) -> Path:
+    """One corner's roll, rates and commands against the reference (``uavtrack robustness replay``)."""
+    t, traces = replay["t"], replay["traces"]
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    axes[0].plot(t, np.degrees(traces["phi"]), label="φ")
+    axes[0].plot(t, np.degrees(replay["reference"][:, 0]), "k--", lw=0.8, label="φ_ref")
+    axes[0].set_ylabel("roll [deg]")
+    axes[1].plot(t, np.degrees(traces["p"]), label="p")
+    axes[1].plot(t, np.degrees(traces["r"]), label="r")
+    axes[1].set_ylabel("rate [deg/s]")
+    axes[2].plot(t, np.degrees(traces["delta_a"]), label="δa")
+    axes[2].plot(t, np.degrees(traces["delta_r"]), label="δr")
+    axes[2].set_ylabel("command [deg]")
+    axes[2].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    ts = ", ".join(f"{v:.2f}" for v in replay["settling_s"])
+    fig.suptitle(f"level {replay['level_pct']:g} %, corner {replay['corner']}: Ts = {ts} s, "
+                 f"saturated {replay['saturated']}, diverged {replay['diverged']}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path

@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -116,3 +117,42 @@ def test_scheduler_without_dask_names_the_extra(tmp_path: Path, monkeypatch: pyt
                                  "--out", str(tmp_path / "x")])
     assert result.exit_code == 2
     assert "uavtrack[cluster]" in result.output
+
+
+def test_replay_reproduces_the_stored_corner(inline_run: Path) -> None:
+    from uavtrack.experiments.robustness.job import replay_corner
+    from uavtrack.experiments.robustness.store import CampaignStore
+
+    arrays = CampaignStore(inline_run).load_chunks()
+    chunk = next(a for name, a in arrays.items() if name.startswith("L01_"))  # the 35 % level
+    k = int(np.flatnonzero(chunk["stable"])[3])
+    replay = replay_corner(inline_run, 1, int(chunk["corner"][k]))
+    np.testing.assert_array_equal(replay["settling_s"], chunk["settling"][k])
+    assert replay["saturated"] == bool(chunk["saturated"][k])
+    result = runner.invoke(app, ["robustness", "replay", str(inline_run), "--corner", f"1,{int(chunk['corner'][k])}"])
+    assert result.exit_code == 0, result.output
+    assert any((inline_run / "replay").glob("L01_C*.png"))
+
+
+@pytest.mark.parametrize(("corner", "message"), [("7", "LEVEL_POSITION,CORNER"), ("9,0", "level position"),
+                                                 ("0,96", "corner must be")])
+def test_replay_bad_corner_exit_2(inline_run: Path, corner: str, message: str) -> None:
+    result = runner.invoke(app, ["robustness", "replay", str(inline_run), "--corner", corner])
+    assert result.exit_code == 2
+    assert message in result.output
+
+
+def test_export_writes_one_row_per_corner(inline_run: Path, tmp_path: Path) -> None:
+    target = tmp_path / "corners.csv"
+    result = runner.invoke(app, ["robustness", "export", str(inline_run), "--csv", str(target)])
+    assert result.exit_code == 0, result.output
+    lines = target.read_text().splitlines()
+    assert lines[0].startswith("level_pct,corner,valid,stable")
+    assert len(lines) == 1 + 3 * 96
+    nominal = lines[1].split(",")
+    assert nominal[0] == "0.0" and nominal[3] == "1" and float(nominal[8]) > 0  # stable, settles
+
+
+def test_report_of_an_empty_folder_exit_2(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["robustness", "report", str(tmp_path)])
+    assert result.exit_code == 2

@@ -12,10 +12,10 @@ from ...errors import InvalidValueError
 from ..outputs import write_meta
 from .campaign import RobustnessConfig, assemble_levels, robustness_chunk, summary_from_levels
 from .driver import CampaignOutcome, Progress, run_campaign
-from .plan import plan_chunks
+from .plan import canonical_json, plan_chunks
 from .store import CampaignStore
 
-__all__ = ["levels_from_text", "report_campaign", "run_robustness"]
+__all__ = ["export_corners", "levels_from_text", "replay_corner", "report_campaign", "run_robustness"]
 
 
 def levels_from_text(text: str, controller: str) -> tuple[float, ...]:
@@ -65,3 +65,76 @@ def run_robustness(
     summary = report_campaign(out, figures=figures)
     write_meta(out, "robustness run", config.model_dump(mode="json"), seed=config.seed)
     return outcome, summary
+
+
+def _config_of(store: CampaignStore) -> RobustnessConfig:
+    settings = {key: value for key, value in store.load_manifest()["config"].items() if key != "engine_version"}
+    return RobustnessConfig.model_validate(settings)
+
+
+def replay_corner(out: Path, level_position: int, corner: int) -> dict[str, Any]:
+    """Re-simulate one corner of a campaign with its full trajectories (``uavtrack robustness replay``).
+
+    ``level_position`` is the position of the level in the campaign's grid (the ``L..`` of the chunk ids).
+    Returns the level, the corner's parameter values, its per-corner results and the traces.
+    """
+    import numpy as np
+
+    from ...analysis.robustness.corners import corner_values
+    from ...sim.corner_plants import corner_plants
+    from ...sim.robust_engine import simulate_corners
+    from .campaign import _setup
+
+    store = CampaignStore(out)
+    config = _config_of(store)
+    if not 0 <= level_position < len(config.levels_pct):
+        raise InvalidValueError(f"--corner: level position must be in 0..{len(config.levels_pct) - 1}, "
+                                f"found {level_position}")
+    if not 0 <= corner < config.corners_per_level():
+        raise InvalidValueError(f"--corner: corner must be in 0..{config.corners_per_level() - 1}, found {corner}")
+    level = config.levels_pct[level_position]
+    setup = _setup(canonical_json({k: v for k, v in config.hashed().items() if k != "engine_version"}))
+    values = corner_values(setup.parameters, level, np.array([corner]), te_rule=setup.te_rule)  # type: ignore[arg-type]
+    named = {p.name: values[:, j] for j, p in enumerate(setup.parameters)}
+    run = simulate_corners(corner_plants(named, setup.scenario.dt), setup.controller, setup.scenario,
+                           noise=setup.noise, saw=setup.saw, keep=np.array([0]), form=setup.form)
+    return {
+        "level_pct": level,
+        "corner": corner,
+        "parameters": {name: float(v[0]) for name, v in named.items()},
+        "settling_s": [float(v) for v in run.settling[0]],
+        "saturated": bool(run.saturated[0]),
+        "diverged": bool(run.diverged[0]),
+        "t": setup.scenario.t,
+        "reference": setup.scenario.reference,
+        "traces": {name: trace[0] for name, trace in run.traces.items()},
+    }
+
+
+EXPORT_COLUMNS = ("level_pct", "corner", "valid", "stable", "marginal", "rho", "diverged", "saturated", "Ts1_s",
+                  "Ts2_s", "norm_e_phi", "norm_r", "norm_p", "norm_delta_a", "norm_delta_r", "Gr11", "Gr12")
+
+
+def export_corners(out: Path, path: Path) -> int:
+    """Every corner's results as one CSV table (``uavtrack robustness export``); returns the row count."""
+    import csv
+
+    import numpy as np
+
+    store = CampaignStore(out)
+    config = _config_of(store)
+    loaded = store.load_chunks()
+    rows = 0
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(EXPORT_COLUMNS)
+        for spec in store.plan():
+            a = loaded[spec.chunk_id]
+            for k in range(a["corner"].size):
+                rho, *metrics = (("" if np.isnan(v) else repr(float(v)))
+                                 for v in (a["rho"][k], *a["settling"][k], *a["norms"][k], *a["gain"][k]))
+                flags = [int(a[key][k]) for key in ("valid", "stable", "marginal")]
+                writer.writerow([config.levels_pct[spec.level_index], int(a["corner"][k]), *flags, rho,
+                                 int(a["diverged"][k]), int(a["saturated"][k]), *metrics])
+                rows += 1
+    return rows
