@@ -156,3 +156,45 @@ def test_export_writes_one_row_per_corner(inline_run: Path, tmp_path: Path) -> N
 def test_report_of_an_empty_folder_exit_2(tmp_path: Path) -> None:
     result = runner.invoke(app, ["robustness", "report", str(tmp_path)])
     assert result.exit_code == 2
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc to find the pool workers")
+def test_pool_workers_end_when_the_driver_is_killed(tmp_path: Path) -> None:
+    out = tmp_path / "orphans"
+    command = [sys.executable, "-m", "uavtrack.cli", "robustness", "run", *SMALL, "--workers", "2", "--out", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    workers: list[int] = []
+    while time.monotonic() < deadline and process.poll() is None:
+        workers = [pid for pid in _children(process.pid) if _alive(pid)]
+        if len(workers) >= 2 and any((out / "chunks").glob("*.npz")):
+            break
+        time.sleep(0.05)
+    assert process.poll() is None and workers, "the run ended before its pool was seen"
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait(timeout=30)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(_alive(pid) for pid in workers):
+        time.sleep(0.1)
+    assert not any(_alive(pid) for pid in workers), "pool workers outlived their killed driver"

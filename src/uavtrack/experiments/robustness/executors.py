@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, TypeVar
@@ -35,6 +37,27 @@ _threadpool_limiter: Any = None
 
 class ClusterUnavailableError(UavtrackError, ImportError):
     """A Dask scheduler was requested but ``distributed`` is not installed (§6)."""
+
+
+ORPHAN_POLL_S = 1.0
+"""How often a pool worker checks that the driver that started it is still alive."""
+
+
+def _exit_when_orphaned(driver_pid: int) -> None:
+    while True:
+        time.sleep(ORPHAN_POLL_S)
+        if os.getppid() != driver_pid:
+            os._exit(0)
+
+
+def start_pool_worker(driver_pid: int) -> None:
+    """Process-pool initializer: pin BLAS, and end this worker when the driver dies (§4.6).
+
+    A driver killed by SIGKILL cannot shut its pool down; its idle workers would otherwise live on with
+    init as their parent. A daemon thread notices the new parent within :data:`ORPHAN_POLL_S` and exits.
+    """
+    pin_blas_threads()
+    threading.Thread(target=_exit_when_orphaned, args=(driver_pid,), daemon=True, name="orphan-watch").start()
 
 
 def pin_blas_threads() -> None:
@@ -166,5 +189,6 @@ def make_executor(workers: int | None = None, scheduler: str | None = None, smal
     return ProcessPoolExecutor(
         workers or os.cpu_count() or 1,
         mp_context=multiprocessing.get_context("spawn"),
-        initializer=pin_blas_threads,
+        initializer=start_pool_worker,
+        initargs=(os.getpid(),),
     )
