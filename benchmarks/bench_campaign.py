@@ -87,8 +87,18 @@ def _compute_s(out: Path) -> float:
     return sum(record.get("wall_s") or 0.0 for record in CampaignStore(out).done_records())
 
 
-def _end_group(pgid: int) -> bool:
-    """End what is left of the process group ``pgid`` (started by this script); whether anything was left."""
+def _end_group(pgid: int, grace_s: float = 5.0) -> bool:
+    """Whether anything of the process group ``pgid`` outlived ``grace_s`` (it is then ended).
+
+    Pool workers watch their driver and exit within about a second of its death, so nothing should be left.
+    """
+    deadline = time.monotonic() + grace_s
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return False
+        time.sleep(0.05)
     try:
         os.killpg(pgid, signal.SIGTERM)
     except ProcessLookupError:
@@ -176,8 +186,8 @@ def main() -> int:
                    "--levels", ",".join(f"{v:g}" for v in LEVELS), "--limit-corners", str(CORNERS),
                    "--chunk", str(CHUNK), "--out", str(dir_b), "--workers", str(WORKERS), "--quiet"]
         start = time.perf_counter()
-        # Its own session, so that the pool workers orphaned by os._exit (they do not exit by themselves)
-        # can be ended afterwards through that process group; output to a file, which they may hold open.
+        # Its own session, so that any pool worker outliving the killed driver is found (and ended) through
+        # that process group; output to a file, which the workers may hold open.
         with (root / "killed.log").open("w") as sink:
             cli = subprocess.Popen(command, env={**os.environ, KILL_AFTER_ENV: str(KILL_AFTER)}, stdout=sink,
                                    stderr=subprocess.STDOUT, start_new_session=True)
