@@ -427,12 +427,13 @@ def robustness_run(
 def robustness_report(
     out: Annotated[Path, typer.Argument(help="campaign folder")],
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the figures")] = False,
+    envelope_level: Annotated[float, typer.Option(help="level [%] of the envelope figure")] = 15.0,
 ) -> None:
     """Rebuild ``summary.json`` from the chunk files; write ``comparison.md`` and the figures."""
     from .experiments.robustness.job import report_campaign
 
     try:
-        report_campaign(out, figures=not no_figures)
+        report_campaign(out, figures=not no_figures, envelope_level=envelope_level)
     except (UavtrackError, OSError, ValueError) as exc:
         _fail(exc)
         return

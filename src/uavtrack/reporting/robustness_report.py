@@ -13,7 +13,13 @@ import numpy as np
 
 from ..analysis.robustness.comparison import thesis_comparison
 
-__all__ = ["comparison_markdown", "write_replay_figure", "write_robustness_figures"]
+__all__ = [
+    "comparison_markdown",
+    "write_envelope_figure",
+    "write_model_runs_figure",
+    "write_replay_figure",
+    "write_robustness_figures",
+]
 
 
 def _array(summary: dict[str, Any], key: str) -> np.ndarray:
@@ -116,6 +122,53 @@ def write_replay_figure(path: Path, replay: dict[str, Any]) -> Path:
     ts = ", ".join(f"{v:.2f}" for v in replay["settling_s"])
     fig.suptitle(f"level {replay['level_pct']:g} %, corner {replay['corner']}: Ts = {ts} s, "
                  f"saturated {replay['saturated']}, diverged {replay['diverged']}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+_ENVELOPE_LABELS = (("φ [deg]", 0), ("r [deg/s]", 1), ("p [deg/s]", 2), ("δa [deg]", 3), ("δr [deg]", 4))
+
+
+def write_envelope_figure(path: Path, t: np.ndarray, envelopes: dict[float, tuple[np.ndarray, np.ndarray]],
+                          level: float) -> Path | None:
+    """Per-sample min / max over the corners of one level with the nominal response (level 0) (spec §3 (4)).
+
+    Returns None when the campaign has no such level.
+    """
+    if level not in envelopes:
+        return None
+    low, high = envelopes[level]
+    nominal = envelopes.get(0.0)
+    fig, axes = plt.subplots(len(_ENVELOPE_LABELS), 1, figsize=(8, 9), sharex=True)
+    for ax, (label, j) in zip(axes, _ENVELOPE_LABELS, strict=True):
+        ax.fill_between(t, np.degrees(low[:, j]), np.degrees(high[:, j]), alpha=0.3, label=f"{level:g} % envelope")
+        if nominal is not None:
+            ax.plot(t, np.degrees(nominal[0][:, j]), "k", lw=0.8, label="nominal")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"every simulated corner of the {level:g} % level lies inside the band")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def write_model_runs_figure(path: Path, runs: dict[str, Any]) -> Path:
+    """Roll responses of the MOD1 / NOMINAL / MOD2 / MOD3 sets run one by one (thesis Figs. 5.3 and 5.5)."""
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for k, label in enumerate(runs["labels"]):
+        name = f"{label} (synthetic corner)" if label == "MOD3" else label
+        ts = ", ".join(f"{v:.2f}" for v in runs["settling"][k])
+        ax.plot(runs["t"], np.degrees(runs["phi"][k]), label=f"{name}: Ts {ts} s")
+    ax.plot(runs["t"], np.degrees(runs["reference"][:, 0]), "k--", lw=0.8, label="φ_ref")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("roll [deg]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)

@@ -51,7 +51,7 @@ def test_summary_has_the_spec_keys_and_a_stable_nominal(inline_run: Path) -> Non
     text = (inline_run / "comparison.md").read_text()
     assert "largest level with PI = 0" in text and "first 96 corners" in text
     assert {p.name for p in (inline_run / "report").glob("*.png")} == {"probabilities.png", "settling.png",
-                                                                       "gains.png"}
+                                                                       "gains.png", "mod_runs.png"}
 
 
 def test_report_rebuilds_the_same_summary(inline_run: Path) -> None:
@@ -198,3 +198,19 @@ def test_pool_workers_end_when_the_driver_is_killed(tmp_path: Path) -> None:
     while time.monotonic() < deadline and any(_alive(pid) for pid in workers):
         time.sleep(0.1)
     assert not any(_alive(pid) for pid in workers), "pool workers outlived their killed driver"
+
+
+def test_envelopes_hold_every_replayed_corner(inline_run: Path) -> None:
+    from uavtrack.experiments.robustness.campaign import assemble_levels
+    from uavtrack.experiments.robustness.job import replay_corner
+    from uavtrack.experiments.robustness.store import CampaignStore
+
+    result = runner.invoke(app, ["robustness", "report", str(inline_run), "--envelope-level", "35"])
+    assert result.exit_code == 0, result.output
+    assert (inline_run / "report" / "envelopes.png").stat().st_size > 0
+    store = CampaignStore(inline_run)
+    loaded = store.load_chunks()
+    level = assemble_levels([(spec, loaded[spec.chunk_id]) for spec in store.plan()])[1]
+    for corner in np.flatnonzero(level["stable"] & ~level["diverged"])[:3]:
+        phi = replay_corner(inline_run, 1, int(corner))["traces"]["phi"]
+        assert np.all(phi >= level["envelope_min"][:, 0]) and np.all(phi <= level["envelope_max"][:, 0])

@@ -65,7 +65,8 @@ class RobustnessConfig(BaseModel):
 
 
 @lru_cache(maxsize=4)
-def _setup(config_json: str) -> CampaignSetup:
+def campaign_setup(config_json: str) -> CampaignSetup:
+    """The shared setup of a campaign configuration (canonical JSON), built once per process."""
     config = RobustnessConfig.model_validate_json(config_json)
     scenario = roll_doublet(disturbances=config.with_disturbances())
     noise = common_noise(config.seed, scenario.steps) if config.noise_mode == "common" else None
@@ -78,7 +79,7 @@ def _setup(config_json: str) -> CampaignSetup:
 def robustness_chunk(spec: ChunkSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
     """Per-corner arrays of one chunk (the driver's task; spec §4.4)."""
     settings = {key: value for key, value in config.items() if key != "engine_version"}
-    setup = _setup(canonical_json(settings))
+    setup = campaign_setup(canonical_json(settings))
     return evaluate_corners(setup, spec.level_pct, spec.start, spec.stop)
 
 

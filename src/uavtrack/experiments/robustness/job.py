@@ -10,7 +10,7 @@ from typing import Any
 from ...analysis.robustness.corners import parse_levels
 from ...errors import InvalidValueError
 from ..outputs import write_meta
-from .campaign import RobustnessConfig, assemble_levels, robustness_chunk, summary_from_levels
+from .campaign import RobustnessConfig, assemble_levels, campaign_setup, robustness_chunk, summary_from_levels
 from .driver import CampaignOutcome, Progress, run_campaign
 from .plan import canonical_json, plan_chunks
 from .store import CampaignStore
@@ -27,7 +27,7 @@ def levels_from_text(text: str, controller: str) -> tuple[float, ...]:
         raise InvalidValueError(f"--levels {text!r}: {exc}") from exc
 
 
-def report_campaign(out: Path, *, figures: bool = True) -> dict[str, Any]:
+def report_campaign(out: Path, *, figures: bool = True, envelope_level: float = 15.0) -> dict[str, Any]:
     """Rebuild ``summary.json`` from the chunk files and write ``comparison.md`` and the figures."""
     store = CampaignStore(out)
     manifest = store.load_manifest()
@@ -38,12 +38,46 @@ def report_campaign(out: Path, *, figures: bool = True) -> dict[str, Any]:
     levels = assemble_levels([(spec, loaded[spec.chunk_id]) for spec in plan])
     summary = summary_from_levels(config, levels)
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-    from ...reporting.robustness_report import comparison_markdown, write_robustness_figures
+    from ...reporting.robustness_report import (
+        comparison_markdown,
+        write_envelope_figure,
+        write_model_runs_figure,
+        write_robustness_figures,
+    )
 
     (out / "comparison.md").write_text(comparison_markdown(summary))
     if figures:
         write_robustness_figures(out / "report", summary)
+        scenario_t = campaign_setup(canonical_json(settings)).scenario.t
+        envelopes = {config.levels_pct[i]: (arrays["envelope_min"], arrays["envelope_max"])
+                     for i, arrays in levels.items()}
+        write_envelope_figure(out / "report" / "envelopes.png", scenario_t, envelopes, envelope_level)
+        write_model_runs_figure(out / "report" / "mod_runs.png", model_runs(config))
     return summary
+
+
+def model_runs(config: RobustnessConfig) -> dict[str, Any]:
+    """The MOD1 / NOMINAL / MOD2 / MOD3 derivative sets run one by one with the nominal actuator and delay and
+    without noise, saw or lag (thesis Figs. 5.3 and 5.5; MOD3 is a synthetic corner)."""
+    import numpy as np
+
+    from ...analysis.robustness.parameters import nominal_vector
+    from ...models.ultrastick import PARAMETER_SETS
+    from ...sim.corner_plants import corner_plants
+    from ...sim.robust_engine import simulate_corners
+
+    setup = campaign_setup(canonical_json({k: v for k, v in config.hashed().items() if k != "engine_version"}))
+    names = [p.name for p in setup.parameters]
+    nominal = dict(zip(names, nominal_vector(setup.parameters), strict=True))
+    sets = list(PARAMETER_SETS)
+    values = {name: np.array([nominal[name]] * len(sets)) for name in names}
+    for j, key in enumerate(sets):
+        for derivative, value in vars(PARAMETER_SETS[key]).items():
+            values[derivative][j] = value
+    run = simulate_corners(corner_plants(values, setup.scenario.dt), setup.controller, setup.scenario,
+                           keep=np.arange(len(sets)), form=setup.form)
+    return {"t": setup.scenario.t, "reference": setup.scenario.reference, "labels": sets,
+            "phi": run.traces["phi"], "settling": run.settling, "saturated": run.saturated}
 
 
 def run_robustness(
@@ -83,7 +117,6 @@ def replay_corner(out: Path, level_position: int, corner: int) -> dict[str, Any]
     from ...analysis.robustness.corners import corner_values
     from ...sim.corner_plants import corner_plants
     from ...sim.robust_engine import simulate_corners
-    from .campaign import _setup
 
     store = CampaignStore(out)
     config = _config_of(store)
@@ -93,7 +126,7 @@ def replay_corner(out: Path, level_position: int, corner: int) -> dict[str, Any]
     if not 0 <= corner < config.corners_per_level():
         raise InvalidValueError(f"--corner: corner must be in 0..{config.corners_per_level() - 1}, found {corner}")
     level = config.levels_pct[level_position]
-    setup = _setup(canonical_json({k: v for k, v in config.hashed().items() if k != "engine_version"}))
+    setup = campaign_setup(canonical_json({k: v for k, v in config.hashed().items() if k != "engine_version"}))
     values = corner_values(setup.parameters, level, np.array([corner]), te_rule=setup.te_rule)  # type: ignore[arg-type]
     named = {p.name: values[:, j] for j, p in enumerate(setup.parameters)}
     run = simulate_corners(corner_plants(named, setup.scenario.dt), setup.controller, setup.scenario,
