@@ -391,6 +391,10 @@ def robustness_run(
     resume: Annotated[bool, typer.Option("--resume", help="complete an interrupted campaign in --out")] = False,
     seed: Annotated[int, typer.Option(min=0, help="seed of the measurement noise")] = 0,
     chunk: Annotated[int, typer.Option(min=1, help="corners per chunk")] = 2048,
+    mode: Annotated[str, typer.Option(help="corners (binary distribution, all 2^n) or mc (Monte Carlo)")
+                    ] = "corners",
+    samples: Annotated[int | None, typer.Option(min=1, help="realisations per level with --mode mc")] = None,
+    dist: Annotated[str, typer.Option(help="Monte Carlo distribution: uniform, normal or corner")] = "uniform",
     out: Annotated[Path, typer.Option(help="campaign folder")] = Path("results/robustness"),
     quiet: Annotated[bool, typer.Option("--quiet", help="final summary only")] = False,
 ) -> None:
@@ -402,7 +406,8 @@ def robustness_run(
     try:
         grid = levels_from_text(levels, controller.value)
         config = RobustnessConfig(controller=controller.value, levels_pct=grid, limit_corners=limit_corners,
-                                  seed=seed, chunk_size=chunk)
+                                  seed=seed, chunk_size=chunk, mode=mode, samples=samples,  # type: ignore[arg-type]
+                                  distribution=dist)  # type: ignore[arg-type]
         printer = ProgressPrinter("LQ" if controller is RobustController.lq_tracker else "MM", quiet=quiet)
         outcome, summary = run_robustness(config, out, resume=resume, workers=workers, scheduler=scheduler,
                                           progress=printer)

@@ -214,3 +214,30 @@ def test_envelopes_hold_every_replayed_corner(inline_run: Path) -> None:
     for corner in np.flatnonzero(level["stable"] & ~level["diverged"])[:3]:
         phi = replay_corner(inline_run, 1, int(corner))["traces"]["phi"]
         assert np.all(phi >= level["envelope_min"][:, 0]) and np.all(phi <= level["envelope_max"][:, 0])
+
+
+def test_monte_carlo_mode_is_reproducible_and_chunk_invariant(tmp_path: Path) -> None:
+    from uavtrack.experiments.robustness.store import CampaignStore
+
+    arguments = ["--mode", "mc", "--samples", "40", "--dist", "normal", "--levels", "0,35", "--quiet"]
+    for name, chunk in (("a", "40"), ("b", "7")):
+        result = runner.invoke(app, ["robustness", "run", *arguments, "--chunk", chunk, "--out", str(tmp_path / name)])
+        assert result.exit_code == 0, result.output
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert summary["n_all"] == [40, 40] and summary["PI"][0] == 0.0
+    for key in ("rho", "settling", "norms", "saturated"):
+        a = CampaignStore(tmp_path / "a").assemble(key)
+        b = CampaignStore(tmp_path / "b").assemble(key)
+        np.testing.assert_array_equal(a, b, err_msg=key)
+    # the samples of level 35 % differ from one another (random draws, not corners)
+    rho = CampaignStore(tmp_path / "a").assemble("rho")[40:]
+    assert np.unique(rho).size > 30
+
+
+@pytest.mark.parametrize(("arguments", "message"), [(["--mode", "mc"], "--samples"),
+                                                    (["--mode", "mc", "--samples", "5", "--dist", "cauchy"], "dist"),
+                                                    (["--mode", "grid"], "mode")])
+def test_monte_carlo_bad_options_exit_2(tmp_path: Path, arguments: list[str], message: str) -> None:
+    result = runner.invoke(app, ["robustness", "run", "--levels", "0", *arguments, "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    assert message in result.output

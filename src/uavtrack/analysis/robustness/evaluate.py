@@ -29,7 +29,7 @@ from ...sim.robust_engine import (
     spectral_radii,
 )
 from ...sim.scenario import Scenario
-from .corners import corner_values, valid_mask
+from .corners import LevelGrid, corner_values, monte_carlo_values, valid_mask
 from .parameters import UncertainParameter
 from .statistics import clopper_pearson
 
@@ -47,6 +47,9 @@ class CampaignSetup:
     saw: FloatArray | None
     te_rule: str = "clamp"
     form: LinearForm | None = None
+    mode: str = "corners"
+    distribution: str = "uniform"
+    seed: int = 0
 
 
 def _subset(plants: PlantBatch, index: np.ndarray) -> PlantBatch:
@@ -54,8 +57,15 @@ def _subset(plants: PlantBatch, index: np.ndarray) -> PlantBatch:
                       input_delay=plants.input_delay, input_limits=plants.input_limits, name=plants.name)
 
 
+def level_stream_index(level_pct: float) -> int:
+    """The level index ``i`` of the random-stream address (``L / 5`` on the thesis grid, spec §1.5)."""
+    return int(LevelGrid((float(level_pct),)).indices[0])
+
+
 def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: int) -> dict[str, np.ndarray]:
     """Per-corner results of corners ``start..stop-1`` of one level (spec §2.1-§2.4).
+
+    In Monte Carlo mode (``setup.mode == "mc"``) the ids are sample ids ``s`` of ``SeedSequence(seed, (2, i, s))``.
 
     Returns arrays ``corner, valid, stable, marginal, rho, diverged, saturated, settling (N, 2), norms (N, 5),
     gain (N, 2)`` (the steady roll per unit roll reference and per unit yaw-rate reference, Gr(1,1) and
@@ -64,7 +74,11 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
     """
     corners = np.arange(start, stop, dtype=np.int64)
     n = corners.size
-    values = corner_values(setup.parameters, level_pct, corners, te_rule=setup.te_rule)  # type: ignore[arg-type]
+    if setup.mode == "mc":
+        values = monte_carlo_values(setup.parameters, level_pct, level_stream_index(level_pct), corners, setup.seed,
+                                    dist=setup.distribution, te_rule=setup.te_rule)  # type: ignore[arg-type]
+    else:
+        values = corner_values(setup.parameters, level_pct, corners, te_rule=setup.te_rule)  # type: ignore[arg-type]
     valid = valid_mask(values, setup.parameters)
     out: dict[str, np.ndarray] = {
         "corner": corners,

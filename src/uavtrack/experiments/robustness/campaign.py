@@ -19,6 +19,7 @@ from ...analysis.robustness.evaluate import CampaignSetup, evaluate_corners, sum
 from ...analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
 from ...sim.linear_form import linear_form
 from ...sim.scenario import roll_doublet
+from ...errors import InvalidValueError
 from ..config import CONFIGS
 from .plan import ChunkSpec, canonical_json
 
@@ -45,14 +46,22 @@ class RobustnessConfig(BaseModel):
     te_rule: Literal["clamp", "linear"] = "clamp"
     disturbances: bool | None = Field(default=None, description="torque steps (default: minimax only)")
     chunk_size: int = Field(default=2048, ge=1)
+    mode: Literal["corners", "mc"] = "corners"
+    samples: int | None = Field(default=None, ge=1, description="realisations per level in Monte Carlo mode")
+    distribution: Literal["uniform", "normal", "corner"] = "uniform"
 
     def parameters(self) -> tuple[Any, ...]:
         """The uncertain parameter set of the controller (12 for LQ, 15 for minimax)."""
         return CONTROLLER_PARAMETERS[self.controller]
 
     def corners_per_level(self) -> int:
-        """``2^n``, or ``limit_corners`` when smaller."""
-        full = corner_count(len(self.parameters()))
+        """``2^n`` (Monte Carlo: ``samples``), or ``limit_corners`` when smaller."""
+        if self.mode == "mc":
+            if self.samples is None:
+                raise InvalidValueError("samples: Monte Carlo mode needs --samples N (realisations per level)")
+            full = self.samples
+        else:
+            full = corner_count(len(self.parameters()))
         return full if self.limit_corners is None else min(full, self.limit_corners)
 
     def with_disturbances(self) -> bool:
@@ -73,7 +82,8 @@ def campaign_setup(config_json: str) -> CampaignSetup:
     saw_signal = saw(np.arange(scenario.steps), centering=config.saw_centering) if config.saw else None
     controller = CONFIGS[config.controller]().controller()
     return CampaignSetup(parameters=config.parameters(), controller=controller, scenario=scenario, noise=noise,
-                         saw=saw_signal, te_rule=config.te_rule, form=linear_form(controller, n_measured=3))
+                         saw=saw_signal, te_rule=config.te_rule, form=linear_form(controller, n_measured=3),
+                         mode=config.mode, distribution=config.distribution, seed=config.seed)
 
 
 def robustness_chunk(spec: ChunkSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
