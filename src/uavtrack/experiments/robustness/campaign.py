@@ -17,9 +17,9 @@ from ...analysis.robustness.corners import corner_count, lag_time
 from ...analysis.robustness.effects import common_noise, saw
 from ...analysis.robustness.evaluate import CampaignSetup, evaluate_corners, summarize_level
 from ...analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
+from ...errors import InvalidValueError
 from ...sim.linear_form import linear_form
 from ...sim.scenario import roll_doublet
-from ...errors import InvalidValueError
 from ..config import CONFIGS
 from .plan import ChunkSpec, canonical_json
 
