@@ -1,12 +1,12 @@
 """The robustness engine against what a user would write instead, on the same corners, in one run.
 
 Corners: the LQ campaign's level 35 %, the first stable ones in corner-id order. Cases (robustness spec §5):
-(a) the batched saturating engine (``simulate_corners`` with the controller's linear form, as the campaign
-runs it), (b) a loop of single-plant runs of the package's
-simulator (``uavtrack.sim.simulate``, the per-corner oracle), (c) a loop of python-control
-``forced_response`` on each corner's linear closed loop, and (d) the same linear loops batched with
-``einsum``. One JSON line per case on stdout; the ratios are the headline; the exit status is non-zero
-when a check fails (differences above 1e-12).
+(a) the batched saturating NumPy engine (``simulate_corners`` with the controller's linear form), (b) a loop
+of single-plant runs of the package's simulator (``uavtrack.sim.simulate``, the per-corner oracle), (c) a
+loop of python-control ``forced_response`` on each corner's linear closed loop, (d) the same linear loops
+batched with ``einsum``, and (e) the fused compiled kernel of the ``[fast]`` extra, as campaigns run it
+when numba is installed. One JSON line per case on stdout; the ratios are the headline; the exit status is
+non-zero when a check fails.
 
     python benchmarks/bench_engine.py [--quick]
 """
@@ -27,6 +27,7 @@ from uavtrack.experiments.config import CONFIGS
 from uavtrack.models.linear import LinearSystem
 from uavtrack.models.plant import SampledPlant
 from uavtrack.models.ultrastick import INPUT_LIMITS
+from uavtrack.sim import robust_kernel
 from uavtrack.sim.batch import PlantBatch
 from uavtrack.sim.corner_plants import corner_plants
 from uavtrack.sim.engine import simulate
@@ -92,6 +93,19 @@ def main() -> int:
     batched_s = time.perf_counter() - start
     batched_rate = plants.A.shape[0] * K / batched_s
 
+    compiled_case = None
+    if robust_kernel.AVAILABLE:
+        simulate_corners(plants, controller, scenario, form=form, compiled=True)  # compile (or load the cache)
+        start = time.perf_counter()
+        fused = simulate_corners(plants, controller, scenario, form=form, compiled=True)
+        fused_s = time.perf_counter() - start
+        reference = simulate_corners(plants, controller, scenario, form=form, compiled=False)
+        fused_diff = float(np.max(np.abs(fused.norms - reference.norms) / np.maximum(reference.norms, 1e-300)))
+        same_settling = bool(np.array_equal(fused.settling, reference.settling))
+        ok &= fused_diff <= 1e-11 and same_settling
+        compiled_case = {"rate": plants.A.shape[0] * K / fused_s, "wall_s": fused_s, "max_rel_norm_diff": fused_diff,
+                         "same_settling": same_settling}
+
     start = time.perf_counter()
     singles = [simulate(_member(plants, k), controller, scenario) for k in range(looped_n)]
     loop_s = time.perf_counter() - start
@@ -140,6 +154,20 @@ def main() -> int:
                     "max_abs_diff_linear_vs_engine_unsaturated": nonlinear_vs_linear,
                     "ok": control_diff <= 1e-12}, "env": env},
     ]
+    if compiled_case is None:
+        cases.append({"bench": "engine", "case": "batched_compiled", "quick": args.quick,
+                      "skipped": "numba not installed ([fast] extra)", "env": env})
+    else:
+        cases.append({
+            "bench": "engine", "case": "batched_compiled", "quick": args.quick, "chunk": int(plants.A.shape[0]),
+            "corner_steps_per_s": compiled_case["rate"], "wall_s": compiled_case["wall_s"],
+            "ratios": {"compiled_over_loop": compiled_case["rate"] / loop_rate,
+                       "compiled_over_python_control": compiled_case["rate"] / control_rate,
+                       "compiled_over_batched_numpy": compiled_case["rate"] / batched_rate},
+            "checks": {"max_rel_norm_diff_vs_numpy": compiled_case["max_rel_norm_diff"],
+                       "same_settling_as_numpy": compiled_case["same_settling"],
+                       "ok": compiled_case["max_rel_norm_diff"] <= 1e-11 and compiled_case["same_settling"]},
+            "env": env})
     for case in cases:
         print(json.dumps(case))
     return 0 if ok else 1

@@ -20,7 +20,8 @@ import numpy as np
 
 from .._types import FloatArray
 from ..design.controller import Controller
-from ..errors import DimensionError
+from ..errors import DimensionError, InvalidValueError
+from . import robust_kernel
 from .batch import PlantBatch
 from .linear_form import LinearForm
 from .scenario import Scenario
@@ -125,6 +126,7 @@ def simulate_corners(
     keep: np.ndarray | None = None,
     band: float = 0.05,
     form: LinearForm | None = None,
+    compiled: bool | None = None,
 ) -> CornerRun:
     """Saturating closed-loop runs of every corner with streamed metrics (spec §2.4, §4.2).
 
@@ -139,6 +141,10 @@ def simulate_corners(
     form
         The controller's :class:`~uavtrack.sim.linear_form.LinearForm`: the loop then applies its shared
         matrices with ``einsum`` instead of calling the controller (same result, chunk-size invariant).
+    compiled
+        Run the fused numba kernel (:mod:`uavtrack.sim.robust_kernel`) instead of the NumPy loop: None uses it
+        when numba is installed and the run qualifies (a linear form, shared or no noise, no kept traces,
+        measurements ``[x_0, x_1, c·x]``); equal to the NumPy loop to rounding.
     """
     N = plants.A.shape[0]
     K = scenario.steps
@@ -170,6 +176,24 @@ def simulate_corners(
     p_y = plants.C.shape[1]
     direct = bool(np.all(plants.C[:, : p_y - 1, :] == np.eye(p_y - 1, n_x)[None]))
     last_row = np.ascontiguousarray(plants.C[:, -1, :])
+    qualifies = (form is not None and keep_index.size == 0 and direct and p_y == 3 and m == 2
+                 and (noise is None or noise.ndim == 2))
+    if compiled is None:
+        compiled = qualifies and robust_kernel.AVAILABLE
+    if compiled:
+        if not qualifies:
+            raise InvalidValueError("compiled=True needs a linear form, shared noise, no kept traces and the corner "
+                                    "plants' measurement structure")
+        assert form is not None
+        window_array = np.array(windows, dtype=float).reshape(-1, 3)
+        last_outside, saturated, sum_squares, env_min, env_max, alive = robust_kernel.fused_run(
+            step_matrix, np.ascontiguousarray(plants.G), last_row, form._command, form._update,  # type: ignore[attr-defined]
+            form.D_now, form.D_next, form.B_now, form.B_next, limits.astype(float), np.ascontiguousarray(ref),
+            np.ascontiguousarray(ref_next), np.ascontiguousarray(disturbance),
+            np.zeros((K, 3)) if noise is None else np.ascontiguousarray(noise),
+            np.zeros(K) if saw is None else np.ascontiguousarray(saw), window_array, float(band), _GUARD_EVERY,
+            _DIVERGENCE_BOUND)
+        return _finish(scenario, windows, last_outside, saturated, sum_squares, alive, env_min, env_max, traces)
     with np.errstate(all="ignore"):
         for k in range(K):
             if direct:
@@ -214,12 +238,19 @@ def simulate_corners(
                     all_alive = False
                     x[bad] = 0.0
                     memory[bad] = 0.0
-    dt = scenario.dt
+    return _finish(scenario, windows, last_outside, saturated, sum_squares, alive, env_min, env_max, traces)
+
+
+def _finish(scenario: Scenario, windows: list[tuple[int, int, float]], last_outside: np.ndarray,
+            saturated: np.ndarray, sum_squares: FloatArray, alive: np.ndarray, env_min: FloatArray,
+            env_max: FloatArray, traces: dict[str, FloatArray]) -> CornerRun:
+    """Settling times from the last samples outside the band (spec §2.4), and the run's arrays."""
+    N = saturated.shape[0]
     settling = np.full((N, 2), np.nan)
     for w, (start, end, _) in enumerate(windows):
         last = last_outside[:, w]
         settled_at = np.where(last < 0, start, last + 1)
-        settling[:, w] = np.where(last >= end - 1, np.inf, (settled_at - start) * dt)
+        settling[:, w] = np.where(last >= end - 1, np.inf, (settled_at - start) * scenario.dt)
     return CornerRun(
         settling=settling,
         saturated=saturated,

@@ -50,6 +50,7 @@ class CampaignSetup:
     mode: str = "corners"
     distribution: str = "uniform"
     seed: int = 0
+    compiled: bool = False
 
 
 def _subset(plants: PlantBatch, index: np.ndarray) -> PlantBatch:
@@ -119,13 +120,15 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
                 pass
             members = stable_index
             run: CornerRun | None = simulate_corners(_subset(plants, members), setup.controller, setup.scenario,
-                                                     noise=setup.noise, saw=setup.saw, form=setup.form)
+                                                     noise=setup.noise, saw=setup.saw, form=setup.form,
+                                                     compiled=setup.compiled)
             if run is not None and run.diverged.any():
                 # the chunk is run again without the diverged corners, so no envelope holds their trajectories
                 out["diverged"][index[members[run.diverged]]] = True
                 members = members[~run.diverged]
                 run = simulate_corners(_subset(plants, members), setup.controller, setup.scenario,
-                                       noise=setup.noise, saw=setup.saw, form=setup.form) if members.size else None
+                                       noise=setup.noise, saw=setup.saw, form=setup.form,
+                                       compiled=setup.compiled) if members.size else None
             if run is not None and members.size:
                 target = index[members]
                 out["saturated"][target] = run.saturated

@@ -18,6 +18,7 @@ from ...analysis.robustness.effects import common_noise, saw
 from ...analysis.robustness.evaluate import CampaignSetup, evaluate_corners, summarize_level
 from ...analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
 from ...errors import InvalidValueError
+from ...sim import robust_kernel
 from ...sim.linear_form import linear_form
 from ...sim.scenario import roll_doublet
 from ..config import CONFIGS
@@ -49,6 +50,8 @@ class RobustnessConfig(BaseModel):
     mode: Literal["corners", "mc"] = "corners"
     samples: int | None = Field(default=None, ge=1, description="realisations per level in Monte Carlo mode")
     distribution: Literal["uniform", "normal", "corner"] = "uniform"
+    kernel: Literal["auto", "numpy", "compiled"] = Field(
+        default="auto", description="simulation loop: NumPy, the fused numba kernel, or auto (compiled if numba)")
 
     def parameters(self) -> tuple[Any, ...]:
         """The uncertain parameter set of the controller (12 for LQ, 15 for minimax)."""
@@ -68,9 +71,18 @@ class RobustnessConfig(BaseModel):
         """Whether the scenario has the torque steps."""
         return self.controller == "minimax" if self.disturbances is None else self.disturbances
 
+    def resolved_kernel(self) -> str:
+        """``numpy`` or ``compiled``: ``auto`` becomes ``compiled`` when numba is installed."""
+        if self.kernel == "auto":
+            return "compiled" if robust_kernel.AVAILABLE else "numpy"
+        if self.kernel == "compiled" and not robust_kernel.AVAILABLE:
+            raise InvalidValueError("kernel='compiled' needs numba: pip install 'uavtrack[fast]'")
+        return self.kernel
+
     def hashed(self) -> dict[str, Any]:
-        """Everything a result depends on (the campaign hash is taken over this)."""
-        return {"engine_version": ENGINE_VERSION, **self.model_dump(mode="json")}
+        """Everything a result depends on (the campaign hash is taken over this; ``kernel`` resolved, since the
+        compiled and NumPy loops agree to rounding only)."""
+        return {"engine_version": ENGINE_VERSION, **self.model_dump(mode="json"), "kernel": self.resolved_kernel()}
 
 
 @lru_cache(maxsize=4)
@@ -83,7 +95,8 @@ def campaign_setup(config_json: str) -> CampaignSetup:
     controller = CONFIGS[config.controller]().controller()
     return CampaignSetup(parameters=config.parameters(), controller=controller, scenario=scenario, noise=noise,
                          saw=saw_signal, te_rule=config.te_rule, form=linear_form(controller, n_measured=3),
-                         mode=config.mode, distribution=config.distribution, seed=config.seed)
+                         mode=config.mode, distribution=config.distribution, seed=config.seed,
+                         compiled=config.resolved_kernel() == "compiled")
 
 
 def robustness_chunk(spec: ChunkSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
