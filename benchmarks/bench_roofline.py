@@ -32,6 +32,7 @@ import numpy as np
 from uavtrack.analysis.robustness.corners import corner_values
 from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS
 from uavtrack.experiments.config import CONFIGS
+from uavtrack.sim import robust_kernel
 from uavtrack.sim.batch import PlantBatch
 from uavtrack.sim.corner_plants import corner_plants
 from uavtrack.sim.linear_form import LinearForm, closed_loop_from_form, linear_form
@@ -162,15 +163,20 @@ def main() -> int:
     plants = _stable_corners(CORNERS, form)
     N, K = plants.A.shape[0], scenario.steps
     runs = 1 if quick else 3
-    _log(f"engine: {N} corners x {K} steps, {runs} run(s)")
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        result = simulate_corners(plants, controller, scenario, form=form)
-        times.append(time.perf_counter() - start)
-    engine_s = min(times)
-    rate = N * K / engine_s
-    engine_ok = bool(not result.diverged.any() and np.all(np.isfinite(result.norms)))
+    kernels = ["numpy", "compiled"] if robust_kernel.AVAILABLE else ["numpy"]
+    if robust_kernel.AVAILABLE:
+        simulate_corners(plants, controller, scenario, form=form, compiled=True)  # compile or load the cache
+    rates: dict[str, tuple[float, float]] = {}
+    engine_ok = True
+    for kernel in kernels:
+        _log(f"engine ({kernel}): {N} corners x {K} steps, {runs} run(s)")
+        times = []
+        for _ in range(runs):
+            start = time.perf_counter()
+            result = simulate_corners(plants, controller, scenario, form=form, compiled=kernel == "compiled")
+            times.append(time.perf_counter() - start)
+        rates[kernel] = (N * K / min(times), min(times))
+        engine_ok &= bool(not result.diverged.any() and np.all(np.isfinite(result.norms)))
 
     n_x, m, p, n_c = plants.A.shape[-1], plants.B.shape[-1], plants.C.shape[1], form.A.shape[0]
     bytes_model = _byte_model(n_x, m, p, n_c)
@@ -189,14 +195,17 @@ def main() -> int:
         {"bench": "roofline", "case": "dgemm", "quick": quick, **dgemm, "env": env},
         {"bench": "roofline", "case": "copy_large", "quick": quick, **copy_large, "env": env},
         {"bench": "roofline", "case": "copy_l2", "quick": quick, **copy_l2, "env": env},
-        {"bench": "roofline", "case": "engine", "quick": quick, "chunk": N, "steps": K, "runs": runs,
-         "corner_steps_per_s": rate, "ns_per_corner_step": 1e9 / rate, "best_s": engine_s,
-         "byte_model": {**bytes_model, "chunk_resident_bytes": chunk_bytes}, "flop_model": flop_model,
-         "bounds_corner_steps_per_s": {"dram": dram_bound, "l2": l2_bound, "compute": compute_bound},
-         "ratios": {"fraction_of_dram_bound": rate / dram_bound, "fraction_of_l2_bound": rate / l2_bound,
-                    "fraction_of_compute_bound": rate / compute_bound},
-         "checks": {"no_divergence": engine_ok, "ok": engine_ok}, "env": env},
     ]
+    for kernel, (rate, engine_s) in rates.items():
+        cases.append(
+            {"bench": "roofline", "case": "engine" if kernel == "numpy" else "engine_compiled", "quick": quick,
+             "chunk": N, "steps": K, "runs": runs,
+             "corner_steps_per_s": rate, "ns_per_corner_step": 1e9 / rate, "best_s": engine_s,
+             "byte_model": {**bytes_model, "chunk_resident_bytes": chunk_bytes}, "flop_model": flop_model,
+             "bounds_corner_steps_per_s": {"dram": dram_bound, "l2": l2_bound, "compute": compute_bound},
+             "ratios": {"fraction_of_dram_bound": rate / dram_bound, "fraction_of_l2_bound": rate / l2_bound,
+                        "fraction_of_compute_bound": rate / compute_bound},
+             "checks": {"no_divergence": engine_ok, "ok": engine_ok}, "env": env})
     for case in cases:
         print(json.dumps(case))
     return 0 if ok else 1
