@@ -241,3 +241,43 @@ def test_monte_carlo_bad_options_exit_2(tmp_path: Path, arguments: list[str], me
     result = runner.invoke(app, ["robustness", "run", "--levels", "0", *arguments, "--out", str(tmp_path / "x")])
     assert result.exit_code == 2
     assert message in result.output
+
+
+def test_ctrl_c_exits_130_and_resume_completes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                               inline_run: Path) -> None:
+    from uavtrack.experiments.robustness import job
+
+    calls = {"n": 0}
+    real = job.robustness_chunk
+
+    def interrupted(spec, config):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(spec, config)
+
+    monkeypatch.setattr(job, "robustness_chunk", interrupted)
+    out = tmp_path / "ctrl-c"
+    result = runner.invoke(app, ["robustness", "run", *SMALL, "--out", str(out)])
+    assert result.exit_code == 130
+    monkeypatch.setattr(job, "robustness_chunk", real)
+    _run(out, "--resume")
+    assert _hashes(out) == _hashes(inline_run)
+
+
+def test_a_singular_steady_state_leaves_nan_gains_and_the_corner_in_pi(monkeypatch: pytest.MonkeyPatch) -> None:
+    from uavtrack.analysis.robustness import evaluate
+    from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS
+    from uavtrack.experiments.config import CONFIGS
+    from uavtrack.sim.scenario import roll_doublet
+
+    def singular(*_args, **_kwargs):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    setup = evaluate.CampaignSetup(parameters=LQ_PARAMETERS, controller=CONFIGS["lq-tracker"]().controller(),
+                                   scenario=roll_doublet(duration=8.0), noise=None, saw=None)
+    monkeypatch.setattr(evaluate.np.linalg, "solve", singular)
+    arrays = evaluate.evaluate_corners(setup, 35.0, 0, 8)
+    assert np.isnan(arrays["gain"]).all()
+    assert arrays["stable"].all() and np.isfinite(arrays["norms"]).all()
+    assert evaluate.summarize_level(arrays)["n_valid"] == 8
