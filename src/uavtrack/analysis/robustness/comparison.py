@@ -13,6 +13,8 @@ THESIS_NUMBERS: dict[str, dict[str, str]] = {
         "first level with P_sat > 0": "30 %",
         "Gr(1,1) ≈ 1 up to": "40 %",
         "performance acceptable (worst-case corners) to": "15 %",
+        "largest level with PI_design = 0 (design-model loop Φ1i)": "35 %",
+        "σ_max(Ge) ≈ 1 up to (p, r, φ columns)": "60 %",
     },
     "minimax": {
         "largest level with PI = 0": "15 %",
@@ -89,4 +91,9 @@ def thesis_comparison(summary: dict[str, Any]) -> list[ComparisonRow]:
         "Gr(1,1) ≈ 1 up to": _percent(_largest_prefix(levels, gain_ok)),
         "performance acceptable (worst-case corners) to": _percent(_largest_prefix(levels, acceptable_levels(summary))),
     }
-    return [ComparisonRow(metric, thesis[metric], ours[metric]) for metric in thesis]
+    if "PI_design" in summary:
+        ours["largest level with PI_design = 0 (design-model loop Φ1i)"] = _percent(
+            _largest_prefix(levels, [pi == 0.0 for pi in summary["PI_design"]]))
+        sigma_ok = [s is not None and abs(s - 1.0) <= GAIN_TOLERANCE for s in summary["sigma_Ge_states_max"]]
+        ours["σ_max(Ge) ≈ 1 up to (p, r, φ columns)"] = _percent(_largest_prefix(levels, sigma_ok))
+    return [ComparisonRow(metric, thesis[metric], ours.get(metric, "–")) for metric in thesis]

@@ -32,6 +32,7 @@ from ...sim.scenario import Scenario
 from .corners import LevelGrid, corner_values, monte_carlo_values, valid_mask
 from .parameters import UncertainParameter
 from .statistics import clopper_pearson
+from .thesis_form import thesis_form_gains
 
 __all__ = ["CampaignSetup", "evaluate_corners", "summarize_level"]
 
@@ -51,6 +52,8 @@ class CampaignSetup:
     distribution: str = "uniform"
     seed: int = 0
     compiled: bool = False
+    design_gains: tuple[FloatArray, FloatArray] | None = None
+    """``(K_x, K_r)`` of the LQ tracker for the thesis-form measures (PI_design, Gr, Ge; None: not computed)."""
 
 
 def _subset(plants: PlantBatch, index: np.ndarray) -> PlantBatch:
@@ -92,6 +95,10 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
         "settling": np.full((n, 2), np.nan),
         "norms": np.full((n, len(NORM_SIGNALS)), np.nan),
         "gain": np.full((n, 2), np.nan),
+        "rho_design": np.full(n, np.nan),
+        "Gr_design": np.full((n, 4), np.nan),
+        "sigma_Ge": np.full(n, np.nan),
+        "sigma_Ge_states": np.full(n, np.nan),
     }
     steps = setup.scenario.steps
     envelope_min = np.full((steps, len(ENVELOPE_SIGNALS)), np.nan)
@@ -99,7 +106,14 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
     index = np.flatnonzero(valid)
     if index.size:
         names = [p.name for p in setup.parameters]
-        plants = corner_plants({name: values[index, j] for j, name in enumerate(names)}, setup.scenario.dt)
+        named = {name: values[index, j] for j, name in enumerate(names)}
+        plants = corner_plants(named, setup.scenario.dt)
+        if setup.design_gains is not None:
+            design = thesis_form_gains(named, *setup.design_gains, dt=setup.scenario.dt)
+            out["rho_design"][index] = design["rho_design"]
+            out["Gr_design"][index] = design["Gr"].reshape(-1, 4)
+            out["sigma_Ge"][index] = design["sigma_Ge"]
+            out["sigma_Ge_states"][index] = design["sigma_Ge_states"]
         if setup.form is not None:
             A_cl, B_ref = closed_loop_from_form(plants.A, plants.B, plants.C, setup.form)
         else:
@@ -198,4 +212,15 @@ def summarize_level(arrays: dict[str, np.ndarray], confidence: float = 0.95) -> 
     for j, name in enumerate(("Gr11", "Gr12")):
         extreme = _extreme(arrays["gain"][:, j], corners, valid & stable)
         summary[f"{name}_min"], summary[f"{name}_max"] = extreme["min"], extreme["max"]
+    design = arrays.get("rho_design")
+    if design is not None and np.isfinite(design[valid]).any():
+        n_design_unstable = int((valid & ~(design < 1.0)).sum())
+        summary["PI_design"], summary["PI_design_lower"], summary["PI_design_upper"] = probability(
+            n_design_unstable, n_valid)
+        design_stable = valid & (design < 1.0)
+        for j, name in enumerate(("Gr_design_11", "Gr_design_12", "Gr_design_21", "Gr_design_22")):
+            extreme = _extreme(arrays["Gr_design"][:, j], corners, design_stable)
+            summary[f"{name}_min"], summary[f"{name}_max"] = extreme["min"], extreme["max"]
+        for name in ("sigma_Ge", "sigma_Ge_states"):
+            summary[f"{name}_max"] = _extreme(arrays[name], corners, design_stable)["max"]
     return summary

@@ -26,7 +26,7 @@ from .plan import ChunkSpec, canonical_json
 
 __all__ = ["ENGINE_VERSION", "RobustnessConfig", "assemble_levels", "robustness_chunk", "summary_from_levels"]
 
-ENGINE_VERSION = "2"
+ENGINE_VERSION = "3"
 """Enters the campaign hash: bump it when a result of the engine changes."""
 
 CONTROLLER_PARAMETERS = {"lq-tracker": LQ_PARAMETERS, "minimax": MM_PARAMETERS}
@@ -92,11 +92,14 @@ def campaign_setup(config_json: str) -> CampaignSetup:
     scenario = roll_doublet(disturbances=config.with_disturbances())
     noise = common_noise(config.seed, scenario.steps) if config.noise_mode == "common" else None
     saw_signal = saw(np.arange(scenario.steps), centering=config.saw_centering) if config.saw else None
-    controller = CONFIGS[config.controller]().controller()
+    controller_config = CONFIGS[config.controller]()
+    design = controller_config.design()
+    controller = controller_config.build(design)
+    design_gains = (design.K_x, design.K_r) if config.controller == "lq-tracker" else None
     return CampaignSetup(parameters=config.parameters(), controller=controller, scenario=scenario, noise=noise,
                          saw=saw_signal, te_rule=config.te_rule, form=linear_form(controller, n_measured=3),
                          mode=config.mode, distribution=config.distribution, seed=config.seed,
-                         compiled=config.resolved_kernel() == "compiled")
+                         compiled=config.resolved_kernel() == "compiled", design_gains=design_gains)
 
 
 def robustness_chunk(spec: ChunkSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
