@@ -442,7 +442,7 @@ def robustness_report(
     except (UavtrackError, OSError, ValueError) as exc:
         _fail(exc)
         return
-    console.print((out / "comparison.md").read_text(), highlight=False, markup=False)
+    typer.echo((out / "comparison.md").read_text(), nl=False)
 
 
 @robustness_app.command("replay")
