@@ -195,8 +195,11 @@ def test_thesis_form_is_the_design_model_and_matches_the_full_loop_at_dc() -> No
     expected = np.abs(np.linalg.eigvals(design.system.A - design.system.B @ design.K_x)).max()
     assert nominal["rho_design"][0] == pytest.approx(expected, rel=1e-12)
     np.testing.assert_allclose(nominal["Gr"][0], np.diag([1.0, 0.0]), atol=1e-9)
+    from functools import partial
+
     setup = CampaignSetup(parameters=LQ_PARAMETERS, controller=_controller(), scenario=roll_doublet(duration=1.0),
-                          noise=None, saw=None, design_gains=(design.K_x, design.K_r))
+                          noise=None, saw=None,
+                          design_measures=partial(thesis_form_gains, K_x=design.K_x, K_r=design.K_r))
     arrays = evaluate_corners(setup, 35.0, 0, 64)
     both = arrays["stable"] & (arrays["rho_design"] < 1.0)
     assert both.sum() > 32
@@ -206,3 +209,28 @@ def test_thesis_form_is_the_design_model_and_matches_the_full_loop_at_dc() -> No
     np.testing.assert_allclose(arrays["gain"][both, 0], arrays["Gr_design"][both, 0], rtol=1e-7)
     summary = summarize_level(arrays)
     assert summary["PI_design"] == 0.0 and summary["Gr_design_22_max"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_minimax_thesis_form_keeps_the_nominal_steady_state_at_every_stable_corner() -> None:
+    """Spec §2.3 (3.28): C_r G^r_x = diag(1, 0) and C_r G^d_x = 0 at every stable corner; Gd = I at the nominal."""
+    from uavtrack.analysis.robustness.thesis_form import design_models, minimax_thesis_form
+
+    design = CONFIGS["minimax"]().design()
+    system = design.system
+    nominal = {p.name: v for p, v in zip(MM_PARAMETERS, corner_values(MM_PARAMETERS, 0.0, np.array([0])).T,
+                                           strict=True)}
+    A, B, G = design_models(nominal, with_disturbance=True)
+    np.testing.assert_allclose(B[0], system.B, atol=1e-14)
+    np.testing.assert_allclose(A[0], system.A, atol=1e-14)
+    np.testing.assert_allclose(G[0], system.G, atol=1e-14)
+    at_nominal = minimax_thesis_form(nominal, system.A, system.B, system.G, design.K_x, design.K_r, design.K_d)
+    np.testing.assert_allclose(at_nominal["Gd"][0], np.eye(2), atol=1e-12)
+    values = corner_values(MM_PARAMETERS, 25.0, np.arange(0, 32768, 509))
+    out = minimax_thesis_form({p.name: values[:, j] for j, p in enumerate(MM_PARAMETERS)}, system.A, system.B,
+                              system.G, design.K_x, design.K_r, design.K_d)
+    stable = out["rho_design"] < 1.0
+    assert 5 < stable.sum() < stable.size  # both kinds at this level
+    np.testing.assert_allclose(out["Gr"][stable], np.broadcast_to(np.diag([1.0, 0.0]), (stable.sum(), 2, 2)),
+                               atol=1e-12)
+    assert np.nanmax(out["sigma_Gdx"]) < 1e-12
+    assert np.nanmax(np.abs(out["Gd"][stable] - np.eye(2))) > 1e-3  # the model error shows up in Gd instead

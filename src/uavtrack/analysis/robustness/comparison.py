@@ -13,7 +13,7 @@ THESIS_NUMBERS: dict[str, dict[str, str]] = {
         "first level with P_sat > 0": "30 %",
         "Gr(1,1) ≈ 1 up to": "40 %",
         "performance acceptable (worst-case corners) to": "15 %",
-        "largest level with PI_design = 0 (design-model loop Φ1i)": "35 %",
+        "largest level with PI_design = 0 (thesis-form loop)": "35 %",
         "σ_max(Ge) ≈ 1 up to (p, r, φ columns)": "60 %",
     },
     "minimax": {
@@ -21,6 +21,9 @@ THESIS_NUMBERS: dict[str, dict[str, str]] = {
         "first level with P_sat > 0": "20 %",
         "Gr(1,1) ≈ 1 up to": "30 %",
         "performance acceptable (worst-case corners) to": "15 %",
+        "largest level with PI_design = 0 (thesis-form loop)": "15 %",
+        "σ_max(Ge) ≈ 1 up to (p, r, φ columns)": "40 %",
+        "Gd entries within 5 % of the ideal I up to": "acceptable to 15 % (leave it from 5 %)",
     },
 }
 """Thesis Chapter 5 figures as read from the digit-stripped text (spec §3)."""
@@ -92,8 +95,14 @@ def thesis_comparison(summary: dict[str, Any]) -> list[ComparisonRow]:
         "performance acceptable (worst-case corners) to": _percent(_largest_prefix(levels, acceptable_levels(summary))),
     }
     if "PI_design" in summary:
-        ours["largest level with PI_design = 0 (design-model loop Φ1i)"] = _percent(
+        ours["largest level with PI_design = 0 (thesis-form loop)"] = _percent(
             _largest_prefix(levels, [pi == 0.0 for pi in summary["PI_design"]]))
+        if summary.get("Gd_design_11_min") and summary["Gd_design_11_min"][0] is not None:
+            ideal = ((1.0, "11"), (0.0, "12"), (0.0, "21"), (1.0, "22"))
+            gd_ok = [all(summary[f"Gd_design_{entry}_{bound}"][i] is not None
+                         and abs(summary[f"Gd_design_{entry}_{bound}"][i] - value) <= GAIN_TOLERANCE
+                         for value, entry in ideal for bound in ("min", "max")) for i in range(len(levels))]
+            ours["Gd entries within 5 % of the ideal I up to"] = _percent(_largest_prefix(levels, gd_ok))
         sigma_ok = [s is not None and abs(s - 1.0) <= GAIN_TOLERANCE for s in summary["sigma_Ge_states_max"]]
         ours["σ_max(Ge) ≈ 1 up to (p, r, φ columns)"] = _percent(_largest_prefix(levels, sigma_ok))
     return [ComparisonRow(metric, thesis[metric], ours.get(metric, "–")) for metric in thesis]

@@ -9,6 +9,7 @@ Clopper-Pearson bounds and extremes with their corner ids.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,7 +33,6 @@ from ...sim.scenario import Scenario
 from .corners import LevelGrid, corner_values, monte_carlo_values, valid_mask
 from .parameters import UncertainParameter
 from .statistics import clopper_pearson
-from .thesis_form import thesis_form_gains
 
 __all__ = ["CampaignSetup", "evaluate_corners", "summarize_level"]
 
@@ -52,8 +52,8 @@ class CampaignSetup:
     distribution: str = "uniform"
     seed: int = 0
     compiled: bool = False
-    design_gains: tuple[FloatArray, FloatArray] | None = None
-    """``(K_x, K_r)`` of the LQ tracker for the thesis-form measures (PI_design, Gr, Ge; None: not computed)."""
+    design_measures: Callable[[Mapping[str, FloatArray]], dict[str, FloatArray]] | None = None
+    """The thesis-form measures of the corners' named values (:mod:`.thesis_form`; None: not computed)."""
 
 
 def _subset(plants: PlantBatch, index: np.ndarray) -> PlantBatch:
@@ -99,6 +99,10 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
         "Gr_design": np.full((n, 4), np.nan),
         "sigma_Ge": np.full(n, np.nan),
         "sigma_Ge_states": np.full(n, np.nan),
+        "Gd_design": np.full((n, 4), np.nan),
+        "sigma_Ged": np.full(n, np.nan),
+        "sigma_Gdx": np.full(n, np.nan),
+        "sigma_Grd": np.full(n, np.nan),
     }
     steps = setup.scenario.steps
     envelope_min = np.full((steps, len(ENVELOPE_SIGNALS)), np.nan)
@@ -108,12 +112,15 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
         names = [p.name for p in setup.parameters]
         named = {name: values[index, j] for j, name in enumerate(names)}
         plants = corner_plants(named, setup.scenario.dt)
-        if setup.design_gains is not None:
-            design = thesis_form_gains(named, *setup.design_gains, dt=setup.scenario.dt)
+        if setup.design_measures is not None:
+            design = setup.design_measures(named)
             out["rho_design"][index] = design["rho_design"]
             out["Gr_design"][index] = design["Gr"].reshape(-1, 4)
-            out["sigma_Ge"][index] = design["sigma_Ge"]
-            out["sigma_Ge_states"][index] = design["sigma_Ge_states"]
+            if "Gd" in design:
+                out["Gd_design"][index] = design["Gd"].reshape(-1, 4)
+            for key in ("sigma_Ge", "sigma_Ge_states", "sigma_Ged", "sigma_Gdx", "sigma_Grd"):
+                if key in design:
+                    out[key][index] = design[key]
         if setup.form is not None:
             A_cl, B_ref = closed_loop_from_form(plants.A, plants.B, plants.C, setup.form)
         else:
@@ -221,6 +228,9 @@ def summarize_level(arrays: dict[str, np.ndarray], confidence: float = 0.95) -> 
         for j, name in enumerate(("Gr_design_11", "Gr_design_12", "Gr_design_21", "Gr_design_22")):
             extreme = _extreme(arrays["Gr_design"][:, j], corners, design_stable)
             summary[f"{name}_min"], summary[f"{name}_max"] = extreme["min"], extreme["max"]
-        for name in ("sigma_Ge", "sigma_Ge_states"):
+        for name in ("sigma_Ge", "sigma_Ge_states", "sigma_Ged", "sigma_Gdx", "sigma_Grd"):
             summary[f"{name}_max"] = _extreme(arrays[name], corners, design_stable)["max"]
+        for j, name in enumerate(("Gd_design_11", "Gd_design_12", "Gd_design_21", "Gd_design_22")):
+            extreme = _extreme(arrays["Gd_design"][:, j], corners, design_stable)
+            summary[f"{name}_min"], summary[f"{name}_max"] = extreme["min"], extreme["max"]
     return summary

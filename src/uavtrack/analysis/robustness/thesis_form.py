@@ -18,16 +18,20 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..._types import FloatArray
-from ...models.ultrastick import SAMPLE_TIME, WASHOUT_CORNER
+from ...models.ultrastick import DISTURBANCE_MATRIX, SAMPLE_TIME, WASHOUT_CORNER
 
-__all__ = ["design_models", "thesis_form_gains"]
+__all__ = ["design_models", "minimax_thesis_form", "thesis_form_gains"]
 
 _N = 8
 
 
-def design_models(values: Mapping[str, FloatArray], dt: float = SAMPLE_TIME) -> tuple[FloatArray, FloatArray]:
-    """ZOH design models ``A_i (N, 8, 8)``, ``B_i (N, 8, 2)`` of the corners, states as
-    :func:`uavtrack.models.ultrastick.design_model`: ``[p, r, φ, δa_z1, δa_z2, δr_z1, δr_z2, r_washout]``."""
+def design_models(values: Mapping[str, FloatArray], dt: float = SAMPLE_TIME,
+                  with_disturbance: bool = False) -> tuple[FloatArray, ...]:
+    """ZOH design models ``A_i (N, 8, 8)``, ``B_i (N, 8, 2)`` (and ``G_i (N, 8, 2)``) of the corners, states as
+    :func:`uavtrack.models.ultrastick.design_model`: ``[p, r, φ, δa_z1, δa_z2, δr_z1, δr_z2, r_washout]``.
+
+    ``G_i`` maps ``[d_L, d_N]`` through the corner's inertias when ``Ix, Ixz, Iz`` are given, else the nominal ones.
+    """
     n = np.size(values["Lp"])
     A = np.zeros((n, _N, _N))
     B = np.zeros((n, _N, 2))
@@ -49,11 +53,21 @@ def design_models(values: Mapping[str, FloatArray], dt: float = SAMPLE_TIME) -> 
         B[:, 1, i] = yaw
     A[:, 7, 1] = 1.0  # washout x_F' = -a x_F + r
     A[:, 7, 7] = -WASHOUT_CORNER
-    block = np.zeros((n, _N + 2, _N + 2))
+    G = np.zeros((n, _N, 2))
+    if {"Ix", "Ixz", "Iz"} <= set(values):
+        Ix, Ixz, Iz = (np.asarray(values[k], dtype=float) for k in ("Ix", "Ixz", "Iz"))
+        det = Ix * Iz - Ixz * Ixz
+        G[:, 0, 0], G[:, 0, 1], G[:, 1, 0], G[:, 1, 1] = Iz / det, Ixz / det, Ixz / det, Ix / det
+    else:
+        G[:, :2, :] = DISTURBANCE_MATRIX
+    block = np.zeros((n, _N + 4, _N + 4))
     block[:, :_N, :_N] = A
-    block[:, :_N, _N:] = B
+    block[:, :_N, _N:_N + 2] = B
+    block[:, :_N, _N + 2:] = G
     discrete = expm(block * dt)
-    return discrete[:, :_N, :_N], discrete[:, :_N, _N:]
+    if with_disturbance:
+        return discrete[:, :_N, :_N], discrete[:, :_N, _N:_N + 2], discrete[:, :_N, _N + 2:]
+    return discrete[:, :_N, :_N], discrete[:, :_N, _N:_N + 2]
 
 
 def thesis_form_gains(values: Mapping[str, FloatArray], K_x: FloatArray, K_r: FloatArray,
@@ -79,4 +93,62 @@ def thesis_form_gains(values: Mapping[str, FloatArray], K_x: FloatArray, K_r: Fl
         Ge = -np.einsum("nij,jk->nik", response, K_x)
         out["sigma_Ge"][stable] = np.linalg.svd(Ge, compute_uv=False)[:, 0]
         out["sigma_Ge_states"][stable] = np.linalg.svd(Ge[:, :, :3], compute_uv=False)[:, 0]
+    return out
+
+
+def _sigma_max(matrices: FloatArray) -> FloatArray:
+    return np.linalg.svd(matrices, compute_uv=False)[:, 0]
+
+
+def minimax_thesis_form(values: Mapping[str, FloatArray], A: FloatArray, B: FloatArray, G: FloatArray,
+                        K_x: FloatArray, K_r: FloatArray, K_d: FloatArray, dt: float = SAMPLE_TIME
+                        ) -> dict[str, FloatArray]:
+    """The minimax tracker's thesis form (eqs. 5.3-5.5) with a perfect-measurement UDE, per corner.
+
+    ``A, B, G`` are the nominal design model; ``M = (C G)⁻¹`` with ``C`` selecting ``p, r``. The loop state is
+    ``[x, d̂]`` with ``A_a = [[Φ1i, B_i K_d], [M C (Φ1i − Φ1), M C (B_i − B) K_d]]``. Returns ``rho_design``,
+    ``Gr = C_r G^r_x`` and ``Gd = G^d_d`` (N, 2, 2), and the σ_max of ``C_r G^e_x`` (all and p, r, φ columns),
+    ``G^e_d``, ``C_r G^d_x`` and ``G^r_d``; NaN where ``A_a`` is not stable.
+    """
+    A_i, B_i, G_i = design_models(values, dt, with_disturbance=True)
+    n = A_i.shape[0]
+    C = np.zeros((2, _N))
+    C[0, 0], C[1, 1] = 1.0, 1.0
+    MC = np.linalg.solve(C @ G, C)
+    C_r = np.zeros((2, _N))
+    C_r[0, 2] = 1.0
+    C_r[1, 1], C_r[1, 7] = 1.0, -WASHOUT_CORNER
+    Phi_i = A_i - np.einsum("nij,jk->nik", B_i, K_x)
+    Phi = A - B @ K_x
+    dB = B_i - B
+    A_a = np.zeros((n, _N + 2, _N + 2))
+    A_a[:, :_N, :_N] = Phi_i
+    A_a[:, :_N, _N:] = np.einsum("nij,jk->nik", B_i, K_d)
+    A_a[:, _N:, :_N] = np.einsum("ij,njk->nik", MC, Phi_i - Phi)
+    A_a[:, _N:, _N:] = np.einsum("ij,njk,kl->nil", MC, dB, K_d)
+    rho = np.abs(np.linalg.eigvals(A_a)).max(axis=-1)
+    nan2 = np.full((n, 2, 2), np.nan)
+    out = {"rho_design": rho, "Gr": nan2.copy(), "Gd": nan2.copy()}
+    for key in ("sigma_Ge", "sigma_Ge_states", "sigma_Ged", "sigma_Gdx", "sigma_Grd"):
+        out[key] = np.full(n, np.nan)
+    stable = np.flatnonzero(rho < 1.0)
+    if stable.size:
+        Bs, dBs, Gs = B_i[stable], dB[stable], G_i[stable]
+        rhs = np.concatenate([
+            np.concatenate([np.einsum("nij,jk->nik", Bs, K_x), np.einsum("ij,njk,kl->nil", MC, dBs, K_x)], axis=1),
+            np.concatenate([np.einsum("nij,jk->nik", Bs, K_r), np.einsum("ij,njk,kl->nil", MC, dBs, K_r)], axis=1),
+            np.concatenate([Gs, np.einsum("ij,njk->nik", MC, Gs)], axis=1),
+        ], axis=2)
+        solved = np.linalg.solve(np.eye(_N + 2) - A_a[stable], rhs)
+        e_x, e_d = -solved[:, :_N, :_N], -solved[:, _N:, :_N]
+        r_x, r_d = solved[:, :_N, _N:_N + 2], solved[:, _N:, _N:_N + 2]
+        d_x, d_d = solved[:, :_N, _N + 2:], solved[:, _N:, _N + 2:]
+        Ge_x = np.einsum("ij,njk->nik", C_r, e_x)
+        out["Gr"][stable] = np.einsum("ij,njk->nik", C_r, r_x)
+        out["Gd"][stable] = d_d
+        out["sigma_Ge"][stable] = _sigma_max(Ge_x)
+        out["sigma_Ge_states"][stable] = _sigma_max(Ge_x[:, :, :3])
+        out["sigma_Ged"][stable] = _sigma_max(e_d)
+        out["sigma_Gdx"][stable] = _sigma_max(np.einsum("ij,njk->nik", C_r, d_x))
+        out["sigma_Grd"][stable] = _sigma_max(r_d)
     return out

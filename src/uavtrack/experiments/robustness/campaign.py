@@ -7,7 +7,7 @@ nominal controller, the scenario and the noise once per configuration and keeps 
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import lru_cache, partial
 from typing import Any, Literal
 
 import numpy as np
@@ -17,6 +17,7 @@ from ...analysis.robustness.corners import corner_count, lag_time
 from ...analysis.robustness.effects import common_noise, saw
 from ...analysis.robustness.evaluate import CampaignSetup, evaluate_corners, summarize_level
 from ...analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
+from ...analysis.robustness.thesis_form import minimax_thesis_form, thesis_form_gains
 from ...errors import InvalidValueError
 from ...sim import robust_kernel
 from ...sim.linear_form import linear_form
@@ -26,7 +27,7 @@ from .plan import ChunkSpec, canonical_json
 
 __all__ = ["ENGINE_VERSION", "RobustnessConfig", "assemble_levels", "robustness_chunk", "summary_from_levels"]
 
-ENGINE_VERSION = "3"
+ENGINE_VERSION = "4"
 """Enters the campaign hash: bump it when a result of the engine changes."""
 
 CONTROLLER_PARAMETERS = {"lq-tracker": LQ_PARAMETERS, "minimax": MM_PARAMETERS}
@@ -95,11 +96,16 @@ def campaign_setup(config_json: str) -> CampaignSetup:
     controller_config = CONFIGS[config.controller]()
     design = controller_config.design()
     controller = controller_config.build(design)
-    design_gains = (design.K_x, design.K_r) if config.controller == "lq-tracker" else None
+    if config.controller == "lq-tracker":
+        measures = partial(thesis_form_gains, K_x=design.K_x, K_r=design.K_r, dt=scenario.dt)
+    else:
+        system = design.system
+        measures = partial(minimax_thesis_form, A=system.A, B=system.B, G=system.G, K_x=design.K_x, K_r=design.K_r,
+                           K_d=design.K_d, dt=scenario.dt)
     return CampaignSetup(parameters=config.parameters(), controller=controller, scenario=scenario, noise=noise,
                          saw=saw_signal, te_rule=config.te_rule, form=linear_form(controller, n_measured=3),
                          mode=config.mode, distribution=config.distribution, seed=config.seed,
-                         compiled=config.resolved_kernel() == "compiled", design_gains=design_gains)
+                         compiled=config.resolved_kernel() == "compiled", design_measures=measures)
 
 
 def robustness_chunk(spec: ChunkSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
