@@ -38,8 +38,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
-
+from support import environment, log
 from uavtrack.experiments.robustness.campaign import RobustnessConfig
 from uavtrack.experiments.robustness.driver import KILL_AFTER_ENV
 from uavtrack.experiments.robustness.executors import pin_blas_threads
@@ -58,24 +57,13 @@ FULL_CORNERS = {"lq-tracker": 4096, "minimax": 32768}  # 2^12 and 2^15 per level
 MEASURED_FULL_S = {"lq-tracker": 24.0, "minimax": 209.0}  # reference machine, 2 workers (3 min 29 s for MM)
 
 
-def log(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
 
 
-def _commit() -> str | None:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
-                              cwd=Path(__file__).resolve().parent, check=True).stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        return None
 
 
-def _environment(loadavg_start: float) -> dict[str, object]:
-    import scipy
 
-    return {"python": sys.version.split()[0], "numpy": np.__version__, "scipy": scipy.__version__,
-            "cpus": os.cpu_count(), "blas_threads": int(os.environ["OPENBLAS_NUM_THREADS"]),
-            "loadavg_start": loadavg_start, "loadavg_end": os.getloadavg()[0], "commit": _commit()}
+
+
 
 
 def _chunk_hashes(out: Path) -> dict[str, str]:
@@ -258,7 +246,7 @@ def main() -> int:
                 case["checks"] = {"exit_code": outcome_mm.exit_code, "ok": good}
             cases.append(case)
 
-    env = _environment(loadavg_start)
+    env = environment(loadavg_start)
     for case in cases:
         print(json.dumps({**case, "env": env}))
     return 0 if ok else 1

@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import sys
 import time
 
 import numpy as np
 
+from support import environment
 from uavtrack.analysis.robustness.corners import corner_values
 from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS
 from uavtrack.experiments.config import CONFIGS
@@ -36,14 +35,6 @@ from uavtrack.sim.robust_engine import closed_loop_matrices, reference_matrices,
 from uavtrack.sim.scenario import roll_doublet
 
 LEVEL = 35.0
-
-
-def _environment() -> dict[str, object]:
-    import control
-    import scipy
-
-    return {"python": sys.version.split()[0], "numpy": np.__version__, "scipy": scipy.__version__,
-            "control": control.__version__, "cpus": os.cpu_count(), "loadavg": os.getloadavg()[0]}
 
 
 def _stable_corners(count: int, controller) -> PlantBatch:
@@ -84,7 +75,9 @@ def main() -> int:
     scenario = roll_doublet()
     K = scenario.steps
     plants = _stable_corners(batched_n, controller)
-    env = _environment()
+    import control
+
+    env = environment(control=control.__version__)
     ok = True
 
     form = linear_form(controller, n_measured=3)
@@ -112,8 +105,6 @@ def main() -> int:
     loop_rate = looped_n * K / loop_s
     loop_diff = max(float(np.abs(run.traces["phi"][k] - singles[k].x[:, 2]).max()) for k in range(looped_n))
     ok &= loop_diff <= 1e-12
-
-    import control
 
     A_cl, _ = closed_loop_matrices(plants, controller)
     B_now, B_next = reference_matrices(plants, controller)

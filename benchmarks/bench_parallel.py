@@ -25,15 +25,12 @@ import argparse
 import hashlib
 import json
 import multiprocessing
-import subprocess
-import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
-
+from support import environment, log
 from uavtrack.experiments.robustness.campaign import RobustnessConfig, robustness_chunk
 from uavtrack.experiments.robustness.driver import execute_chunk, run_campaign
 from uavtrack.experiments.robustness.executors import InlineExecutor, pin_blas_threads
@@ -44,31 +41,21 @@ CHUNK = 256
 WORKERS = 2
 
 
-def log(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
 
 
-def _commit() -> str | None:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
-                              cwd=Path(__file__).resolve().parent, check=True).stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        return None
 
 
-def _environment(loadavg_start: float) -> dict[str, object]:
-    import scipy
 
+
+
+
+
+def _distributed_version() -> str | None:
     try:
         import distributed
     except ImportError:
-        dask_version = None
-    else:
-        dask_version = distributed.__version__
-    return {"python": sys.version.split()[0], "numpy": np.__version__, "scipy": scipy.__version__,
-            "distributed": dask_version, "cpus": os.cpu_count(),
-            "blas_threads": int(os.environ["OPENBLAS_NUM_THREADS"]), "loadavg_start": loadavg_start,
-            "loadavg_end": os.getloadavg()[0], "commit": _commit()}
+        return None
+    return str(distributed.__version__)
 
 
 def _chunk_hashes(out: Path) -> dict[str, str]:
@@ -162,7 +149,7 @@ def main() -> int:
                   "note": "first_chunk_s: one spawn worker, import uavtrack, campaign setup, 1 corner; "
                           "net speedup subtracts it from the pool's wall time (an estimate)"})
 
-    env = _environment(loadavg_start)
+    env = environment(loadavg_start, distributed=_distributed_version())
     for case in cases:
         print(json.dumps({**case, "env": env}))
     return 0 if ok else 1

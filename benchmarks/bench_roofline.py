@@ -23,12 +23,11 @@ os.environ.update(dict.fromkeys(("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL
 
 import argparse
 import json
-import subprocess
-import sys
 import time
 
 import numpy as np
 
+from support import environment, log
 from uavtrack.analysis.robustness.corners import corner_values
 from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS
 from uavtrack.experiments.config import CONFIGS
@@ -44,25 +43,13 @@ CORNERS = 1024
 FLOAT = 8  # bytes per float64
 
 
-def _log(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
 
 
-def _commit() -> str | None:
-    try:
-        result = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
-                                cwd=os.path.dirname(os.path.abspath(__file__)), check=False)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return result.stdout.strip() or None
 
 
-def _environment() -> dict[str, object]:
-    import scipy
 
-    return {"python": sys.version.split()[0], "numpy": np.__version__, "scipy": scipy.__version__,
-            "cpus": os.cpu_count(), "blas_threads": int(os.environ["OPENBLAS_NUM_THREADS"]),
-            "loadavg_start": os.getloadavg()[0], "commit": _commit()}
+
+
 
 
 def _stable_corners(count: int, form: LinearForm) -> PlantBatch:
@@ -142,16 +129,16 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="DGEMM 1500³, fewer copy repetitions, one engine run")
     args = parser.parse_args()
     quick = args.quick
-    env = _environment()
+    env = environment()
     ok = True
 
     n = 1500 if quick else 3000
-    _log(f"dgemm {n}^3 (1 thread)")
+    log(f"dgemm {n}^3 (1 thread)")
     dgemm = _dgemm(n, repeats=2 if quick else 3)
     large_bytes = 320 * 10**6  # not smaller with --quick: see the module docstring
-    _log(f"copy {large_bytes / 1e6:.0f} MB")
+    log(f"copy {large_bytes / 1e6:.0f} MB")
     copy_large = _copy(large_bytes, inner=1, repeats=3 if quick else 5)
-    _log("copy 800 kB (L2)")
+    log("copy 800 kB (L2)")
     copy_l2 = _copy(800 * 10**3, inner=500 if quick else 2000, repeats=3 if quick else 5)
 
     controller = CONFIGS["lq-tracker"]().controller()
@@ -159,7 +146,7 @@ def main() -> int:
     form = linear_form(controller, n_measured=3)
     if form is None:
         raise RuntimeError("the lq-tracker controller has no linear form")
-    _log(f"{CORNERS} stable corners at {LEVEL:g} %")
+    log(f"{CORNERS} stable corners at {LEVEL:g} %")
     plants = _stable_corners(CORNERS, form)
     N, K = plants.A.shape[0], scenario.steps
     runs = 1 if quick else 3
@@ -169,7 +156,7 @@ def main() -> int:
     rates: dict[str, tuple[float, float]] = {}
     engine_ok = True
     for kernel in kernels:
-        _log(f"engine ({kernel}): {N} corners x {K} steps, {runs} run(s)")
+        log(f"engine ({kernel}): {N} corners x {K} steps, {runs} run(s)")
         times = []
         for _ in range(runs):
             start = time.perf_counter()

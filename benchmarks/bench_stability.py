@@ -22,12 +22,11 @@ os.environ.update(dict.fromkeys(("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL
 
 import argparse
 import json
-import subprocess
-import sys
 import time
 
 import numpy as np
 
+from support import environment, log
 from uavtrack.analysis.robustness.corners import corner_values
 from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS
 from uavtrack.experiments.config import CONFIGS
@@ -39,25 +38,13 @@ from uavtrack.sim.robust_engine import closed_loop_matrices, spectral_radii
 LEVEL = 35.0
 
 
-def _log(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
 
 
-def _commit() -> str | None:
-    try:
-        result = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
-                                cwd=os.path.dirname(os.path.abspath(__file__)), check=False)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return result.stdout.strip() or None
 
 
-def _environment() -> dict[str, object]:
-    import scipy
 
-    return {"python": sys.version.split()[0], "numpy": np.__version__, "scipy": scipy.__version__,
-            "cpus": os.cpu_count(), "blas_threads": int(os.environ["OPENBLAS_NUM_THREADS"]),
-            "loadavg_start": os.getloadavg()[0], "commit": _commit()}
+
+
 
 
 def _timed(function, repeats: int):
@@ -82,13 +69,13 @@ def main() -> int:
     quick = args.quick
     count = 256 if quick else 1024
     repeats = 2 if quick else 3
-    env = _environment()
+    env = environment()
     controller = CONFIGS["lq-tracker"]().controller()
     form = linear_form(controller, n_measured=3)
     if form is None:
         raise RuntimeError("the lq-tracker controller has no linear form")
 
-    _log(f"selecting the first {count} stable corners at {LEVEL:g} %")
+    log(f"selecting the first {count} stable corners at {LEVEL:g} %")
     candidates = np.arange(min(4096, 2 * count + 64))
     all_plants = corner_plants(_values(candidates))
     rho_all, _ = spectral_radii(closed_loop_from_form(all_plants.A, all_plants.B, all_plants.C, form)[0])
@@ -96,18 +83,18 @@ def main() -> int:
     values = _values(ids)
     N = ids.size
 
-    _log("zoh")
+    log("zoh")
     zoh_s, plants = _timed(lambda: corner_plants(values), repeats)
     plants = PlantBatch(A=plants.A, B=plants.B, G=plants.G, C=plants.C, dt=plants.dt, input_delay=0,
                         input_limits=plants.input_limits, name="corners")
 
-    _log("A_cl build")
+    log("A_cl build")
     form_s, (A_cl, B_ref) = _timed(lambda: closed_loop_from_form(plants.A, plants.B, plants.C, form), repeats)
     probe_s, (A_probe, B_probe) = _timed(lambda: closed_loop_matrices(plants, controller), repeats)
     a_cl_diff = float(max(np.abs(A_cl - A_probe).max(), np.abs(B_ref - B_probe).max()))
     a_cl_ok = a_cl_diff <= 1e-10
 
-    _log("eigvals")
+    log("eigvals")
     eig_batched_s, eig_batched = _timed(lambda: np.linalg.eigvals(A_cl), repeats)
     eig_loop_s, eig_loop = _timed(lambda: [np.linalg.eigvals(A_cl[k]) for k in range(N)], repeats)
     rho_batched = np.abs(eig_batched).max(axis=-1)
@@ -115,7 +102,7 @@ def main() -> int:
     rho_diff = float(np.abs(rho_batched - rho_loop).max())
     eig_ok = rho_diff <= 1e-12 and bool(np.all(rho_batched < 1 - 1e-9))
 
-    _log("steady state")
+    log("steady state")
     n_cl, n_x = A_cl.shape[-1], plants.A.shape[-1]
     rng = np.random.default_rng(0)
     rhs = np.zeros((N, n_cl, 12))
