@@ -179,6 +179,18 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         P[:, :] = 0.5 * (repaired + repaired.T)
 
     @jit
+    def innovation_test(
+        H: np.ndarray, PHt: np.ndarray, nu: np.ndarray, R: np.ndarray, gate: float, force: bool,
+    ) -> tuple[Any, Any, float, float, bool]:
+        """``S = H P Hᵀ + R``, its inverse, the NIS and the gate test (§4.6); ``force`` accepts any finite ratio."""
+        S = H @ PHt + R
+        S_inv = inverse_small(S)
+        nis = nu @ S_inv @ nu
+        ratio = nis / gate
+        accept = math.isfinite(ratio) and (ratio <= 1.0 or force)
+        return S, S_inv, nis, ratio, accept
+
+    @jit
     def gated_update(
         x: np.ndarray, P: np.ndarray, H4: np.ndarray, nu: np.ndarray, R: np.ndarray, gate: float, force: bool,
     ) -> tuple[bool, float, float, Any]:
@@ -188,11 +200,8 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         test ratio (lockout recovery).
         """
         PHt = np.ascontiguousarray(P[:, :4]) @ np.ascontiguousarray(H4.T)
-        S = H4 @ np.ascontiguousarray(PHt[:4, :]) + R
-        S_inv = inverse_small(S)
-        nis = nu @ S_inv @ nu
-        ratio = nis / gate
-        if not math.isfinite(ratio) or (ratio > 1.0 and not force):
+        S, S_inv, nis, ratio, accept = innovation_test(H4, np.ascontiguousarray(PHt[:4, :]), nu, R, gate, force)
+        if not accept:
             return False, nis, ratio, S
         K = PHt @ S_inv
         x += K @ nu
@@ -214,11 +223,8 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         H = np.zeros((H4.shape[0], 6))
         H[:, :3] = H4 @ (0.5 * xi_matrix(x[:4]))
         PHt = P @ np.ascontiguousarray(H.T)
-        S = H @ PHt + R
-        S_inv = inverse_small(S)
-        nis = nu @ S_inv @ nu
-        ratio = nis / gate
-        if not math.isfinite(ratio) or (ratio > 1.0 and not force):
+        S, S_inv, nis, ratio, accept = innovation_test(H, PHt, nu, R, gate, force)
+        if not accept:
             return False, nis, ratio, S
         K = PHt @ S_inv
         dx = K @ nu
