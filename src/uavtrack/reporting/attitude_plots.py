@@ -34,6 +34,7 @@ from matplotlib.patches import Patch
 from ..conventions import RAD_TO_DEG, wrap_angle
 from ..estimation.attitude.flags import Mode, Sensor, Submode
 from ..estimation.attitude.result import AttitudeResult, ModeEvent
+from .plots import save
 
 __all__ = [
     "MODE_COLORS",
@@ -78,13 +79,6 @@ _SHADE_ALPHA = 0.12
 
 
 # ---------------------------------------------------------------------------------------------------------- helpers
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` as PNG, release it and return ``path``."""
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def _mode_label(mode: int) -> str:
@@ -510,11 +504,11 @@ def write_estimate_figures(out: Path, result: AttitudeResult, reference_euler: n
     out.mkdir(parents=True, exist_ok=True)
     title = title or result.label
     written = [
-        _save(attitude_figure(result, reference_euler, compared, title=title), out / "attitude.png"),
-        _save(error_figure(result, reference_euler, compared, title=title), out / "errors.png"),
-        _save(mode_figure(result, title=title), out / "modes.png"),
-        _save(nis_figure(result, title=title), out / "nis.png"),
+        save(attitude_figure(result, reference_euler, compared, title=title), out / "attitude.png"),
+        save(error_figure(result, reference_euler, compared, title=title), out / "errors.png"),
+        save(mode_figure(result, title=title), out / "modes.png"),
+        save(nis_figure(result, title=title), out / "nis.png"),
     ]
     if _has_wind(result):
-        written.append(_save(wind_figure(result, title=title), out / "wind.png"))
+        written.append(save(wind_figure(result, title=title), out / "wind.png"))
     return written

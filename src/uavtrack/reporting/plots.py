@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import matplotlib
 
@@ -134,7 +135,11 @@ def plot_simulation(result: SimulationResult, *, title: str = "") -> Figure:
     return fig
 
 
-def save(fig: Figure, path: object) -> None:
-    """Write ``fig`` as PNG and release it."""
-    fig.savefig(str(path), dpi=110)
+def save(fig: Figure, path: object, *, tight: bool = False) -> Path:
+    """Write ``fig`` as PNG (cropped to its contents with ``tight``), release it and return the path."""
+    if tight:
+        fig.savefig(str(path), dpi=110, bbox_inches="tight")
+    else:
+        fig.savefig(str(path), dpi=110)
     plt.close(fig)
+    return Path(str(path))

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..analysis.robustness.comparison import thesis_comparison
+from .plots import save
 
 __all__ = [
     "comparison_markdown",
@@ -20,6 +21,12 @@ __all__ = [
     "write_replay_figure",
     "write_robustness_figures",
 ]
+
+
+def _save(fig: Any, path: Path) -> Path:
+    """Write a figure as a cropped PNG, creating its folder."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return save(fig, path, tight=True)
 
 
 def _array(summary: dict[str, Any], key: str) -> np.ndarray:
@@ -74,9 +81,7 @@ def write_robustness_figures(out: Path, summary: dict[str, Any]) -> list[Path]:
     ax.set_title(f"{summary['controller']}: probabilities with 95 % Clopper-Pearson bands")
     ax.grid(alpha=0.3)
     ax.legend()
-    written.append(out / "probabilities.png")
-    fig.savefig(written[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    written.append(_save(fig, out / "probabilities.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for key, label in (("Ts1_max_s", "max Ts1 (0 → +20°)"), ("Ts2_max_s", "max Ts2 (+20 → −20°)")):
@@ -85,9 +90,7 @@ def write_robustness_figures(out: Path, summary: dict[str, Any]) -> list[Path]:
     ax.set_ylabel("settling time [s] (settled corners)")
     ax.grid(alpha=0.3)
     ax.legend()
-    written.append(out / "settling.png")
-    fig.savefig(written[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    written.append(_save(fig, out / "settling.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.fill_between(levels, _array(summary, "Gr11_min"), _array(summary, "Gr11_max"), alpha=0.3, label="Gr(1,1) range")
@@ -96,9 +99,7 @@ def write_robustness_figures(out: Path, summary: dict[str, Any]) -> list[Path]:
     ax.set_ylabel("steady roll per unit roll reference")
     ax.grid(alpha=0.3)
     ax.legend()
-    written.append(out / "gains.png")
-    fig.savefig(written[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    written.append(_save(fig, out / "gains.png"))
     return written
 
 
@@ -122,10 +123,7 @@ def write_replay_figure(path: Path, replay: dict[str, Any]) -> Path:
     ts = ", ".join(f"{v:.2f}" for v in replay["settling_s"])
     fig.suptitle(f"level {replay['level_pct']:g} %, corner {replay['corner']}: Ts = {ts} s, "
                  f"saturated {replay['saturated']}, diverged {replay['diverged']}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 _ENVELOPE_LABELS = (("φ [deg]", 0), ("r [deg/s]", 1), ("p [deg/s]", 2), ("δa [deg]", 3), ("δr [deg]", 4))
@@ -151,10 +149,7 @@ def write_envelope_figure(path: Path, t: np.ndarray, envelopes: dict[float, tupl
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(f"every simulated corner of the {level:g} % level lies inside the band")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def write_model_runs_figure(path: Path, runs: dict[str, Any]) -> Path:
@@ -169,7 +164,4 @@ def write_model_runs_figure(path: Path, runs: dict[str, Any]) -> Path:
     ax.set_ylabel("roll [deg]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return _save(fig, path)
