@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-EXTRAS := test,robust,compare,fast,logs,cluster
+EXTRAS := test,robust,compare,fast,logs,cluster,sim
 
 .PHONY: demo test lint bench clean
 

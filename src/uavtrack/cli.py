@@ -389,7 +389,13 @@ def robustness_run(
     workers: Annotated[int | None, typer.Option(min=1, help="worker processes (default: one per CPU)")] = None,
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address tcp://HOST:PORT")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="complete an interrupted campaign in --out")] = False,
+    force_new: Annotated[bool, typer.Option("--force-new", help="move a campaign already in --out aside to "
+                                            "<out>.old-K and start afresh")] = False,
     seed: Annotated[int, typer.Option(min=0, help="seed of the measurement noise")] = 0,
+    noise_mode: Annotated[str, typer.Option(help="measurement noise: common (one realisation for all corners), "
+                                            "per_corner or off")] = "common",
+    delay: Annotated[str, typer.Option(help="truth-plant delay model: pade2 (the thesis'), exact (fractional "
+                                       "samples) or integer")] = "pade2",
     chunk: Annotated[int, typer.Option(min=1, help="corners per chunk")] = 2048,
     mode: Annotated[str, typer.Option(help="corners (binary distribution, all 2^n) or mc (Monte Carlo)")
                     ] = "corners",
@@ -407,10 +413,10 @@ def robustness_run(
         grid = levels_from_text(levels, controller.value)
         config = RobustnessConfig(controller=controller.value, levels_pct=grid, limit_corners=limit_corners,
                                   seed=seed, chunk_size=chunk, mode=mode, samples=samples,  # type: ignore[arg-type]
-                                  distribution=dist)  # type: ignore[arg-type]
+                                  distribution=dist, noise_mode=noise_mode, delay=delay)  # type: ignore[arg-type]
         printer = ProgressPrinter("LQ" if controller is RobustController.lq_tracker else "MM", quiet=quiet)
-        outcome, summary = run_robustness(config, out, resume=resume, workers=workers, scheduler=scheduler,
-                                          progress=printer)
+        outcome, summary = run_robustness(config, out, resume=resume, force_new=force_new, workers=workers,
+                                          scheduler=scheduler, progress=printer)
     except (UavtrackError, ImportError, ValueError) as exc:
         _fail(exc)
         return

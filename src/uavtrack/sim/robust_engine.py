@@ -143,13 +143,14 @@ def simulate_corners(
         matrices with ``einsum`` instead of calling the controller (same result, chunk-size invariant).
     compiled
         Run the fused numba kernel (:mod:`uavtrack.sim.robust_kernel`) instead of the NumPy loop: None uses it
-        when numba is installed and the run qualifies (a linear form, shared or no noise, no kept traces,
-        measurements ``[x_0, x_1, c·x]``); equal to the NumPy loop to rounding.
+        when numba is installed and the run qualifies (a linear form, no kept traces, measurements
+        ``[x_0, x_1, c·x]``); equal to the NumPy loop to rounding.
     """
     N = plants.A.shape[0]
     K = scenario.steps
-    if noise is not None and noise.shape[-2:] != (K, 3):
-        raise DimensionError(f"noise: expected shape (K, 3) or (N, K, 3) with K = {K}, found {noise.shape}")
+    if noise is not None and (noise.shape[-2:] != (K, 3) or noise.ndim not in (2, 3)
+                              or (noise.ndim == 3 and noise.shape[0] != N)):
+        raise DimensionError(f"noise: expected shape (K, 3) or (N, K, 3) with N = {N}, K = {K}, found {noise.shape}")
     x = np.zeros((N, plants.A.shape[-1]))
     memory = controller.initial_memory((N,))
     ref = scenario.reference
@@ -176,21 +177,20 @@ def simulate_corners(
     p_y = plants.C.shape[1]
     direct = bool(np.all(plants.C[:, : p_y - 1, :] == np.eye(p_y - 1, n_x)[None]))
     last_row = np.ascontiguousarray(plants.C[:, -1, :])
-    qualifies = (form is not None and keep_index.size == 0 and direct and p_y == 3 and m == 2
-                 and (noise is None or noise.ndim == 2))
+    qualifies = form is not None and keep_index.size == 0 and direct and p_y == 3 and m == 2
     if compiled is None:
         compiled = qualifies and robust_kernel.AVAILABLE
     if compiled:
         if not qualifies:
-            raise InvalidValueError("compiled=True needs a linear form, shared noise, no kept traces and the corner "
-                                    "plants' measurement structure")
+            raise InvalidValueError("compiled=True needs a linear form, no kept traces and the corner plants' "
+                                    "measurement structure")
         assert form is not None
         window_array = np.array(windows, dtype=float).reshape(-1, 3)
         last_outside, saturated, sum_squares, env_min, env_max, alive = robust_kernel.fused_run(
             step_matrix, np.ascontiguousarray(plants.G), last_row, form._command, form._update,  # type: ignore[attr-defined]
             form.D_now, form.D_next, form.B_now, form.B_next, limits.astype(float), np.ascontiguousarray(ref),
             np.ascontiguousarray(ref_next), np.ascontiguousarray(disturbance),
-            np.zeros((K, 3)) if noise is None else np.ascontiguousarray(noise),
+            np.zeros((1, K, 3)) if noise is None else np.ascontiguousarray(noise.reshape(-1, K, 3)),
             np.zeros(K) if saw is None else np.ascontiguousarray(saw), window_array, float(band), _GUARD_EVERY,
             _DIVERGENCE_BOUND)
         return _finish(scenario, windows, last_outside, saturated, sum_squares, alive, env_min, env_max, traces)

@@ -59,9 +59,11 @@ def _fused_run(
     y = np.empty(3)
     u = np.empty(m)
     signals = np.empty(5)
+    shared_noise = noise.shape[0] == 1
     for n in range(N):
         x[:] = 0.0
         memory[:] = 0.0
+        row = 0 if shared_noise else n
         for k in range(K):
             y[0] = x[0]
             y[1] = x[1]
@@ -70,7 +72,7 @@ def _fused_run(
                 acc += last_row[n, j] * x[j]
             y[2] = acc
             for j in range(3):
-                y[j] += noise[k, j]
+                y[j] += noise[row, k, j]
             y[2] += saw[k]
             for i in range(m):
                 demand = ref_u[k, i]

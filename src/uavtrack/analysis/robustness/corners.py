@@ -58,6 +58,8 @@ MAX_CORNER_PARAMETERS = 20
 """Largest parameter count that corners mode enumerates (2^20 corners per level, §1.4)."""
 MC_STREAM = 2
 """First spawn-key entry of the Monte Carlo sample streams (§1.5)."""
+MC_NORMAL_KAPPA = 2.0
+"""Default width of ``±L`` in standard deviations of the ``"normal"`` Monte Carlo draw [A]."""
 OFF_GRID_INDEX_BASE = 100_000
 """Level index of an off-grid level: ``OFF_GRID_INDEX_BASE + round(100 L_pct)``, disjoint from grid indices."""
 
@@ -408,7 +410,7 @@ def monte_carlo_values(
     samples: int | ArrayLike,
     seed: int,
     dist: Distribution = "uniform",
-    kappa: float = 2.0,
+    kappa: float = MC_NORMAL_KAPPA,
     te_rule: LagRule = "clamp",
 ) -> FloatArray:
     """Monte Carlo realisations ``(N, n)`` at one level (§1.5).

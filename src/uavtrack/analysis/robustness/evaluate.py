@@ -31,6 +31,7 @@ from ...sim.robust_engine import (
 )
 from ...sim.scenario import Scenario
 from .corners import LevelGrid, corner_values, monte_carlo_values, valid_mask
+from .effects import corner_noise
 from .parameters import UncertainParameter
 from .statistics import clopper_pearson
 
@@ -54,6 +55,33 @@ class CampaignSetup:
     compiled: bool = False
     design_measures: Callable[[Mapping[str, FloatArray]], dict[str, FloatArray]] | None = None
     """The thesis-form measures of the corners' named values (:mod:`.thesis_form`; None: not computed)."""
+    noise_mode: str = "common"
+    """``"common"`` (``noise`` broadcast to every corner), ``"per_corner"`` (stream ``(1, i, c)``) or ``"off"``."""
+    delay: str = "pade2"
+    """Delay model of the truth plants (:func:`~uavtrack.sim.corner_plants.corner_plants`)."""
+    buffer_length: int | None = None
+    """Command register of the ``"exact"`` / ``"integer"`` delays, fixed for the campaign (chunk invariance)."""
+    max_delay: float | None = None
+    """Largest ``T_d`` the register holds; a corner beyond it is invalid (only far tails of a normal draw)."""
+
+    def values(self, level_pct: float, corners: np.ndarray) -> FloatArray:
+        """Parameter values ``(N, n)`` of corner (or Monte Carlo sample) ids at one level (spec §1.4-§1.5)."""
+        if self.mode == "mc":
+            return monte_carlo_values(self.parameters, level_pct, level_stream_index(level_pct), corners, self.seed,
+                                      dist=self.distribution, te_rule=self.te_rule)  # type: ignore[arg-type]
+        return corner_values(self.parameters, level_pct, corners, te_rule=self.te_rule)  # type: ignore[arg-type]
+
+    def plants(self, named: Mapping[str, FloatArray]) -> PlantBatch:
+        """Truth plants of named corner values with the campaign's delay model (spec §2.1)."""
+        return corner_plants(named, self.scenario.dt, delay=self.delay,  # type: ignore[arg-type]
+                             buffer_length=self.buffer_length)
+
+    def noise_for(self, level_pct: float, corners: np.ndarray) -> FloatArray | None:
+        """Measurement noise of the given corners: shared ``(K, 3)``, per corner ``(N, K, 3)`` or None (§1.6)."""
+        if self.noise_mode == "per_corner":
+            return corner_noise(self.seed, level_stream_index(level_pct), np.asarray(corners, dtype=np.int64),
+                                self.scenario.steps)
+        return self.noise
 
 
 def _subset(plants: PlantBatch, index: np.ndarray) -> PlantBatch:
@@ -71,25 +99,26 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
 
     In Monte Carlo mode (``setup.mode == "mc"``) the ids are sample ids ``s`` of ``SeedSequence(seed, (2, i, s))``.
 
-    Returns arrays ``corner, valid, stable, marginal, rho, diverged, saturated, settling (N, 2), norms (N, 5),
+    Returns arrays ``corner, valid, stable, marginal, rho, lambda_dominant (N, 2)`` (real and imaginary part of
+    the eigenvalue of largest modulus), ``diverged, saturated, settling (N, 2), norms (N, 5),
     gain (N, 2)`` (the steady roll per unit roll reference and per unit yaw-rate reference, Gr(1,1) and
     Gr(1,2)) and the chunk envelopes ``envelope_min/max (K, 5)`` over its stable, non-diverged corners.
     Corners that are not simulated hold NaN metrics.
     """
     corners = np.arange(start, stop, dtype=np.int64)
     n = corners.size
-    if setup.mode == "mc":
-        values = monte_carlo_values(setup.parameters, level_pct, level_stream_index(level_pct), corners, setup.seed,
-                                    dist=setup.distribution, te_rule=setup.te_rule)  # type: ignore[arg-type]
-    else:
-        values = corner_values(setup.parameters, level_pct, corners, te_rule=setup.te_rule)  # type: ignore[arg-type]
+    values = setup.values(level_pct, corners)
     valid = valid_mask(values, setup.parameters)
+    if setup.max_delay is not None:
+        delay_column = [p.name for p in setup.parameters].index("T_d")
+        valid &= values[:, delay_column] <= setup.max_delay
     out: dict[str, np.ndarray] = {
         "corner": corners,
         "valid": valid,
         "stable": np.zeros(n, dtype=bool),
         "marginal": np.zeros(n, dtype=bool),
         "rho": np.full(n, np.nan),
+        "lambda_dominant": np.full((n, 2), np.nan),
         "diverged": np.zeros(n, dtype=bool),
         "saturated": np.zeros(n, dtype=bool),
         "settling": np.full((n, 2), np.nan),
@@ -111,7 +140,7 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
     if index.size:
         names = [p.name for p in setup.parameters]
         named = {name: values[index, j] for j, name in enumerate(names)}
-        plants = corner_plants(named, setup.scenario.dt)
+        plants = setup.plants(named)
         if setup.design_measures is not None:
             design = setup.design_measures(named)
             out["rho_design"][index] = design["rho_design"]
@@ -125,8 +154,9 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
             A_cl, B_ref = closed_loop_from_form(plants.A, plants.B, plants.C, setup.form)
         else:
             A_cl, B_ref = closed_loop_matrices(plants, setup.controller)
-        rho, _ = spectral_radii(A_cl)
+        rho, dominant = spectral_radii(A_cl)
         out["rho"][index] = rho
+        out["lambda_dominant"][index] = np.column_stack([dominant.real, dominant.imag])
         marginal = np.abs(rho - 1.0) <= SCHUR_MARGIN
         stable = (rho < 1.0 - SCHUR_MARGIN) & ~marginal
         out["marginal"][index] = marginal
@@ -140,16 +170,18 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
             except np.linalg.LinAlgError:
                 pass
             members = stable_index
-            run: CornerRun | None = simulate_corners(_subset(plants, members), setup.controller, setup.scenario,
-                                                     noise=setup.noise, saw=setup.saw, form=setup.form,
-                                                     compiled=setup.compiled)
+            run: CornerRun | None = simulate_corners(
+                _subset(plants, members), setup.controller, setup.scenario,
+                noise=setup.noise_for(level_pct, corners[index[members]]), saw=setup.saw, form=setup.form,
+                compiled=setup.compiled)
             if run is not None and run.diverged.any():
                 # the chunk is run again without the diverged corners, so no envelope holds their trajectories
                 out["diverged"][index[members[run.diverged]]] = True
                 members = members[~run.diverged]
-                run = simulate_corners(_subset(plants, members), setup.controller, setup.scenario,
-                                       noise=setup.noise, saw=setup.saw, form=setup.form,
-                                       compiled=setup.compiled) if members.size else None
+                run = simulate_corners(
+                    _subset(plants, members), setup.controller, setup.scenario,
+                    noise=setup.noise_for(level_pct, corners[index[members]]), saw=setup.saw, form=setup.form,
+                    compiled=setup.compiled) if members.size else None
             if run is not None and members.size:
                 target = index[members]
                 out["saturated"][target] = run.saturated

@@ -13,13 +13,14 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from ...analysis.robustness.corners import corner_count, lag_time
+from ...analysis.robustness.corners import MC_NORMAL_KAPPA, corner_count, lag_time
 from ...analysis.robustness.effects import common_noise, saw
 from ...analysis.robustness.evaluate import CampaignSetup, evaluate_corners, summarize_level
 from ...analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
 from ...analysis.robustness.thesis_form import minimax_thesis_form, thesis_form_gains
 from ...errors import InvalidValueError
 from ...sim import robust_kernel
+from ...sim.corner_plants import delay_buffer_length
 from ...sim.linear_form import linear_form
 from ...sim.scenario import roll_doublet
 from ..config import CONFIGS
@@ -27,7 +28,7 @@ from .plan import ChunkSpec, canonical_json
 
 __all__ = ["ENGINE_VERSION", "RobustnessConfig", "assemble_levels", "robustness_chunk", "summary_from_levels"]
 
-ENGINE_VERSION = "4"
+ENGINE_VERSION = "5"
 """Enters the campaign hash: bump it when a result of the engine changes."""
 
 CONTROLLER_PARAMETERS = {"lq-tracker": LQ_PARAMETERS, "minimax": MM_PARAMETERS}
@@ -42,7 +43,10 @@ class RobustnessConfig(BaseModel):
     levels_pct: tuple[float, ...] = tuple(float(level) for level in range(0, 95, 5))
     limit_corners: int | None = Field(default=None, ge=1, description="first N corners of each level")
     seed: int = Field(default=0, ge=0)
-    noise_mode: Literal["common", "off"] = "common"
+    noise_mode: Literal["common", "per_corner", "off"] = Field(
+        default="common", description="one noise realisation for all corners, one per corner, or none (spec §1.6)")
+    delay: Literal["pade2", "exact", "integer"] = Field(
+        default="pade2", description="truth-plant delay model: the thesis' Padé, exact fractional or whole samples")
     saw: bool = True
     saw_centering: Literal["thesis", "mean"] = "thesis"
     te_rule: Literal["clamp", "linear"] = "clamp"
@@ -67,6 +71,20 @@ class RobustnessConfig(BaseModel):
         else:
             full = corner_count(len(self.parameters()))
         return full if self.limit_corners is None else min(full, self.limit_corners)
+
+    def max_delay(self) -> float | None:
+        """The largest ``T_d`` [s] the command register of the buffer delay models holds (spec §2.1).
+
+        Corners and uniform draws stay within ``T_d (1 + L scale)`` at the largest level; a normal draw is held
+        to six standard deviations beyond it (its rarer tail is marked invalid, not clipped).
+        """
+        if self.delay == "pade2":
+            return None
+        delay = next(p for p in self.parameters() if p.name == "T_d")
+        spread = max(self.levels_pct) / 100.0 * delay.scale
+        if self.mode == "mc" and self.distribution == "normal":
+            spread *= 6.0 / MC_NORMAL_KAPPA
+        return delay.nominal * (1.0 + spread)
 
     def with_disturbances(self) -> bool:
         """Whether the scenario has the torque steps."""
@@ -102,10 +120,13 @@ def campaign_setup(config_json: str) -> CampaignSetup:
         system = design.system
         measures = partial(minimax_thesis_form, A=system.A, B=system.B, G=system.G, K_x=design.K_x, K_r=design.K_r,
                            K_d=design.K_d, dt=scenario.dt)
+    max_delay = config.max_delay()
+    buffer = None if max_delay is None else delay_buffer_length(max_delay, scenario.dt, config.delay)
     return CampaignSetup(parameters=config.parameters(), controller=controller, scenario=scenario, noise=noise,
                          saw=saw_signal, te_rule=config.te_rule, form=linear_form(controller, n_measured=3),
                          mode=config.mode, distribution=config.distribution, seed=config.seed,
-                         compiled=config.resolved_kernel() == "compiled", design_measures=measures)
+                         compiled=config.resolved_kernel() == "compiled", design_measures=measures,
+                         noise_mode=config.noise_mode, delay=config.delay, buffer_length=buffer, max_delay=max_delay)
 
 
 def robustness_chunk(spec: ChunkSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:

@@ -63,7 +63,6 @@ def model_runs(config: RobustnessConfig) -> dict[str, Any]:
 
     from ...analysis.robustness.parameters import nominal_vector
     from ...models.ultrastick import PARAMETER_SETS
-    from ...sim.corner_plants import corner_plants
     from ...sim.robust_engine import simulate_corners
 
     setup = campaign_setup(canonical_json({k: v for k, v in config.hashed().items() if k != "engine_version"}))
@@ -74,7 +73,7 @@ def model_runs(config: RobustnessConfig) -> dict[str, Any]:
     for j, key in enumerate(sets):
         for derivative, value in vars(PARAMETER_SETS[key]).items():
             values[derivative][j] = value
-    run = simulate_corners(corner_plants(values, setup.scenario.dt), setup.controller, setup.scenario,
+    run = simulate_corners(setup.plants(values), setup.controller, setup.scenario,
                            keep=np.arange(len(sets)), form=setup.form)
     return {"t": setup.scenario.t, "reference": setup.scenario.reference, "labels": sets,
             "phi": run.traces["phi"], "settling": run.settling, "saturated": run.saturated}
@@ -85,15 +84,19 @@ def run_robustness(
     out: Path,
     *,
     resume: bool = False,
+    force_new: bool = False,
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[Progress], None] | None = None,
     figures: bool = True,
 ) -> tuple[CampaignOutcome, dict[str, Any] | None]:
-    """Run (or resume) a campaign, then write the summary and the report when it is complete."""
+    """Run (or resume) a campaign, then write the summary and the report when it is complete.
+
+    ``force_new`` moves a campaign already in ``out`` aside (``<out>.old-K``) and starts afresh (spec §6).
+    """
     plan = plan_chunks(config.levels_pct, config.corners_per_level(), config.chunk_size)
-    outcome = run_campaign(config.hashed(), plan, robustness_chunk, out, resume=resume, workers=workers,
-                           scheduler=scheduler, progress=progress)
+    outcome = run_campaign(config.hashed(), plan, robustness_chunk, out, resume=resume, force_new=force_new,
+                           workers=workers, scheduler=scheduler, progress=progress)
     if not outcome.complete:
         return outcome, None
     summary = report_campaign(out, figures=figures)
@@ -114,8 +117,6 @@ def replay_corner(out: Path, level_position: int, corner: int) -> dict[str, Any]
     """
     import numpy as np
 
-    from ...analysis.robustness.corners import corner_values
-    from ...sim.corner_plants import corner_plants
     from ...sim.robust_engine import simulate_corners
 
     store = CampaignStore(out)
@@ -127,10 +128,11 @@ def replay_corner(out: Path, level_position: int, corner: int) -> dict[str, Any]
         raise InvalidValueError(f"--corner: corner must be in 0..{config.corners_per_level() - 1}, found {corner}")
     level = config.levels_pct[level_position]
     setup = campaign_setup(canonical_json({k: v for k, v in config.hashed().items() if k != "engine_version"}))
-    values = corner_values(setup.parameters, level, np.array([corner]), te_rule=setup.te_rule)  # type: ignore[arg-type]
+    ids = np.array([corner], dtype=np.int64)
+    values = setup.values(level, ids)
     named = {p.name: values[:, j] for j, p in enumerate(setup.parameters)}
-    run = simulate_corners(corner_plants(named, setup.scenario.dt), setup.controller, setup.scenario,
-                           noise=setup.noise, saw=setup.saw, keep=np.array([0]), form=setup.form)
+    run = simulate_corners(setup.plants(named), setup.controller, setup.scenario,
+                           noise=setup.noise_for(level, ids), saw=setup.saw, keep=np.array([0]), form=setup.form)
     return {
         "level_pct": level,
         "corner": corner,
