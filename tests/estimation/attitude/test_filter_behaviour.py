@@ -241,3 +241,35 @@ def test_sigma_is_finite_and_positive_after_init(which):
     assert np.all(sigma[:, :3] < 20.0 * DEG) and np.all(sigma[:, :3] > 1e-5)
     assert np.all(np.isfinite(result.q_wxyz[k:]))
     np.testing.assert_allclose(np.linalg.norm(result.q_wxyz[k:], axis=1), 1.0, rtol=0, atol=1e-12)
+
+
+# ------------------------------------------------------------------------------------- init-offset test
+
+
+@pytest.mark.parametrize("offset_deg", [(0.0, 0.0, 0.0), (10.0, 10.0, 20.0)])
+def test_init_offset_bias_converges_within_100_s(offset_deg):
+    """Thesis §4.4.1 (spec §8.2 "init-offset"): N/B/NW with the bias estimate forced to (0.007, 0.004, 0.011)
+    rad/s at the end of mode 1, from the true or an offset attitude: the bias error falls below 0.002 rad/s
+    within 100 s."""
+    forced = (0.007, 0.004, 0.011)
+    result = run(thesis_log(), AttitudeEKFConfig(init_bias=forced, init_offset_deg=offset_deg))
+    truth = thesis_log().truth
+    start = int(np.argmax(result.mode > 1))
+    np.testing.assert_allclose(result.bias[start], forced, atol=5e-4)
+    assert np.abs(thesis_run().bias[start] - forced).max() > 2e-3  # the mode-1 estimate is elsewhere
+    reference = thesis_run()
+    first = reference.euler[start]
+    shifted = wrap_angle(result.euler[start] - first)
+    np.testing.assert_allclose(shifted, np.radians(offset_deg), atol=1.0 * DEG)
+    t_end = float(result.init["t_end_s"])
+    later = (result.t >= t_end + 100.0) & airborne(result, thesis_log())
+    assert later.any()
+    error = np.abs(result.bias[later, :2] - np.asarray(truth.bias)[np.searchsorted(truth.t, result.t[later])][:, :2])
+    assert error.max() < 0.002, f"largest p/q bias error 100 s after init: {error.max():.4f} rad/s"
+
+
+def test_init_bias_and_offset_are_validated():
+    with pytest.raises(ValueError, match="init_offset_deg"):
+        AttitudeEKFConfig(init_offset_deg=(1.0, 2.0))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="init_bias"):
+        AttitudeEKFConfig(init_bias=(0.0, "x", 0.0))  # type: ignore[arg-type]

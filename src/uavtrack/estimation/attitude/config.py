@@ -31,6 +31,10 @@ class AttitudeEKFConfig(BaseModel):
     still_acc_std: float = Field(default=0.2, gt=0, description="stillness limit of the accelerometer std, m/s^2")
     init_timeout_s: float = Field(default=120.0, gt=0, description="degraded initialization after this time, s")
     gyro_bias_prior: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    init_bias: tuple[float, float, float] | None = Field(
+        default=None, description="force the bias estimate at the end of mode 1, rad/s (thesis §4.4.1 init-offset)")
+    init_offset_deg: tuple[float, float, float] = Field(
+        default=(0.0, 0.0, 0.0), description="add this roll, pitch, yaw error to the initial attitude, deg (test)")
     declination_deg: float = Field(default=0.0, ge=-180, le=180, description="magnetic declination, deg, positive east")
 
     sigma_gyro: float = Field(default=0.005, gt=0, description="gyro white noise per sample, rad/s")

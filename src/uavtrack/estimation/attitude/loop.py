@@ -35,8 +35,10 @@ __all__ = ["INNOVATION_COLUMNS", "N_PARAMETERS", "build_filter"]
     PAR_WIND_Q_SPEED, PAR_WIND_Q_DIRECTION, PAR_WIND_Q_SCALE, PAR_WIND_READY_UPDATES, PAR_WIND_READY_SIGMA,
     PAR_WIND_READY_SPREAD, PAR_DT_GAP, PAR_GYRO_RANGE, PAR_ACC_RANGE, PAR_SINGLE_MODE, PAR_USE_GPS,
     PAR_GRAVITY, PAR_USE_SIDESLIP, PAR_AIR_GRAVITY, PAR_SIGMA_ACC_AIR, PAR_MEKF,
-) = range(58)
-N_PARAMETERS = 58
+    PAR_INIT_BIAS_FORCED, PAR_INIT_BIAS_P, PAR_INIT_BIAS_Q, PAR_INIT_BIAS_R,
+    PAR_INIT_OFFSET_PHI, PAR_INIT_OFFSET_THETA, PAR_INIT_OFFSET_PSI,
+) = range(65)
+N_PARAMETERS = 65
 """Length of the parameter vector."""
 
 INNOVATION_COLUMNS = (
@@ -549,6 +551,10 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     phi0 = math.atan2(-mean_a[1], -mean_a[2])
                     theta0 = math.atan2(mean_a[0], math.sqrt(mean_a[1] * mean_a[1] + mean_a[2] * mean_a[2]))
                     psi0 = wrap(level_heading(mean_m, phi0, theta0) + par[PAR_DECLINATION])
+                    # the thesis' init-offset test (§4.4.1) starts from a given attitude error and bias estimate
+                    phi0 += par[PAR_INIT_OFFSET_PHI]
+                    theta0 += par[PAR_INIT_OFFSET_THETA]
+                    psi0 = wrap(psi0 + par[PAR_INIT_OFFSET_PSI])
                     x[:4] = quaternion_of_euler(phi0, theta0, psi0)
                     P[:, :] = 0.0
                     inflate(P, x[:4], par[PAR_P0_ATTITUDE], mekf)
@@ -561,6 +567,10 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     else:
                         x[4:] = mean_g
                         p0b = par[PAR_P0_BIAS]
+                    if par[PAR_INIT_BIAS_FORCED] > 0.5:
+                        x[4] = par[PAR_INIT_BIAS_P]
+                        x[5] = par[PAR_INIT_BIAS_Q]
+                        x[6] = par[PAR_INIT_BIAS_R]
                     for j in range(3):
                         P[bias0 + j, bias0 + j] = p0b * p0b
                     if not estimate_yaw_bias:

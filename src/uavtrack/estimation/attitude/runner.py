@@ -146,7 +146,13 @@ def parameter_vector(cfg: AttitudeEKFConfig, log: FlightLog | None = None) -> np
         lp.PAR_AIR_GRAVITY: float(cfg.air_gravity and not ref42),
         lp.PAR_SIGMA_ACC_AIR: cfg.sigma_acc_air,
         lp.PAR_MEKF: float(cfg.variant == "mekf"),
+        lp.PAR_INIT_BIAS_FORCED: float(cfg.init_bias is not None),
+        lp.PAR_INIT_OFFSET_PHI: cfg.init_offset_deg[0] * DEG,
+        lp.PAR_INIT_OFFSET_THETA: cfg.init_offset_deg[1] * DEG,
+        lp.PAR_INIT_OFFSET_PSI: cfg.init_offset_deg[2] * DEG,
     }
+    if cfg.init_bias is not None:
+        values[lp.PAR_INIT_BIAS_P], values[lp.PAR_INIT_BIAS_Q], values[lp.PAR_INIT_BIAS_R] = cfg.init_bias
     for index, value in values.items():
         par[index] = value
     return par
