@@ -19,6 +19,7 @@ __all__ = [
     "LogFormatError",
     "NotStabilizableError",
     "RiccatiError",
+    "TrimError",
     "UavtrackError",
 ]
 
@@ -63,3 +64,7 @@ class InfeasibleAttenuationError(UavtrackError, np.linalg.LinAlgError):
 
 class LogFormatError(UavtrackError, ValueError):
     """A flight log does not have the layout its reader expects."""
+
+
+class TrimError(UavtrackError, RuntimeError):
+    """A flight-dynamics model found no trimmed (steady) flight condition for the requested point."""

@@ -43,6 +43,7 @@ from ..estimation.logs.types import (
     ThrottleStream,
     TruthStream,
 )
+from ..models.earth import DEFAULT_FIELD_NED, EARTH_RADIUS_M, GPS_ORIGIN, GPS_TOW0_S, ned_to_geodetic
 from .kinematic_profiles import (
     AIR_BLEND_S,
     KinematicProfile,
@@ -66,19 +67,6 @@ __all__ = [
     "still",
     "thesis_flight",
 ]
-
-DEFAULT_FIELD_NED = (0.54 * np.cos(72.0 * DEG), 0.0, 0.54 * np.sin(72.0 * DEG))
-"""Earth field [G]: 0.54 G at 72° dip, declination 0 (Thor's in-flight values, §8.3)."""
-
-EARTH_RADIUS_M = 6378137.0
-"""Radius [m] of the flat-earth conversion from NED offsets to latitude and longitude."""
-
-GPS_ORIGIN = (44.7, -93.0, 300.0)
-"""Default latitude [deg], longitude [deg] and altitude [m] of the NED origin."""
-
-GPS_TOW0_S = 345600.0
-"""GPS time of week [s] at t = 0 (a Thursday, 00:00)."""
-
 
 @dataclass(frozen=True)
 class SensorNoise:
@@ -311,12 +299,12 @@ def generate_log(
     gps_vel = gps_vel + _draw(draw_rng, noise_levels.sigma_gps_vel, gps_vel.shape)
     ias = np.maximum(tas / scale + _draw(draw_rng, noise_levels.sigma_airspeed, (n,)), 0.0)
 
-    lat0 = origin[0] * DEG
+    lat_deg, lon_deg, alt_m = ned_to_geodetic(gps_pos, origin)
     gps = GpsStream(
         t=gps_t,
-        lat_deg=origin[0] + gps_pos[:, 0] / EARTH_RADIUS_M / DEG,
-        lon_deg=origin[1] + gps_pos[:, 1] / (EARTH_RADIUS_M * np.cos(lat0)) / DEG,
-        alt_m=origin[2] - gps_pos[:, 2],
+        lat_deg=lat_deg,
+        lon_deg=lon_deg,
+        alt_m=alt_m,
         vel_ned=gps_vel,
         tow=GPS_TOW0_S + gps_t,
         fix=np.full(gps_t.size, 3.0),

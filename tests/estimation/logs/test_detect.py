@@ -63,10 +63,10 @@ def test_not_a_log(tmp_path: Path) -> None:
         detect_format(path)
 
 
-def test_npz_is_not_read_here(tmp_path: Path) -> None:
+def test_npz_that_is_not_a_fly_log(tmp_path: Path) -> None:
     path = tmp_path / "fly.npz"
     np.savez(path, t=np.zeros(3))
-    with pytest.raises(LogFormatError, match=r"\.npz simulated log"):
+    with pytest.raises(LogFormatError, match=r"a \.npz file that is not a uavtrack fly log"):
         detect_format(path)
     with pytest.raises(LogFormatError, match=r"\.npz"):
         read_log(path)
@@ -82,10 +82,10 @@ def test_missing_file_names_the_path(tmp_path: Path) -> None:
 
 def test_unknown_format_name(tmp_path: Path) -> None:
     path = _mat(tmp_path / "log.mat", IMUtime=np.zeros(3), angRate=np.zeros((3, 3)))
-    expected = r"expected 'auto' or one of thor, inertialnav, apm-mat, ulog, found 'csv'"
+    expected = r"expected 'auto' or one of thor, inertialnav, apm-mat, ulog, uavtrack-npz, found 'csv'"
     with pytest.raises(LogFormatError, match=expected):
         read_log(path, format="csv")
-    assert set(FORMATS) == {"thor", "inertialnav", "apm-mat", "ulog"}
+    assert set(FORMATS) == {"thor", "inertialnav", "apm-mat", "ulog", "uavtrack-npz"}
 
 
 def test_explicit_format_overrides_detection(tmp_path: Path) -> None:

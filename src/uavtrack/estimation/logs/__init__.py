@@ -1,9 +1,11 @@
 """Flight-log readers: every format into one :class:`FlightLog` in uavtrack conventions (attitude spec §11).
 
 These are the only I/O modules of the estimators. :func:`read_log` picks the reader by content
-(:func:`detect_format`, §11.4 "CLI"): a ``.ulg`` file (or the ULog magic bytes) is ULog; a ``.mat``
-holding ``flight_data`` and ``flight_info`` is UMN Thor, one holding ``IMUtime`` and ``angRate`` is
-InertialNav, one holding ``IMU`` and ``IMU_label`` is a Mission Planner export.
+(:func:`detect_format`, §11.4 "CLI"): a ``.ulg`` file (or the ULog magic bytes) is ULog; a ``.npz`` with its
+JSON sidecar and the format marker is a log written by ``uavtrack fly`` (:mod:`.npz`, format
+``"uavtrack-npz"``, flight-simulation spec "Output"); a ``.mat`` holding ``flight_data`` and ``flight_info``
+is UMN Thor, one holding ``IMUtime`` and ``angRate`` is InertialNav, one holding ``IMU`` and ``IMU_label`` is
+a Mission Planner export. :func:`save_flight_log` writes any :class:`FlightLog` in the ``.npz`` format.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from uavtrack.errors import LogFormatError
 
 from .apm_mat import read_apm_mat
 from .inertialnav import read_inertialnav_mat
+from .npz import FORMAT_NAME as NPZ_FORMAT
+from .npz import check_npz_log, read_npz_log, save_flight_log, sidecar_path
 from .thor import prepare_thor, read_umn_thor
 from .types import (
     AirStream,
@@ -32,6 +36,7 @@ from .utils import LogUnitWarning, fit_hard_iron, gps_epochs, mat_variables, req
 
 __all__ = [
     "FORMATS",
+    "NPZ_FORMAT",
     "AirStream",
     "FlightLog",
     "GpsStream",
@@ -50,9 +55,12 @@ __all__ = [
     "read_apm_mat",
     "read_inertialnav_mat",
     "read_log",
+    "read_npz_log",
     "read_ulog",
     "read_umn_thor",
+    "save_flight_log",
     "sha256_of",
+    "sidecar_path",
 ]
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
@@ -73,8 +81,10 @@ FORMATS: dict[str, Callable[[str | Path], FlightLog]] = {
     "inertialnav": read_inertialnav_mat,
     "apm-mat": read_apm_mat,
     "ulog": read_ulog,
+    NPZ_FORMAT: read_npz_log,
 }
-"""Format name -> reader; "thor" returns ``prepare_thor(read_umn_thor(path))`` (§11.4 "CLI")."""
+"""Format name -> reader; "thor" returns ``prepare_thor(read_umn_thor(path))`` (§11.4 "CLI"); "uavtrack-npz" is
+:func:`read_npz_log`, the logs of ``uavtrack fly``."""
 
 
 def detect_format(path: str | Path) -> str:
@@ -88,13 +98,14 @@ def detect_format(path: str | Path) -> str:
     Returns
     -------
     str
-        One of ``"thor"``, ``"inertialnav"``, ``"apm-mat"``, ``"ulog"``.
+        One of ``"thor"``, ``"inertialnav"``, ``"apm-mat"``, ``"ulog"``, ``"uavtrack-npz"``.
 
     Raises
     ------
     LogFormatError
-        A missing file; a ``.npz`` simulated log (not read by this package yet); or a file that matches
-        no format, with what was looked for.
+        A missing file; a ``.npz`` that is not a ``uavtrack fly`` log (no format marker), whose JSON sidecar
+        is missing or whose format version is not the one read here (:func:`check_npz_log`); or a file that
+        matches no format, with what was looked for.
     """
     source = require_file(path)
     with source.open("rb") as handle:
@@ -102,10 +113,8 @@ def detect_format(path: str | Path) -> str:
     if source.suffix.lower() == ".ulg" or head == ULOG_MAGIC:
         return "ulog"
     if source.suffix.lower() == ".npz":
-        raise LogFormatError(
-            f"{source}: a .npz simulated log (written by 'uavtrack fly', flight-simulation.md) is not read by "
-            "uavtrack.estimation.logs yet"
-        )
+        check_npz_log(source)
+        return NPZ_FORMAT
     looked_for = "; ".join(f"{' and '.join(names)} ({name})" for name, names in _MAT_SIGNATURES)
     variables = mat_variables(source)
     if variables is None:
@@ -129,7 +138,8 @@ def read_log(path: str | Path, format: str = "auto") -> FlightLog:
         The log file.
     format
         ``"auto"`` (decide by content, :func:`detect_format`) or one of :data:`FORMATS`:
-        ``"thor"`` (read and prepared, :func:`prepare_thor`), ``"inertialnav"``, ``"apm-mat"``, ``"ulog"``.
+        ``"thor"`` (read and prepared, :func:`prepare_thor`), ``"inertialnav"``, ``"apm-mat"``, ``"ulog"``,
+        ``"uavtrack-npz"`` (:func:`read_npz_log`).
 
     Returns
     -------

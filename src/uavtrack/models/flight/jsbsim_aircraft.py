@@ -1,0 +1,585 @@
+"""JSBSim 6-DOF flight of the Ultrastick 25e (flight-simulation.md, "Aircraft definition").
+
+:class:`JSBSimAircraft` wraps ``jsbsim.FGFDMExec`` loaded with the packaged definition
+(:mod:`uavtrack.models.flight.definition`). Everything it takes and returns is SI, radians, NED / FRD
+and in the package's surface signs (``conventions.py``, fixed-wing-model.md §1):
+
+- ``delta_a > 0`` gives a positive roll rate, ``delta_e > 0`` is trailing edge down (nose-down
+  moment, ``Cmde < 0``), ``delta_r > 0`` is trailing edge left (negative yaw moment); throttle and
+  brake are normalized to ``[0, 1]``.
+- The surface actuators (2nd order, 4 Hz, damping 0.7, limits ±25° / ±25° / ±10°, fixed-wing-model.md
+  §2) run here in Python at the JSBSim step (:mod:`uavtrack.models.flight.actuators`); the XML maps
+  their actual positions to the aerodynamic surfaces and steers the tail wheel with the rudder.
+- Wind is the NED vector the air moves toward [m/s] (flight-simulation.md, "Sensors and
+  environment"); JSBSim gets it in ft/s.
+
+``jsbsim`` is the optional ``[sim]`` extra: it is imported when an aircraft is built, so that
+``import uavtrack.models.flight`` works without it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ..._types import FloatArray
+from ..._validation import as_vector, whole_number
+from ...conventions import euler_to_quaternion, rotation_body_to_ned
+from ...errors import InvalidValueError, TrimError, UavtrackError
+from .actuators import SurfaceActuators
+from .definition import AIRCRAFT_NAME, SURFACE_LIMITS_RAD, aircraft_paths
+
+__all__ = ["AircraftState", "JSBSimAircraft", "TrimPoint", "Turbulence"]
+
+FT = 0.3048
+"""One foot in metres."""
+_WGS84_A = 6378137.0
+_WGS84_E2 = 6.69437999014e-3
+_SURFACE_PROPERTIES = ("fcs/aileron-cmd-norm", "fcs/elevator-cmd-norm", "fcs/rudder-cmd-norm")
+_ACTUAL_PROPERTIES = ("fcs/da-rad", "fcs/de-rad", "fcs/dr-rad")
+_WHEELS = 3
+_STRUCTURE_CONTACTS = 5
+_TURBULENCE_TYPES = {"milspec": 3, "tustin": 4}
+_STANDING_PITCH_GUESS_DEG = 9.4
+"""Geometric nose-up attitude of the gear layout (mains and tail wheel on the ground), for the IC only."""
+_STANDING_CG_HEIGHT_FT = 0.55
+_SETTLE_S = 1.0
+_MAX_SEED = 2**31 - 1
+
+
+def _import_jsbsim() -> Any:
+    try:
+        import jsbsim
+    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+        raise ImportError(
+            "the nonlinear flight simulation needs the JSBSim package: install uavtrack[sim] "
+            "(pip install 'uavtrack[sim]')"
+        ) from exc
+    return jsbsim
+
+
+def _finite_in_range(name: str, value: object, low: float, high: float, unit: str = "") -> float:
+    expected = f"{name} must be a finite number in [{low}, {high}]{unit}; got {value!r}"
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(expected) from exc
+    if not math.isfinite(number) or not low <= number <= high:
+        raise InvalidValueError(expected)
+    return number
+
+
+def _finite(name: str, value: object, unit: str) -> float:
+    expected = f"{name} must be a finite number ({unit}); got {value!r}"
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(expected) from exc
+    if not math.isfinite(number):
+        raise InvalidValueError(expected)
+    return number
+
+
+@contextmanager
+def _quiet_console() -> Iterator[None]:
+    """Silence the C++ console (file descriptors 1 and 2) of JSBSim messages printed at any debug level."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for handle in (*saved, devnull):
+            os.close(handle)
+
+
+@dataclass(frozen=True)
+class Turbulence:
+    """JSBSim turbulence settings (flight-simulation.md, "Sensors and environment").
+
+    Parameters
+    ----------
+    kind : {"milspec", "tustin"}
+        MIL-F-8785C / MIL-HDBK-1797 Dryden (``milspec``) or its Tustin form (``tustin``).
+    severity : int
+        JSBSim's probability-of-exceedance index 1..7 (3 moderate, 5 severe, 7 extreme).
+    windspeed_at_20ft_mps : float
+        Mean wind at 20 ft [m/s], which sets the low-altitude intensity.
+    """
+
+    kind: Literal["milspec", "tustin"] = "milspec"
+    severity: int = 3
+    windspeed_at_20ft_mps: float = 5.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in _TURBULENCE_TYPES:
+            raise InvalidValueError(f"turbulence kind must be one of {tuple(_TURBULENCE_TYPES)}; got {self.kind!r}")
+        object.__setattr__(self, "severity", whole_number("turbulence severity", self.severity, minimum=1))
+        if self.severity > 7:
+            raise InvalidValueError(f"turbulence severity must be a whole number in [1, 7]; got {self.severity}")
+        speed = _finite_in_range("turbulence windspeed_at_20ft_mps", self.windspeed_at_20ft_mps, 0.0, 50.0, " m/s")
+        object.__setattr__(self, "windspeed_at_20ft_mps", speed)
+
+
+@dataclass(frozen=True)
+class TrimPoint:
+    """A trimmed level flight found by JSBSim's full trim (all six accelerations zero).
+
+    Angles in rad, airspeed TAS [m/s], altitude above the runway [m], surfaces in package signs.
+    """
+
+    airspeed_mps: float
+    altitude_m: float
+    alpha_rad: float
+    beta_rad: float
+    theta_rad: float
+    phi_rad: float
+    aileron_rad: float
+    elevator_rad: float
+    rudder_rad: float
+    throttle: float
+
+
+@dataclass(frozen=True)
+class AircraftState:
+    """One sample of the aircraft's true state (SI, rad, NED / FRD; package surface signs).
+
+    Attributes
+    ----------
+    t : float
+        Time since the last reset [s].
+    pos_ned : ndarray (3,)
+        CG position from the runway origin (north, east, down) [m]; down is minus the height above
+        the runway altitude.
+    vel_ned : ndarray (3,)
+        Ground velocity [m/s].
+    q_wxyz : ndarray (4,)
+        Attitude quaternion body FRD to NED (Hamilton, scalar first).
+    euler : ndarray (3,)
+        Roll, pitch, yaw [rad] (ZYX).
+    omega_body : ndarray (3,)
+        Body rates p, q, r [rad/s] (relative to the earth).
+    specific_force_body : ndarray (3,)
+        Specific force at the IMU point [m/s^2] (JSBSim's pilot-point acceleration): standing level it
+        reads about ``(g sin theta, 0, -g cos theta)``.
+    airspeed_mps, alpha_rad, beta_rad : float
+        True airspeed [m/s], angle of attack and sideslip [rad].
+    wheels_on_ground : tuple of bool
+        Left main, right main, tail wheel in contact.
+    airframe_contact : bool
+        Any non-wheel contact point (nose, wing tips, fin, belly) touching the ground.
+    surfaces_rad : ndarray (3,)
+        Actual ``(delta_a, delta_e, delta_r)`` after the actuators [rad].
+    throttle : float
+        Throttle position in ``[0, 1]``.
+    """
+
+    t: float
+    pos_ned: FloatArray
+    vel_ned: FloatArray
+    q_wxyz: FloatArray
+    euler: FloatArray
+    omega_body: FloatArray
+    specific_force_body: FloatArray
+    airspeed_mps: float
+    alpha_rad: float
+    beta_rad: float
+    wheels_on_ground: tuple[bool, bool, bool]
+    airframe_contact: bool
+    surfaces_rad: FloatArray
+    throttle: float
+
+    @property
+    def on_ground(self) -> bool:
+        """Any wheel in contact with the ground."""
+        return any(self.wheels_on_ground)
+
+
+class JSBSimAircraft:
+    """The Ultrastick 25e in JSBSim (flight-simulation.md, "Aircraft definition").
+
+    Parameters
+    ----------
+    dt : float
+        Integration step [s], in ``(0, 0.01]`` (default 1/200 s, so that 50 Hz IMU, 25 Hz control and
+        4 Hz GPS fall on whole steps).
+    seed : int
+        Seed of JSBSim's ``simulation/randomseed`` and ``atmosphere/randomseed`` (turbulence).
+    wind_ned : array_like (3,)
+        Steady wind, the NED vector the air moves toward [m/s].
+    turbulence : Turbulence or None
+        JSBSim turbulence; ``None`` (default) for none.
+    origin_lat_deg, origin_lon_deg : float
+        Geodetic runway origin (the NED origin of :attr:`AircraftState.pos_ned`).
+    runway_altitude_m : float
+        Runway altitude above sea level [m].
+
+    Notes
+    -----
+    The aircraft starts standing on the runway (:meth:`reset_on_runway` with heading 0). Commands
+    set by :meth:`command` are held until the next call.
+    """
+
+    def __init__(
+        self,
+        *,
+        dt: float = 1.0 / 200.0,
+        seed: int = 0,
+        wind_ned: Any = (0.0, 0.0, 0.0),
+        turbulence: Turbulence | None = None,
+        origin_lat_deg: float = 44.7260,
+        origin_lon_deg: float = -93.0750,
+        runway_altitude_m: float = 0.0,
+    ) -> None:
+        try:
+            self.dt = _finite_in_range("dt", dt, 0.0, 0.01, " s")
+        except InvalidValueError:
+            self.dt = 0.0
+        if self.dt <= 0.0:
+            raise InvalidValueError(f"dt must be a finite number in (0, 0.01] s; got {dt!r}") from None
+        self.seed = whole_number("seed", seed)
+        if self.seed > _MAX_SEED:
+            raise InvalidValueError(f"seed must be a whole number in [0, {_MAX_SEED}]; got {seed!r}")
+        if turbulence is not None and not isinstance(turbulence, Turbulence):
+            raise InvalidValueError(f"turbulence must be a Turbulence or None; got {turbulence!r}")
+        self.turbulence = turbulence
+        self.origin_lat_deg = _finite_in_range("origin_lat_deg", origin_lat_deg, -89.0, 89.0, " deg")
+        self.origin_lon_deg = _finite_in_range("origin_lon_deg", origin_lon_deg, -180.0, 180.0, " deg")
+        self.runway_altitude_m = _finite_in_range("runway_altitude_m", runway_altitude_m, -400.0, 8000.0, " m")
+        self._wind = self._check_wind(wind_ned)
+
+        self._jsbsim = _import_jsbsim()
+        self._jsbsim.FGJSBBase().debug_lvl = 0
+        self._actuators = SurfaceActuators(dt=self.dt, limits=SURFACE_LIMITS_RAD)
+        self._t0 = 0.0
+        lat0 = math.radians(self.origin_lat_deg)
+        sin2 = math.sin(lat0) ** 2
+        self._radius_north = _WGS84_A * (1.0 - _WGS84_E2) / (1.0 - _WGS84_E2 * sin2) ** 1.5
+        self._radius_east = _WGS84_A / math.sqrt(1.0 - _WGS84_E2 * sin2) * math.cos(lat0)
+        self.reset_on_runway(0.0)
+
+    def _load(self) -> None:
+        """Build a fresh ``FGFDMExec`` with the packaged aircraft (each reset starts from a clean IC)."""
+        root, aircraft, engine = aircraft_paths()
+        fdm = self._jsbsim.FGFDMExec(str(root), None)
+        fdm.set_debug_level(0)
+        fdm.set_aircraft_path(str(aircraft.relative_to(root)))
+        fdm.set_engine_path(str(engine.relative_to(root)))
+        fdm.set_systems_path(str((aircraft / AIRCRAFT_NAME).relative_to(root)))
+        if not fdm.load_model(AIRCRAFT_NAME):  # pragma: no cover - the packaged model loads
+            raise UavtrackError(f"JSBSim could not load the packaged aircraft {AIRCRAFT_NAME!r} from {root}")
+        fdm.set_dt(self.dt)
+        self._fdm = fdm
+        manager = fdm.get_property_manager()
+        self._node = lambda name: manager.get_node(name, False)
+        self._surface_nodes = [self._node(name) for name in _SURFACE_PROPERTIES]
+        self._actual_nodes = [self._node(name) for name in _ACTUAL_PROPERTIES]
+        self._read_nodes = {
+            name: self._node(name)
+            for name in (
+                "simulation/sim-time-sec", "position/lat-geod-rad", "position/long-gc-rad", "position/h-sl-meters",
+                "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
+                "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+                "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+                "accelerations/a-pilot-x-ft_sec2", "accelerations/a-pilot-y-ft_sec2",
+                "accelerations/a-pilot-z-ft_sec2", "velocities/vt-fps", "aero/alpha-rad", "aero/beta-rad",
+                "fcs/throttle-cmd-norm",
+            )
+        }
+        self._wow_nodes = [self._node(f"gear/unit[{i}]/WOW") for i in range(_WHEELS)]
+        self._structure_nodes = [
+            self._node(f"contact/unit[{i}]/WOW") for i in range(_WHEELS, _WHEELS + _STRUCTURE_CONTACTS)
+        ]
+        self._throttle_node = self._node("fcs/throttle-cmd-norm")
+        self._brake_node = self._node("fcs/wheel-brake-cmd-norm")
+
+    # --- set-up -------------------------------------------------------------------------------
+    @staticmethod
+    def _check_wind(wind_ned: Any) -> FloatArray:
+        return as_vector("wind_ned", wind_ned, size=3, meaning="(north, east, down) in m/s")
+
+    def _initial_wind(self) -> None:
+        north, east, _ = self._wind / FT
+        self._fdm["ic/vw-mag-fps"] = math.hypot(north, east)
+        self._fdm["ic/vw-dir-deg"] = math.degrees(math.atan2(east, north))  # JSBSim: direction toward
+
+    def _apply_environment(self) -> None:
+        """Seeds, wind and turbulence; after ``run_ic``, which resets the atmosphere from the IC."""
+        fdm = self._fdm
+        fdm["simulation/randomseed"] = self.seed
+        fdm["atmosphere/randomseed"] = self.seed
+        self._write_wind()
+        if self.turbulence is None:
+            fdm["atmosphere/turb-type"] = 0
+        else:
+            fdm["atmosphere/turb-type"] = _TURBULENCE_TYPES[self.turbulence.kind]
+            fdm["atmosphere/turbulence/milspec/severity"] = self.turbulence.severity
+            fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = self.turbulence.windspeed_at_20ft_mps / FT
+
+    def _write_wind(self) -> None:
+        north, east, down = self._wind / FT
+        self._fdm["atmosphere/wind-north-fps"] = north
+        self._fdm["atmosphere/wind-east-fps"] = east
+        self._fdm["atmosphere/wind-down-fps"] = down
+
+    def _initial_position(self) -> None:
+        fdm = self._fdm
+        fdm["ic/lat-geod-deg"] = self.origin_lat_deg
+        fdm["ic/long-gc-deg"] = self.origin_lon_deg
+        fdm["ic/terrain-elevation-ft"] = self.runway_altitude_m / FT
+        for name in ("ic/phi-rad", "ic/beta-rad", "ic/p-rad_sec", "ic/q-rad_sec", "ic/r-rad_sec"):
+            fdm[name] = 0.0
+
+    def _initial_ground_velocity(self, forward_mps: float) -> None:
+        """Body velocity relative to the ground (JSBSim keeps it when the IC wind changes)."""
+        self._fdm["ic/u-fps"] = forward_mps / FT
+        self._fdm["ic/v-fps"] = 0.0
+        self._fdm["ic/w-fps"] = 0.0
+
+    def _start(self, surfaces: FloatArray, throttle: float) -> None:
+        fdm = self._fdm
+        fdm["fcs/pitch-trim-cmd-norm"] = 0.0
+        fdm["fcs/roll-trim-cmd-norm"] = 0.0
+        fdm["fcs/yaw-trim-cmd-norm"] = 0.0
+        self._actuators.reset(surfaces)
+        self._write_surfaces()
+        self._throttle_node.set_double_value(throttle)
+
+    def reset_on_runway(self, heading_rad: float = 0.0) -> None:
+        """Stand on the runway origin at ``heading_rad``, at rest, engine running at idle (throttle 0).
+
+        At idle the electric motor is armed (JSBSim's engine running) and the propeller stands still.
+
+        The aircraft is placed on its three wheels and settled for 1 s with the brakes on; the clock
+        :attr:`AircraftState.t` then restarts at 0 and the brakes are released.
+        """
+        heading = _finite("heading_rad", heading_rad, "rad")
+        self._load()
+        fdm = self._fdm
+        self._initial_position()
+        fdm["ic/h-agl-ft"] = _STANDING_CG_HEIGHT_FT
+        fdm["ic/theta-deg"] = _STANDING_PITCH_GUESS_DEG
+        self._initial_ground_velocity(0.0)
+        fdm["ic/psi-true-rad"] = heading  # the IC's sideslip setter resets the heading: set it last
+        self._initial_wind()
+        self._start(np.zeros(3), 0.0)
+        self._brake_node.set_double_value(1.0)
+        fdm.run_ic()
+        self._apply_environment()
+        fdm["propulsion/set-running"] = -1
+        self._t0 = 0.0
+        self.step(max(1, round(_SETTLE_S / self.dt)))
+        self._brake_node.set_double_value(0.0)
+        self._t0 = self._read_nodes["simulation/sim-time-sec"].get_double_value()
+
+    def reset_trimmed(
+        self, airspeed_mps: float = 17.0, altitude_m: float = 100.0, heading_rad: float = 0.0
+    ) -> TrimPoint:
+        """Start in trimmed, wings-level, straight and level flight (flight-simulation.md, "Autopilot and flight plan").
+
+        JSBSim's full trim adjusts angle of attack, elevator and throttle (the longitudinal trim)
+        together with aileron, rudder and bank against the propeller torque. The trimmed commands are
+        held (the actuators start at rest on them) until :meth:`command` changes them.
+
+        Parameters
+        ----------
+        airspeed_mps : float
+            True airspeed in [12, 30] m/s (the aircraft's envelope is 15-25 m/s).
+        altitude_m : float
+            Height above the runway in [5, 3000] m.
+        heading_rad : float
+            True heading [rad].
+
+        Returns
+        -------
+        TrimPoint
+
+        Raises
+        ------
+        TrimError
+            If JSBSim finds no trim (e.g. the throttle or elevator saturates).
+        """
+        airspeed = _finite_in_range("airspeed_mps", airspeed_mps, 12.0, 30.0, " m/s")
+        altitude = _finite_in_range("altitude_m", altitude_m, 5.0, 3000.0, " m")
+        heading = _finite("heading_rad", heading_rad, "rad")
+        self._load()
+        fdm = self._fdm
+        self._initial_position()
+        fdm["ic/h-agl-ft"] = altitude / FT
+        fdm["ic/vt-fps"] = airspeed / FT  # trimmed in the air mass; the steady wind is added below
+        fdm["ic/gamma-rad"] = 0.0
+        fdm["ic/psi-true-rad"] = heading  # the IC's sideslip setter resets the heading: set it last
+        self._start(np.zeros(3), 0.5)
+        self._brake_node.set_double_value(0.0)
+        fdm.run_ic()
+        fdm["propulsion/set-running"] = -1
+        try:
+            with _quiet_console():
+                fdm["simulation/do_simple_trim"] = 1
+        except self._jsbsim.TrimFailureError as exc:
+            raise TrimError(
+                f"JSBSim found no level trim at airspeed {airspeed} m/s and altitude {altitude} m; "
+                "choose an airspeed inside the 15-25 m/s envelope"
+            ) from exc
+        surfaces = np.array([
+            fdm["fcs/aileron-cmd-norm"] + fdm["fcs/roll-trim-cmd-norm"],
+            fdm["fcs/elevator-cmd-norm"] + fdm["fcs/pitch-trim-cmd-norm"],
+            fdm["fcs/rudder-cmd-norm"] + fdm["fcs/yaw-trim-cmd-norm"],
+        ]) * np.asarray(SURFACE_LIMITS_RAD)
+        throttle = float(fdm["fcs/throttle-cmd-norm"])
+        if np.any(np.abs(surfaces) >= 0.999 * np.asarray(SURFACE_LIMITS_RAD)) or not 0.0 < throttle < 1.0:
+            raise TrimError(
+                f"the level trim at {airspeed} m/s saturates a control (surfaces {np.round(surfaces, 4)} rad, "
+                f"throttle {throttle:.3f}); choose an airspeed inside the 15-25 m/s envelope"
+            )
+        trimmed = {name: float(fdm[name]) for name in (
+            "aero/alpha-rad", "aero/beta-rad", "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+            "velocities/u-aero-fps", "velocities/v-aero-fps", "velocities/w-aero-fps")}
+        self._start(surfaces, throttle)
+        self._restart_in_wind(trimmed)
+        self._apply_environment()
+        self._t0 = self._read_nodes["simulation/sim-time-sec"].get_double_value()
+        return TrimPoint(
+            airspeed_mps=airspeed, altitude_m=altitude,
+            alpha_rad=trimmed["aero/alpha-rad"], beta_rad=trimmed["aero/beta-rad"],
+            theta_rad=trimmed["attitude/theta-rad"], phi_rad=trimmed["attitude/phi-rad"],
+            aileron_rad=float(surfaces[0]), elevator_rad=float(surfaces[1]), rudder_rad=float(surfaces[2]),
+            throttle=throttle,
+        )
+
+    def _restart_in_wind(self, trimmed: dict[str, float]) -> None:
+        """Restart from the trimmed air-relative state with the steady wind added to the ground velocity.
+
+        A uniform steady wind only moves the air mass, so the trim found in still air holds in it.
+        """
+        fdm = self._fdm
+        phi, theta, psi = trimmed["attitude/phi-rad"], trimmed["attitude/theta-rad"], trimmed["attitude/psi-rad"]
+        q_wxyz = euler_to_quaternion(phi, theta, psi)
+        R_nb = rotation_body_to_ned(q_wxyz)
+        air_body = np.array([trimmed["velocities/u-aero-fps"], trimmed["velocities/v-aero-fps"],
+                             trimmed["velocities/w-aero-fps"]])
+        ground_body = air_body + R_nb.T @ (self._wind / FT)
+        fdm["ic/phi-rad"] = phi
+        fdm["ic/theta-rad"] = theta
+        fdm["ic/psi-true-rad"] = psi
+        fdm["ic/u-fps"] = ground_body[0]
+        fdm["ic/v-fps"] = ground_body[1]
+        fdm["ic/w-fps"] = ground_body[2]
+        self._initial_wind()
+        fdm.run_ic()
+
+    # --- inputs -------------------------------------------------------------------------------
+    def command(
+        self, aileron_rad: float, elevator_rad: float, rudder_rad: float, throttle: float, brake: float = 0.0
+    ) -> None:
+        """Set the held commands (package signs, fixed-wing-model.md §1-2).
+
+        Surface commands beyond the limits (±25°, ±25°, ±10°) are saturated; the actuators move the
+        surfaces toward them at the next :meth:`step`.
+
+        Parameters
+        ----------
+        aileron_rad, elevator_rad, rudder_rad : float
+            Surface commands [rad]; ``delta_a > 0`` rolls right, ``delta_e > 0`` pitches the nose down,
+            ``delta_r > 0`` (trailing edge left) yaws the nose left.
+        throttle : float
+            In ``[0, 1]``.
+        brake : float
+            Wheel brakes of the two mains in ``[0, 1]``.
+        """
+        surfaces = np.array([
+            _finite("aileron_rad", aileron_rad, "rad"),
+            _finite("elevator_rad", elevator_rad, "rad"),
+            _finite("rudder_rad", rudder_rad, "rad"),
+        ])
+        throttle_value = _finite_in_range("throttle", throttle, 0.0, 1.0)
+        brake_value = _finite_in_range("brake", brake, 0.0, 1.0)
+        self._actuators.set_command(surfaces)
+        self._throttle_node.set_double_value(throttle_value)
+        self._brake_node.set_double_value(brake_value)
+
+    def set_wind(self, wind_ned: Any) -> None:
+        """Set the steady wind, the NED vector the air moves toward [m/s] (shape (3,))."""
+        self._wind = self._check_wind(wind_ned)
+        self._write_wind()
+
+    @property
+    def wind_ned(self) -> FloatArray:
+        """The steady wind [m/s] (NED vector the air moves toward), a copy."""
+        return self._wind.copy()
+
+    # --- time ---------------------------------------------------------------------------------
+    def _write_surfaces(self) -> None:
+        positions = self._actuators.positions
+        for node, position, limit in zip(self._surface_nodes, positions, SURFACE_LIMITS_RAD, strict=True):
+            node.set_double_value(position / limit)
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` steps of ``dt`` (actuators, then JSBSim, under the held commands)."""
+        count = whole_number("n", n, minimum=1)
+        run = self._fdm.run
+        for _ in range(count):
+            self._write_surfaces()
+            run()
+            self._actuators.advance()
+
+    # --- outputs ------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Time since the last reset [s]."""
+        return self._read_nodes["simulation/sim-time-sec"].get_double_value() - self._t0
+
+    def state(self) -> AircraftState:
+        """The true state now (:class:`AircraftState`)."""
+        value = {name: node.get_double_value() for name, node in self._read_nodes.items()}
+        lat0 = math.radians(self.origin_lat_deg)
+        lon0 = math.radians(self.origin_lon_deg)
+        pos = np.array([
+            (value["position/lat-geod-rad"] - lat0) * self._radius_north,
+            (value["position/long-gc-rad"] - lon0) * self._radius_east,
+            -(value["position/h-sl-meters"] - self.runway_altitude_m),
+        ])
+        euler = np.array([value["attitude/phi-rad"], value["attitude/theta-rad"], value["attitude/psi-rad"]])
+        return AircraftState(
+            t=value["simulation/sim-time-sec"] - self._t0,
+            pos_ned=pos,
+            vel_ned=np.array([value["velocities/v-north-fps"], value["velocities/v-east-fps"],
+                              value["velocities/v-down-fps"]]) * FT,
+            q_wxyz=euler_to_quaternion(euler[0], euler[1], euler[2]),
+            euler=euler,
+            omega_body=np.array([value["velocities/p-rad_sec"], value["velocities/q-rad_sec"],
+                                 value["velocities/r-rad_sec"]]),
+            specific_force_body=np.array([value["accelerations/a-pilot-x-ft_sec2"],
+                                          value["accelerations/a-pilot-y-ft_sec2"],
+                                          value["accelerations/a-pilot-z-ft_sec2"]]) * FT,
+            airspeed_mps=value["velocities/vt-fps"] * FT,
+            alpha_rad=value["aero/alpha-rad"],
+            beta_rad=value["aero/beta-rad"],
+            wheels_on_ground=tuple(node.get_double_value() > 0.5 for node in self._wow_nodes),
+            airframe_contact=any(node.get_double_value() > 0.5 for node in self._structure_nodes),
+            surfaces_rad=np.array([node.get_double_value() for node in self._actual_nodes]),
+            throttle=value["fcs/throttle-cmd-norm"],
+        )
+
+    def get_property(self, name: str) -> float:
+        """Read one JSBSim property by name (diagnostics; units are JSBSim's)."""
+        if not isinstance(name, str) or not self._fdm.get_property_manager().hasNode(name):
+            raise InvalidValueError(f"name must be a JSBSim property of the aircraft; got {name!r}")
+        return float(self._fdm[name])
+
+    @property
+    def fdm(self) -> Any:
+        """The underlying ``jsbsim.FGFDMExec`` (for diagnostics and linearization)."""
+        return self._fdm
