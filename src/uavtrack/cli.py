@@ -37,15 +37,6 @@ TABLE_WIDTH = 180
 """Width the comparison table is laid out for (wider than most terminals' default of 80)."""
 
 
-class PlantChoice(StrEnum):
-    """Values of ``--plant``."""
-
-    design = "design"
-    thesis = "thesis"
-    sideslip = "sideslip"
-    all = "all"
-
-
 ControllerChoice = StrEnum("ControllerChoice", {name.replace("-", "_"): name for name in CONFIGS})  # type: ignore[misc]
 """Controller ids that ``uavtrack design`` and ``uavtrack tune`` know."""
 
@@ -77,14 +68,15 @@ def _complex_text(z: complex) -> str:
 
 @app.command()
 def compare(
-    plant: Annotated[PlantChoice, typer.Option(help="truth plant(s) to fly the doublet on")] = PlantChoice.all,
+    plant: Annotated[str, typer.Option(help="truth plant(s) to fly the doublet on: design, thesis, sideslip, "
+                                       "nonlinear (JSBSim 6-DOF), all (the linear ones) or a comma list")] = "all",
     disturbances: Annotated[bool, typer.Option("--disturbances", help="also run with the disturbance steps")] = False,
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/compare"),
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress display")] = False,
 ) -> None:
     """Thesis Chapter 2 and 3 comparisons: design, fly the roll doublet, print and save the tables and figures."""
     try:
-        plants = resolve_plants(plant.value)
+        plants = resolve_plants(plant)
         configs = default_configs()
         with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
                       console=errors, transient=True, disable=quiet) as bar:
@@ -95,7 +87,7 @@ def compare(
                 progress=lambda text: bar.update(task, advance=1, description=text),
             )
         written = write_comparison(comparison, out, _design_notes(configs))
-    except UavtrackError as exc:
+    except (UavtrackError, ImportError) as exc:
         _fail(exc)
         return
     table = Table(title="Roll-doublet comparison", caption=escape(TABLE_LEGEND))
@@ -307,6 +299,7 @@ class LogFormatChoice(StrEnum):
     inertialnav = "inertialnav"
     apm_mat = "apm-mat"
     ulog = "ulog"
+    uavtrack_npz = "uavtrack-npz"
 
 
 class BackendChoice(StrEnum):
@@ -319,7 +312,8 @@ class BackendChoice(StrEnum):
 
 @app.command()
 def estimate(
-    log: Annotated[Path, typer.Argument(help="flight log (.mat Thor / InertialNav / Mission Planner, .ulg)")],
+    log: Annotated[Path, typer.Argument(help="flight log (.mat Thor / InertialNav / Mission Planner, .ulg, or the "
+                                             ".npz of uavtrack fly)")],
     log_format: Annotated[LogFormatChoice, typer.Option("--format", help="log format")] = LogFormatChoice.auto,
     variant: Annotated[str, typer.Option(help="filter variant: additive (thesis) or mekf")] = "additive",
     preset: Annotated[str, typer.Option(help="thesis (multi-mode) or ref42 (the thesis' ref. [42])")] = "thesis",
@@ -366,6 +360,73 @@ def estimate(
                           highlight=False, markup=False)
         console.print(f"wrote {len(paths)} files to {out}/", highlight=False)
     if failed:
+        raise typer.Exit(code=1)
+
+
+@app.command()
+def fly(
+    plan: Annotated[Path | None, typer.Option(help="flight-plan TOML (default: the packaged plan)")] = None,
+    case: Annotated[list[str] | None, typer.Option("--case", help="estimator case NOISE/BIAS/WIND, e.g. N/NB/W "
+                                                   "(repeatable)")] = None,
+    controller: Annotated[ControllerChoice, typer.Option(help="roll-channel controller")] = ControllerChoice.lq_tracker,  # type: ignore[attr-defined]
+    seed: Annotated[int, typer.Option(min=0, help="seed of JSBSim and of the sensor noise")] = 0,
+    campaign: Annotated[bool, typer.Option("--campaign", help="the six cases of attitude spec 8.2 with every "
+                                           "estimator: campaign.csv and campaign.md")] = False,
+    seeds: Annotated[int, typer.Option(min=1, help="seeds per noisy case with --campaign")] = 5,
+    wind_speed: Annotated[float, typer.Option(help="steady wind of the W cases, m/s")] = 6.0,
+    wind_from_deg: Annotated[float, typer.Option(help="direction the wind blows from, deg")] = 277.0,
+    turbulence: Annotated[str, typer.Option(help="JSBSim turbulence in the W flights: none, light, moderate, "
+                                            "severe")] = "none",
+    pitot_scale: Annotated[float, typer.Option(help="k_pitot: IAS = V_a / k")] = 1.0,
+    drop_gps: Annotated[list[str] | None, typer.Option("--drop-gps", help="GPS outage T0:T1 s (repeatable)")
+                        ] = None,
+    out: Annotated[Path, typer.Option(help="output directory")] = Path("results/fly"),
+    no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress display")] = False,
+) -> None:
+    """Fly the nonlinear 6-DOF Ultrastick (JSBSim) through the flight plan with sensors and wind (exit 1 when
+    the flight does not complete, or with --campaign when a claim of attitude spec 8.2 fails)."""
+    from .experiments.estimate import parse_drop_gps
+    from .experiments.fly.runner import FlyConfig, run_fly, run_fly_campaign
+
+    try:
+        outages = tuple((t0, t1 - t0) for t0, t1 in parse_drop_gps(drop_gps or []))
+        config = FlyConfig(plan=None if plan is None else str(plan), cases=tuple(case or ("N/NB/W",)),
+                           controller=controller.value, seed=seed, seeds=seeds, wind_speed_mps=wind_speed,
+                           wind_from_deg=wind_from_deg, turbulence=turbulence,  # type: ignore[arg-type]
+                           pitot_scale=pitot_scale, gps_dropouts=outages)
+        runner_of = run_fly_campaign if campaign else run_fly
+        with errors.status("flying", spinner="dots") if not quiet else _nullcontext() as status:
+            def progress(text: str) -> None:
+                if status is not None:
+                    status.update(escape(text))
+
+            run = runner_of(config, out, progress=progress, figures=not no_figures)
+    except (UavtrackError, ImportError, ValueError) as exc:
+        _fail(exc)
+        return
+    summary = run.summary
+    table = Table(title="uavtrack fly", title_justify="left")
+    for heading in ("flight", "lifted off", "landed", "stopped", "sink m/s", "waypoints", "realtime x"):
+        table.add_column(heading)
+    for name, record in run.flights.items():
+        s = record.summary
+        table.add_row(name, str(s.lifted_off), str(s.landed), str(s.stopped), f"{s.max_sink_rate_mps:.2f}",
+                      f"{s.waypoints_passed}/{s.waypoints_total}", f"{s.realtime_factor:.0f}")
+    Console(width=TABLE_WIDTH).print(table)
+    if run.campaign is not None:
+        for claim in run.campaign.claims:
+            console.print(f"{claim.name}: {'holds' if claim.holds else 'does NOT hold'}: {claim.detail}",
+                          highlight=False, markup=False)
+    else:
+        for name, estimate in summary["cases"].items():
+            rms = ", ".join(f"{v:.2f}" for v in estimate["airborne_rms_deg"])
+            console.print(f"{name}: our EKF airborne RMS roll, pitch, yaw {rms} deg ({estimate['log']})",
+                          highlight=False, markup=False)
+    console.print(f"wrote {len(run.files)} files to {out}/", highlight=False)
+    completed = all(r.summary.completed for r in run.flights.values())
+    claims_hold = run.campaign is None or all(c.holds for c in run.campaign.claims)
+    if not (completed and claims_hold):
         raise typer.Exit(code=1)
 
 

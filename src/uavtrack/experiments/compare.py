@@ -13,8 +13,10 @@ from ..analysis.comparison import Comparison, ComparisonRun
 from ..analysis.metrics import roll_doublet_metrics
 from ..design.controller import Controller
 from ..errors import InvalidValueError
-from ..models.ultrastick import TRUTH_PLANTS, truth_plant
+from ..models.ultrastick import SAMPLE_TIME, TRUTH_PLANTS, truth_plant
 from ..sim import roll_doublet, simulate
+from ..sim.result import SimulationResult
+from ..sim.scenario import Scenario
 from .config import CONFIGS, ControllerConfig
 
 COMPARED = ("lq-tracker", "ff", "integral-ff", "simple-lq", "pid", "lq-servo", "mpc", "hinf", "minimax")
@@ -23,13 +25,31 @@ EXTRA_OF = {"hinf": "robust"}
 """The optional extra a controller needs."""
 
 
+NONLINEAR = "nonlinear"
+"""Plant id of the JSBSim 6-DOF aircraft (``fixed-wing-model.md`` §3; the ``[sim]`` extra)."""
+PLANTS = (*TRUTH_PLANTS, NONLINEAR)
+
+
 def resolve_plants(plant: str) -> tuple[str, ...]:
-    """Plant ids for a ``--plant`` option value (``all`` = every linear truth plant)."""
-    if plant == "all":
-        return TRUTH_PLANTS
-    if plant not in TRUTH_PLANTS:
-        raise InvalidValueError(f"plant must be one of {(*TRUTH_PLANTS, 'all')}; got {plant!r}")
-    return (plant,)
+    """Plant ids for a ``--plant`` option value: one id, a comma list, or ``all`` (every linear truth plant)."""
+    chosen: list[str] = []
+    for item in (part.strip() for part in str(plant).split(",")):
+        names = TRUTH_PLANTS if item == "all" else (item,)
+        for name in names:
+            if name not in PLANTS:
+                raise InvalidValueError(f"plant must be one of {(*PLANTS, 'all')} or a comma list of them; "
+                                        f"got {item!r}")
+            if name not in chosen:
+                chosen.append(name)
+    return tuple(chosen)
+
+
+def _fly_nonlinear(controller: Controller, scenario: Scenario) -> SimulationResult:
+    """The roll doublet on the trimmed JSBSim aircraft at 17 m/s (``flight-simulation.md``)."""
+    from ..models.flight import JSBSimAircraft
+    from ..sim.fixed_wing.doublet import fly_roll_doublet
+
+    return fly_roll_doublet(JSBSimAircraft(), controller, scenario)
 
 
 def default_configs() -> dict[str, ControllerConfig]:
@@ -63,15 +83,18 @@ def run_comparison(
             unavailable.append((name, f"not available ({hint})"))
     runs = []
     for plant_id in plants:
-        plant = truth_plant(plant_id)
-        for disturbed in settings:
-            scenario = roll_doublet(plant.dt, disturbances=disturbed)
+        nonlinear = plant_id == NONLINEAR
+        plant = None if nonlinear else truth_plant(plant_id)
+        # the 6-DOF aircraft has no torque-step input: it flies the undisturbed doublet only
+        for disturbed in (False,) if nonlinear else settings:
+            scenario = roll_doublet(SAMPLE_TIME if plant is None else plant.dt, disturbances=disturbed)
             for (name, setting), controller in built.items():
                 if setting != disturbed:
                     continue
                 if progress is not None:
                     progress(f"{name} on {plant_id}{' (disturbed)' if disturbed else ''}")
-                result = simulate(plant, controller, scenario)
+                result = _fly_nonlinear(controller, scenario) if plant is None else simulate(plant, controller,
+                                                                                             scenario)
                 metrics = roll_doublet_metrics(result) if result.status == "ok" else None
                 runs.append(ComparisonRun(name, plant_id, disturbed, controller.state_dim, metrics, result,
                                           getattr(controller, "state_description", "")))

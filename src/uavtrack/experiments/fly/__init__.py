@@ -1,0 +1,1 @@
+"""``uavtrack fly``: the nonlinear 6-DOF flight of the Ultrastick 25e through a flight plan (flight-simulation spec)."""

@@ -1,0 +1,91 @@
+"""Fly the plan once per wind setting and turn the flight into estimator-case logs (flight-simulation spec).
+
+The thesis added noise and bias to recorded HIL data with one trajectory for all cases; so does this
+module: :func:`fly_wind_setting` flies the plan once for NW and once for W (the autopilot is fed the true
+attitude), and :func:`case_log` applies a case's sensor noise and bias to that flight's exact state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ...design.controller import Controller
+from ...errors import InvalidValueError
+from ...estimation.logs.types import FlightLog, TimedChannel
+from ...models.flight import JSBSimAircraft, Turbulence
+from ...models.flight.sensors import EstimatorCase, FlightTruthRecord, SensorConfig, parse_case
+from ...models.flight.wind import steady_wind_ned
+from ...sim.fixed_wing.flight import fly
+from ...sim.fixed_wing.plan import FlightPlan
+from ...sim.fixed_wing.record import FlightRecord
+from ...sim.flight_log import sensor_log
+from ..config import CONFIGS
+
+__all__ = ["FlightSetup", "case_log", "controller_of", "fly_wind_setting", "truth_record"]
+
+
+@dataclass(frozen=True)
+class FlightSetup:
+    """What a flight depends on besides the case: plan, roll controller, seed, wind and sensors."""
+
+    plan: FlightPlan
+    controller: str = "lq-tracker"
+    seed: int = 0
+    wind_speed_mps: float = 6.0
+    wind_from_deg: float = 277.0
+    turbulence: Turbulence | None = None
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+
+    def wind_ned(self, windy: bool) -> np.ndarray:
+        """The steady wind of the W (``windy``) or NW setting, NED toward [m/s]."""
+        return steady_wind_ned(self.wind_speed_mps if windy else 0.0, self.wind_from_deg)
+
+
+def controller_of(name: str) -> Controller:
+    """The tuned lateral controller with id ``name`` (``fixed-wing-model.md`` controller ids)."""
+    if name not in CONFIGS:
+        raise InvalidValueError(f"controller must be one of {', '.join(CONFIGS)}; got {name!r}")
+    return CONFIGS[name]().controller()
+
+
+def fly_wind_setting(setup: FlightSetup, windy: bool, *, progress: Callable[[float, float], None] | None = None
+                     ) -> FlightRecord:
+    """Fly ``setup.plan`` in the NW or W setting (the truth feeds the autopilot)."""
+    aircraft = JSBSimAircraft(seed=setup.seed, wind_ned=setup.wind_ned(windy),
+                              turbulence=setup.turbulence if windy else None)
+    return fly(aircraft, setup.plan, controller_of(setup.controller), progress=progress)
+
+
+def truth_record(record: FlightRecord, origin: tuple[float, float, float] = (44.7260, -93.0750, 0.0)
+                 ) -> FlightTruthRecord:
+    """The exact state the sensor models need, from a flight record (200 Hz)."""
+    return FlightTruthRecord(
+        t=record.t, pos_ned=record.pos_ned, vel_ned=record.vel_ned, q_wxyz=record.q_wxyz,
+        omega_body=record.omega_body, specific_force_body=record.specific_force_body, airspeed=record.airspeed,
+        wind_ned=record.wind_ned, on_ground=record.on_ground, origin_lat_deg=origin[0], origin_lon_deg=origin[1],
+        origin_alt_m=origin[2])
+
+
+def _command_channels(record: FlightRecord) -> dict[str, TimedChannel]:
+    names = ("aileron", "elevator", "rudder", "throttle", "brake")
+    return {f"command_{name}": TimedChannel(record.t, record.command(name)) for name in names}
+
+
+def case_log(record: FlightRecord, case: EstimatorCase | str, *, seed: int, repetition: int = 0,
+             sensors: SensorConfig | None = None, **sensor_changes: Any) -> FlightLog:
+    """The log of one estimator case on a flight: its sensors with the case's noise and bias (§8.2).
+
+    ``sensor_changes`` override fields of ``sensors`` (for example ``pitot_scale=1.05`` or
+    ``gyro_bias_step_s`` for B-late).
+    """
+    parsed = parse_case(case)
+    config = replace(sensors or SensorConfig(), **sensor_changes)
+    events = record.summary.events
+    return sensor_log(truth_record(record), case=parsed, seed=seed, repetition=repetition, config=config,
+                      throttle=record.command("throttle"), commands=_command_channels(record), events=events,
+                      notes=f"plan flown with the {record.controller} roll channel")
+

@@ -1,0 +1,66 @@
+"""Flight-plan files of ``uavtrack fly`` (``flight-simulation.md``: "The plan is a TOML file users can edit").
+
+The packaged :data:`DEFAULT_PLAN_FILE` (``default_plan.toml`` next to this module) spells out
+:func:`uavtrack.sim.fixed_wing.plan.default_plan`; a user copies and edits it. :func:`load_plan` reads
+a file with :mod:`tomllib` and validates it with
+:func:`~uavtrack.sim.fixed_wing.plan.plan_from_mapping`; every error names the file and the key.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from ...errors import InvalidValueError
+from ...sim.fixed_wing.plan import FlightPlan, plan_from_mapping
+
+__all__ = ["DEFAULT_PLAN_NAME", "default_plan_text", "load_plan", "parse_plan"]
+
+DEFAULT_PLAN_NAME = "default_plan.toml"
+"""File name of the packaged default plan."""
+
+
+def default_plan_text() -> str:
+    """Text of the packaged default plan file."""
+    return resources.files(__package__).joinpath(DEFAULT_PLAN_NAME).read_text(encoding="utf-8")
+
+
+def parse_plan(text: str, *, source: str = "<plan>") -> FlightPlan:
+    """Parse and validate the TOML ``text`` of a plan; ``source`` names it in errors.
+
+    Raises
+    ------
+    InvalidValueError
+        Not TOML, or a key with a bad value (the message names ``source`` and the key).
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidValueError(f"plan file {source} is not valid TOML: {exc}") from exc
+    try:
+        return plan_from_mapping(data)
+    except InvalidValueError as exc:
+        raise InvalidValueError(f"plan file {source}: {exc}") from exc
+
+
+def load_plan(path: Path | str | None = None) -> FlightPlan:
+    """Read the plan file at ``path`` (``None``: the packaged default plan).
+
+    Keys left out of the file keep the default plan's values.
+
+    Raises
+    ------
+    InvalidValueError
+        A missing or unreadable file, invalid TOML or a bad key (named with the file).
+    """
+    if path is None:
+        return parse_plan(default_plan_text(), source=DEFAULT_PLAN_NAME)
+    file = Path(path)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise InvalidValueError(f"plan file {file} does not exist") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidValueError(f"plan file {file} cannot be read as UTF-8 text: {exc}") from exc
+    return parse_plan(text, source=str(file))

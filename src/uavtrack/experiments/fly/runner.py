@@ -1,0 +1,153 @@
+"""``uavtrack fly``: fly the plan, write the logs, the truth, the figures and ``flight.json`` (flight-simulation spec).
+
+:func:`run_fly` flies the plan once per wind setting the requested cases need, writes one log per case
+(``log_<case>.npz`` + its JSON sidecar, readable by ``uavtrack estimate``), the 200 Hz truth per flight,
+the figures, ``flight.json`` and ``meta.json``, and scores our EKF on each log (RMS against the truth,
+mode switches). :func:`run_fly_campaign` flies NW and W and runs the §8.2 campaign.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from ...analysis.attitude_campaign import window_masks
+from ...analysis.attitude_scores import angle_errors, reference_at
+from ...estimation.attitude import AttitudeEKFConfig, run_attitude_ekf
+from ...estimation.logs.npz import save_flight_log
+from ...models.flight import Turbulence
+from ...models.flight.sensors import ESTIMATOR_CASES, SensorConfig, parse_case
+from ...sim.fixed_wing.record import FlightRecord
+from ..outputs import write_meta
+from .campaign import NOISY_SEEDS, CampaignResult, score_campaign
+from .flights import FlightSetup, case_log, fly_wind_setting
+from .outputs import flight_summary_json, save_truth, write_campaign
+from .plan_file import load_plan
+
+__all__ = ["FlyConfig", "FlyRun", "run_fly", "run_fly_campaign"]
+
+Progress = Callable[[str], None]
+
+
+class FlyConfig(BaseModel):
+    """Settings of ``uavtrack fly`` (flight-simulation spec; attitude spec §8.2)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    plan: str | None = Field(default=None, description="flight-plan TOML file (default: the packaged plan)")
+    cases: tuple[str, ...] = ("N/NB/W",)
+    controller: str = "lq-tracker"
+    seed: int = Field(default=0, ge=0)
+    wind_speed_mps: float = Field(default=6.0, ge=0, le=20)
+    wind_from_deg: float = Field(default=277.0, ge=0, lt=360)
+    turbulence: Literal["none", "light", "moderate", "severe"] = "none"
+    pitot_scale: float = Field(default=1.0, gt=0.5, lt=2.0)
+    gps_dropouts: tuple[tuple[float, float], ...] = ()
+    seeds: int = Field(default=NOISY_SEEDS, ge=1, description="seeds per noisy case of --campaign")
+
+    def setup(self) -> FlightSetup:
+        """The flight setup: the plan read, the wind, the sensors."""
+        severity = {"none": None, "light": 1, "moderate": 3, "severe": 5}[self.turbulence]
+        sensors = SensorConfig(pitot_scale=self.pitot_scale, gps_dropouts=self.gps_dropouts)
+        return FlightSetup(plan=load_plan(self.plan), controller=self.controller, seed=self.seed,
+                           wind_speed_mps=self.wind_speed_mps, wind_from_deg=self.wind_from_deg,
+                           turbulence=None if severity is None else Turbulence(severity=severity), sensors=sensors)
+
+
+@dataclass(frozen=True)
+class FlyRun:
+    """What :func:`run_fly` / :func:`run_fly_campaign` produced: the flights, the summary and the files."""
+
+    flights: dict[str, FlightRecord]
+    summary: dict[str, Any]
+    files: tuple[Path, ...]
+    campaign: CampaignResult | None = None
+
+
+def _slug(case: str) -> str:
+    return case.replace("/", "-")
+
+
+def _fly_all(setup: FlightSetup, settings: list[str], progress: Progress | None) -> dict[str, FlightRecord]:
+    flights = {}
+    for setting in settings:
+        if progress is not None:
+            progress(f"flying the plan ({setting})")
+        flights[setting] = fly_wind_setting(setup, setting == "W")
+    return flights
+
+
+def _estimate_summary(record: FlightRecord, case: str, setup: FlightSetup, log_path: Path) -> dict[str, Any]:
+    log = case_log(record, case, seed=setup.seed, sensors=setup.sensors)
+    save_flight_log(log, log_path)
+    result = run_attitude_ekf(log, AttitudeEKFConfig())
+    truth = reference_at(result.t, log.reference, max_gap_s=0.011)
+    masks = window_masks(result, log)
+    whole = angle_errors(result.euler, truth, masks["whole"])
+    airborne = angle_errors(result.euler, truth, masks["airborne"])
+    return {
+        "log": log_path.name,
+        "rms_deg": [round(float(v), 4) for v in np.degrees(whole.rms)],
+        "airborne_rms_deg": [round(float(v), 4) for v in np.degrees(airborne.rms)],
+        "mode_switches": [{"t_s": round(e.t, 3), "from": int(e.from_mode), "to": int(e.to_mode)}
+                          for e in result.events],
+    }
+
+
+def _write_flights(flights: dict[str, FlightRecord], out: Path, figures: bool) -> list[Path]:
+    files = []
+    for name, record in flights.items():
+        files.append(save_truth(record, out / f"truth_{name}.npz"))
+        if figures:
+            from ...reporting.flight_plots import write_flight_figures
+
+            files.extend(write_flight_figures(record, out / "figures" / name))
+    return files
+
+
+def run_fly(config: FlyConfig, out: Path, *, progress: Progress | None = None, figures: bool = True) -> FlyRun:
+    """Fly the plan for ``config.cases`` and write the logs, truth, figures, ``flight.json``, ``meta.json``."""
+    setup = config.setup()
+    cases = [parse_case(c).label for c in config.cases]
+    settings = sorted({"W" if parse_case(c).wind else "NW" for c in cases}, key=["NW", "W"].index)
+    flights = _fly_all(setup, settings, progress)
+    out.mkdir(parents=True, exist_ok=True)
+    files = _write_flights(flights, out, figures)
+    estimates = {}
+    for case in cases:
+        if progress is not None:
+            progress(f"log and estimate {case}")
+        record = flights["W" if parse_case(case).wind else "NW"]
+        path = out / f"log_{_slug(case)}.npz"
+        estimates[case] = _estimate_summary(record, case, setup, path)
+        files.extend([path, path.with_suffix(".json")])
+    summary = {**flight_summary_json(flights), "cases": estimates}
+    flight_json = out / "flight.json"
+    flight_json.write_text(json.dumps(summary, indent=2))
+    files.append(flight_json)
+    files.append(write_meta(out, "fly", config.model_dump(mode="json"), seed=config.seed))
+    return FlyRun(flights, summary, tuple(files))
+
+
+def run_fly_campaign(config: FlyConfig, out: Path, *, progress: Progress | None = None,
+                     figures: bool = True) -> FlyRun:
+    """Fly NW and W and run the six cases of attitude spec §8.2; write the campaign tables and the flights."""
+    setup = config.setup()
+    flights = _fly_all(setup, ["NW", "W"], progress)
+    out.mkdir(parents=True, exist_ok=True)
+    files = _write_flights(flights, out, figures)
+    result = score_campaign(flights, setup, seeds=config.seeds, progress=progress)
+    files.extend(write_campaign(result, flights, out, config.seeds))
+    summary = {**flight_summary_json(flights), "cases": [c.label for c in ESTIMATOR_CASES],
+               "claims": {c.name: c.holds for c in result.claims}}
+    flight_json = out / "flight.json"
+    flight_json.write_text(json.dumps(summary, indent=2))
+    files.append(flight_json)
+    files.append(write_meta(out, "fly --campaign", config.model_dump(mode="json"), seed=config.seed))
+    return FlyRun(flights, summary, tuple(files), result)

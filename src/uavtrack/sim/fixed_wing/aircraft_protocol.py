@@ -1,0 +1,66 @@
+"""What the closed loop needs from a 6-DOF aircraft (the JSBSim wrapper of ``models/flight``).
+
+The loop in :mod:`~uavtrack.sim.fixed_wing.flight` and :mod:`~uavtrack.sim.fixed_wing.doublet` is written
+against these protocols, so that ``sim`` does not import JSBSim at import time and tests can run
+the loop logic on a stand-in aircraft.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+from ..._types import FloatArray
+
+__all__ = ["FlightAircraft", "FlightState", "airspeed_of"]
+
+
+@runtime_checkable
+class FlightState(Protocol):
+    """One sample of the aircraft's exact state (``flight-simulation.md``, "Output": the truth)."""
+
+    t: float
+    pos_ned: FloatArray
+    vel_ned: FloatArray
+    q_wxyz: FloatArray
+    euler: FloatArray
+    omega_body: FloatArray
+    specific_force_body: FloatArray
+    airspeed_mps: float
+    alpha_rad: float
+    beta_rad: float
+    wheels_on_ground: Any
+    airframe_contact: bool
+    surfaces_rad: FloatArray
+    throttle: float
+
+
+class FlightAircraft(Protocol):
+    """The wrapper calls the loop makes (package signs: ``delta_a > 0`` rolls right, ``delta_r > 0`` yaws left)."""
+
+    dt: float
+
+    def reset_on_runway(self, heading_rad: float = 0.0) -> Any:
+        """Place the aircraft at rest on the runway origin with ``heading_rad``."""
+        ...
+
+    def reset_trimmed(self, airspeed_mps: float = 17.0, altitude_m: float = 100.0, heading_rad: float = 0.0) -> Any:
+        """Start in trimmed level flight; returns the trim point (``alpha``, ``elevator``, ``throttle``)."""
+        ...
+
+    def command(self, aileron_rad: float, elevator_rad: float, rudder_rad: float, throttle: float,
+                brake: float = 0.0) -> None:
+        """Set the held commands."""
+        ...
+
+    def step(self, n: int = 1) -> Any:
+        """Advance ``n`` integration steps."""
+        ...
+
+    def state(self) -> Any:
+        """The current :class:`FlightState`."""
+        ...
+
+
+def airspeed_of(state: Any) -> float:
+    """True airspeed [m/s] of a wrapper state (``airspeed_mps``, or ``airspeed`` for a stand-in)."""
+    return float(state.airspeed_mps if hasattr(state, "airspeed_mps") else state.airspeed)

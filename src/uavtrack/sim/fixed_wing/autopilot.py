@@ -1,0 +1,587 @@
+"""The 25 Hz autopilot of the nonlinear flight: phase logic around the roll channel and our loops.
+
+``flight-simulation.md`` ("Autopilot and flight plan"): the roll channel is a ``design/`` lateral
+controller (:class:`~uavtrack.sim.fixed_wing.lateral.LateralChannel`, with its 5-sample command
+delay and saturation); pitch / altitude hold and airspeed hold are the loops of
+:mod:`~uavtrack.sim.fixed_wing.loops`; guidance (:mod:`~uavtrack.sim.fixed_wing.guidance`) turns the
+plan's waypoints into bounded roll commands (rate bounded at 40 deg/s, so that only the doublets
+are steps). The roll controller's commands are deviations from the lateral trim (the linear
+models are linearized about it), the longitudinal loops work about the longitudinal trim; both
+come from the aircraft's own 17 m/s level trim (:func:`~uavtrack.sim.fixed_wing.flight.fly`).
+The phases of the plan, in order:
+
+``stand``
+    Brakes on, throttle 0, for ``plan.stand_s``.
+``takeoff``
+    Take-off throttle, brakes off; the rudder (and the tail wheel it steers) holds the runway
+    heading and centre line; ailerons neutral.
+``climb``
+    From the rotation speed (or when the wheels leave the ground): the roll channel takes over
+    (bank bounded close to the ground), the pitch demand is bounded by ``climb_pitch_deg``, take-off
+    throttle; guidance flies the first leg. Ends within 3 m of the leg's altitude.
+``cruise`` / ``doublet``
+    Waypoint legs at ``cruise_speed_mps``; on a leg with ``doublets`` the roll reference is the
+    plan's doublet schedule (``+A`` then ``-A``) in its windows, counted from the time the aircraft
+    is established on the leg, and the guidance's command elsewhere.
+``approach``
+    After the last waypoint: the straight final approach on the runway centre line, a linear glide
+    path to the aim point, ``approach_speed_mps``, sink rate bounded by the plan's limit.
+``flare``
+    Below ``flare_height_m``: the sink-rate schedule ``hdot_ref = -max(flare_sink, h / tau)``
+    (``tau`` continues the glide path's sink rate) on a tighter climb-rate loop plus a pitch
+    schedule (a nose-up bias of 2 deg/s up to 4 deg), the airspeed held 2 m/s below the approach
+    speed, bank bounded to 5 deg.
+``rollout``
+    From the first wheel contact after lift-off: throttle 0, rudder / tail-wheel heading hold (gains
+    falling with the dynamic pressure, strong yaw-rate damping against ground loops), the roll
+    channel holding the wings level, elevator up as the airspeed decays, brakes after
+    ``brake_delay_s`` while both main wheels touch.
+``final-stand``
+    Once the ground speed is below :attr:`AutopilotGains.stop_speed`: full brakes, for
+    ``plan.final_stand_s``; then ``done``.
+
+:meth:`Autopilot.step` is a pure function of its frozen :class:`AutopilotMemory` and the
+:class:`NavInput` of the sample.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..._types import FloatArray
+from ...conventions import DEG
+from ...design.controller import Controller
+from ...models.ultrastick import INPUT_LIMITS, RUDDER_LIMIT, SAMPLE_TIME
+from .guidance import l1_roll_command, leg_geometry, wrap_angle
+from .lateral import LateralChannel, LateralMemory
+from .loops import LongitudinalGains, LongitudinalMemory, LongitudinalTrim, longitudinal_step
+from .plan import FlightPlan
+
+__all__ = [
+    "PHASES",
+    "UMN_TRIM",
+    "Autopilot",
+    "AutopilotCommand",
+    "AutopilotGains",
+    "AutopilotMemory",
+    "NavInput",
+    "doublet_reference",
+]
+
+PHASES = ("stand", "takeoff", "climb", "cruise", "doublet", "approach", "flare", "rollout", "final-stand", "done")
+"""Phase names; a record stores the index into this tuple."""
+STAND, TAKEOFF, CLIMB, CRUISE, DOUBLET, APPROACH, FLARE, ROLLOUT, FINAL_STAND, DONE = range(len(PHASES))
+
+UMN_TRIM = LongitudinalTrim(theta=0.05506, elevator=-0.0972, throttle=0.569)
+"""UMN's 17 m/s level trim (``provenance.md`` §2.3), the default operating point of the loops."""
+LIFTOFF_CONFIRM_S = 1.0
+"""All wheels off the ground this long counts as lifted off (``flight-simulation.md``, "Output")."""
+
+
+@dataclass(frozen=True)
+class NavInput:
+    """What the autopilot measures at a control sample (truth by default; see ``feedback``).
+
+    Attributes
+    ----------
+    t : float
+        Time [s].
+    position, velocity : (3,)
+        NED position about the runway origin [m] and velocity [m/s].
+    euler : (3,)
+        Roll, pitch, yaw [rad].
+    omega : (3,)
+        Body rates ``p, q, r`` [rad/s].
+    airspeed : float
+        True airspeed [m/s].
+    wheels_on_ground : tuple of bool
+        Contact of each wheel.
+    phi_feedback : float or None
+        Roll angle fed to the roll controller instead of ``euler[0]`` (an estimate), or ``None``.
+    """
+
+    t: float
+    position: FloatArray
+    velocity: FloatArray
+    euler: FloatArray
+    omega: FloatArray
+    airspeed: float
+    wheels_on_ground: tuple[bool, ...]
+    phi_feedback: float | None = None
+
+    @property
+    def on_ground(self) -> bool:
+        """Any wheel touching."""
+        return any(self.wheels_on_ground)
+
+    @property
+    def ground_speed(self) -> float:
+        """Horizontal speed [m/s]."""
+        return float(math.hypot(self.velocity[0], self.velocity[1]))
+
+
+@dataclass(frozen=True)
+class AutopilotGains:
+    """Gains of the autopilot besides the roll controller (SI units, radians).
+
+    Attributes
+    ----------
+    longitudinal : LongitudinalGains
+        Altitude, pitch and airspeed loops.
+    l1_distance : float
+        Guidance look-ahead [m].
+    roll_ref_rate : float
+        Rate bound of the guidance's roll command [rad/s] (the doublet steps are not bounded).
+    low_bank_height : float
+        Height [m] below which the bank bound shrinks linearly (to 20 % at the ground).
+    k_psi_ground, k_r_ground : float
+        Runway heading hold: rudder per heading error [rad/rad] and per yaw rate [rad per rad/s].
+    k_cross_ground : float
+        Centre-line hold: heading correction per metre of cross-track error [rad/m].
+    max_cross_correction : float
+        Bound of that heading correction [rad].
+    v_ground_gain : float
+        Airspeed [m/s] above which the runway heading-hold gains fall as ``(v_ground_gain / V)^2``.
+    takeoff_elevator : float
+        Elevator during the take-off roll [rad].
+    rollout_elevator : float
+        Elevator at standstill in the roll-out (trailing edge up holds the tail down) [rad].
+    rollout_brake : float
+        Brake command in the roll-out (0..1), applied while both main wheels touch.
+    stand_brake : float
+        Brake command while standing (0..1).
+    stop_speed : float
+        Ground speed [m/s] below which the roll-out ends.
+    flare_bank : float
+        Bank bound in the flare [rad].
+    flare_speed_drop : float
+        The flare holds the approach speed less this [m/s] with the throttle (cut at touchdown).
+    established_cross_m, established_track, established_bank : float
+        A doublet leg's doublets start (``plan.doublet_lead_s`` later) once the aircraft is within
+        this cross-track distance [m], track error [rad] and bank [rad] of the leg: doublets from
+        straight and level flight.
+    flare_pitch_rate, flare_pitch : float
+        Pitch schedule of the flare: a nose-up bias on the pitch demand growing at this rate [rad/s]
+        up to this bound [rad].
+    """
+
+    longitudinal: LongitudinalGains = field(default_factory=LongitudinalGains)
+    l1_distance: float = 45.0
+    roll_ref_rate: float = 40.0 * DEG
+    low_bank_height: float = 20.0
+    k_psi_ground: float = 1.0
+    k_r_ground: float = 0.8
+    k_cross_ground: float = 0.02
+    max_cross_correction: float = 5.0 * DEG
+    v_ground_gain: float = 8.0
+    takeoff_elevator: float = 0.0
+    rollout_elevator: float = -15.0 * DEG
+    rollout_brake: float = 0.4
+    stand_brake: float = 1.0
+    stop_speed: float = 0.05
+    flare_bank: float = 5.0 * DEG
+    flare_speed_drop: float = 2.0
+    established_cross_m: float = 10.0
+    established_track: float = 5.0 * DEG
+    established_bank: float = 5.0 * DEG
+    flare_pitch_rate: float = 2.0 * DEG
+    flare_pitch: float = 4.0 * DEG
+
+
+@dataclass(frozen=True, eq=False)
+class AutopilotMemory:
+    """Everything the autopilot remembers between samples.
+
+    Attributes
+    ----------
+    phase : int
+        Index into :data:`PHASES`.
+    phase_since : float
+        Time the phase began [s].
+    waypoint : int
+        Index of the active waypoint (``len(plan.waypoints)`` once the route is done).
+    passed : tuple of bool
+        Waypoints passed within their radius.
+    leg_start : tuple of float
+        ``(north, east)`` where the active leg began [m].
+    leg_since : float
+        Time the active leg began [s].
+    ground_altitude : float
+        ``-position_down`` of the aircraft standing on its wheels (the zero of the height) [m].
+    lateral : LateralMemory or None
+        Roll channel memory while it is engaged.
+    longitudinal : LongitudinalMemory
+        Integrators of the longitudinal loops.
+    phi_ref : float
+        Last roll reference [rad] (the start of the guidance command's rate bound).
+    applied : tuple of float
+        ``(delta_a, delta_r)`` sent to the surfaces at the last sample [rad].
+    airborne_since : float
+        Time all wheels last left the ground (``nan`` on the ground) [s].
+    lifted_off : bool
+        All wheels were off for :data:`LIFTOFF_CONFIRM_S`.
+    touchdown_time, stop_time : float
+        Event times [s] (``nan`` until they happen).
+    established_since : float
+        Time the aircraft became established on the active leg (``nan`` until then): the clock of
+        the leg's doublets.
+    """
+
+    phase: int
+    phase_since: float
+    waypoint: int
+    passed: tuple[bool, ...]
+    leg_start: tuple[float, float]
+    leg_since: float
+    ground_altitude: float
+    lateral: LateralMemory | None
+    longitudinal: LongitudinalMemory
+    phi_ref: float
+    applied: tuple[float, float]
+    airborne_since: float
+    lifted_off: bool
+    touchdown_time: float
+    stop_time: float
+    established_since: float = math.nan
+
+    @property
+    def phase_name(self) -> str:
+        """Name of the phase."""
+        return PHASES[self.phase]
+
+    @property
+    def waypoints_passed(self) -> int:
+        """Count of waypoints passed within their radius."""
+        return int(sum(self.passed))
+
+
+@dataclass(frozen=True, eq=False)
+class AutopilotCommand:
+    """Commands of one control sample (held for the next 8 JSBSim steps).
+
+    Attributes
+    ----------
+    aileron, elevator, rudder : float
+        Surface commands in the package's signs [rad].
+    throttle, brake : float
+        Normalized commands (0..1).
+    phi_ref : float
+        Roll reference given to the roll controller [rad] (``nan`` on the ground).
+    lateral_command : (2,)
+        The roll controller's saturated command of this sample (before the delay) [rad]; zero on the ground.
+    lateral_saturated : (2,) bool
+        Where its demand reached the limits.
+    """
+
+    aileron: float
+    elevator: float
+    rudder: float
+    throttle: float
+    brake: float
+    phi_ref: float
+    lateral_command: FloatArray
+    lateral_saturated: NDArray[np.bool_]
+
+
+def doublet_reference(time_on_leg: float, plan: FlightPlan) -> float | None:
+    """Roll reference of the doublet schedule ``time_on_leg`` seconds into a doublet leg [rad].
+
+    Doublet ``i`` starts at ``lead + i (2 hold + gap)``: ``+A`` for ``hold``, then ``-A`` for ``hold``.
+    Returns ``None`` outside the doublet windows (the guidance flies the leg there).
+    """
+    hold, gap = plan.doublet_hold_s, plan.doublet_gap_s
+    period = 2.0 * hold + gap
+    for i in range(plan.doublet_count):
+        start = plan.doublet_lead_s + i * period
+        if start <= time_on_leg < start + hold:
+            return plan.doublet_amplitude_deg * DEG
+        if start + hold <= time_on_leg < start + 2.0 * hold:
+            return -plan.doublet_amplitude_deg * DEG
+    return None
+
+
+class Autopilot:
+    """The autopilot of a flight plan around a lateral controller (module docstring).
+
+    Parameters
+    ----------
+    plan
+        The flight plan.
+    controller
+        The lateral controller of the roll channel.
+    gains
+        Autopilot gains (default :class:`AutopilotGains`).
+    trim
+        Operating point of the longitudinal loops (default :data:`UMN_TRIM`).
+    lateral_trim
+        ``(delta_a0, delta_r0)`` of the trimmed flight [rad]; the roll controller's commands are
+        deviations from it (:class:`~uavtrack.sim.fixed_wing.lateral.LateralChannel`).
+    dt
+        Control sample time [s] (25 Hz, ``fixed-wing-model.md`` §2).
+    """
+
+    def __init__(self, plan: FlightPlan, controller: Controller, *, gains: AutopilotGains | None = None,
+                 trim: LongitudinalTrim = UMN_TRIM, lateral_trim: tuple[float, float] = (0.0, 0.0),
+                 dt: float = SAMPLE_TIME) -> None:
+        self.plan = plan
+        self.lateral = LateralChannel(controller, limits=INPUT_LIMITS, trim=lateral_trim)
+        self.gains = AutopilotGains() if gains is None else gains
+        self.trim = trim
+        self.dt = float(dt)
+        self.runway_heading = plan.runway_heading_deg * DEG
+        self.max_bank = plan.max_bank_deg * DEG
+        self.climb_pitch = plan.climb_pitch_deg * DEG
+
+    # ------------------------------------------------------------------ memory
+    def initial_memory(self, nav: NavInput) -> AutopilotMemory:
+        """Memory at the start of the plan, standing on the runway at ``nav``."""
+        return AutopilotMemory(
+            phase=STAND, phase_since=nav.t, waypoint=0, passed=(False,) * len(self.plan.waypoints),
+            leg_start=(float(nav.position[0]), float(nav.position[1])), leg_since=nav.t,
+            ground_altitude=-float(nav.position[2]), lateral=None, longitudinal=LongitudinalMemory(),
+            phi_ref=0.0, applied=(0.0, 0.0), airborne_since=math.nan, lifted_off=False,
+            touchdown_time=math.nan, stop_time=math.nan)
+
+    # ------------------------------------------------------------------ step
+    def step(self, memory: AutopilotMemory, nav: NavInput) -> tuple[AutopilotCommand, AutopilotMemory]:
+        """Commands of this control sample and the next memory."""
+        memory = self._track_contact(memory, nav)
+        memory = self._transition(memory, nav)
+        phase = memory.phase
+        if phase in (STAND, FINAL_STAND, DONE):
+            return self._standing(memory, nav)
+        if phase == TAKEOFF:
+            return self._takeoff(memory, nav)
+        if phase == ROLLOUT:
+            return self._rollout(memory, nav)
+        return self._airborne(memory, nav)
+
+    def height(self, memory: AutopilotMemory, nav: NavInput) -> float:
+        """Height above the runway of the standing-on-wheels reference point [m]."""
+        return -float(nav.position[2]) - memory.ground_altitude
+
+    # ------------------------------------------------------------------ phase logic
+    def _track_contact(self, memory: AutopilotMemory, nav: NavInput) -> AutopilotMemory:
+        if nav.on_ground:
+            return replace(memory, airborne_since=math.nan) if not math.isnan(memory.airborne_since) else memory
+        since = nav.t if math.isnan(memory.airborne_since) else memory.airborne_since
+        lifted = memory.lifted_off or (nav.t - since >= LIFTOFF_CONFIRM_S - 1e-9)
+        return replace(memory, airborne_since=since, lifted_off=lifted)
+
+    def _enter(self, memory: AutopilotMemory, phase: int, t: float, **changes: object) -> AutopilotMemory:
+        return replace(memory, phase=phase, phase_since=t, **changes)  # type: ignore[arg-type]
+
+    def _transition(self, memory: AutopilotMemory, nav: NavInput) -> AutopilotMemory:
+        plan, t, phase = self.plan, nav.t, memory.phase
+        if phase == STAND:
+            if t - memory.phase_since >= plan.stand_s - 1e-9:
+                return self._enter(memory, TAKEOFF, t, leg_start=(float(nav.position[0]), float(nav.position[1])),
+                                   leg_since=t)
+            # the height reference follows the aircraft while it settles on its gear
+            return replace(memory, ground_altitude=-float(nav.position[2]))
+        if phase == TAKEOFF:
+            if nav.airspeed >= plan.rotation_speed_mps or not nav.on_ground:
+                lateral = self.lateral.initial_memory(memory.applied)
+                return self._enter(memory, CLIMB, t, lateral=lateral, phi_ref=0.0)
+            return memory
+        if phase in (CLIMB, CRUISE, DOUBLET, APPROACH, FLARE):
+            if memory.lifted_off and nav.on_ground:
+                return self._enter(memory, ROLLOUT, t, touchdown_time=t)
+            if phase in (CLIMB, CRUISE, DOUBLET):
+                memory = self._advance_waypoint(memory, nav)
+                if memory.waypoint >= len(plan.waypoints):
+                    return self._enter(memory, APPROACH, t)
+                target = plan.waypoints[memory.waypoint]
+                if phase == CLIMB:
+                    if memory.lifted_off and self.height(memory, nav) >= target.altitude_m - 3.0:
+                        return self._enter(memory, CRUISE, t)
+                    return memory
+                if target.doublets and math.isnan(memory.established_since) and self._established(memory, nav):
+                    memory = replace(memory, established_since=t)
+                wanted = DOUBLET if (target.doublets and doublet_reference(t - memory.established_since, plan)
+                                     is not None) else CRUISE
+                return memory if wanted == phase else self._enter(memory, wanted, t)
+            if phase == APPROACH and self.height(memory, nav) <= plan.flare_height_m:
+                return self._enter(memory, FLARE, t)
+            return memory
+        if phase == ROLLOUT:
+            if nav.ground_speed < self.gains.stop_speed and t - memory.phase_since > 1.0:
+                return self._enter(memory, FINAL_STAND, t, stop_time=t)
+            return memory
+        if phase == FINAL_STAND and t - memory.phase_since >= plan.final_stand_s - 1e-9:
+            return self._enter(memory, DONE, t)
+        return memory
+
+    def _advance_waypoint(self, memory: AutopilotMemory, nav: NavInput) -> AutopilotMemory:
+        if memory.waypoint >= len(self.plan.waypoints):
+            return memory
+        target = self.plan.waypoints[memory.waypoint]
+        position = (float(nav.position[0]), float(nav.position[1]))
+        distance = math.hypot(target.north_m - position[0], target.east_m - position[1])
+        reached = distance <= target.radius_m
+        overshot = False
+        if not reached and math.hypot(target.north_m - memory.leg_start[0], target.east_m - memory.leg_start[1]) > 1e-6:
+            leg = leg_geometry(position, memory.leg_start, target.position)
+            overshot = leg.along_m > leg.length_m + target.radius_m
+        if not (reached or overshot):
+            return memory
+        passed = list(memory.passed)
+        passed[memory.waypoint] = reached
+        return replace(memory, waypoint=memory.waypoint + 1, passed=tuple(passed), leg_start=target.position,
+                       leg_since=nav.t, established_since=math.nan)
+
+    def _established(self, memory: AutopilotMemory, nav: NavInput) -> bool:
+        """On the active leg: close to its line, tracking along it, wings nearly level."""
+        g = self.gains
+        target = self.plan.waypoints[memory.waypoint].position
+        if math.hypot(target[0] - memory.leg_start[0], target[1] - memory.leg_start[1]) < 1e-6:
+            return True
+        leg = leg_geometry((float(nav.position[0]), float(nav.position[1])), memory.leg_start, target)
+        course = math.atan2(float(nav.velocity[1]), float(nav.velocity[0]))
+        track_error = wrap_angle(course - math.atan2(leg.direction[1], leg.direction[0]))
+        return (abs(leg.cross_m) <= g.established_cross_m and abs(track_error) <= g.established_track
+                and abs(float(nav.euler[0])) <= g.established_bank)
+
+    # ------------------------------------------------------------------ phase laws
+    def _ground_steering(self, nav: NavInput, heading: float) -> float:
+        """Rudder (and tail wheel) holding ``heading`` and the runway centre line [rad]."""
+        start = (0.0, 0.0)
+        direction = (math.cos(self.runway_heading), math.sin(self.runway_heading))
+        leg = leg_geometry((float(nav.position[0]), float(nav.position[1])), start,
+                           (direction[0] * 1000.0, direction[1] * 1000.0))
+        g = self.gains
+        correction = float(np.clip(g.k_cross_ground * leg.cross_m, -g.max_cross_correction, g.max_cross_correction))
+        target = heading - correction
+        # the rudder's yaw authority grows with the dynamic pressure: the gains fall as 1 / V^2 above v_ground_gain
+        schedule = min(1.0, (g.v_ground_gain / max(nav.airspeed, 1e-3)) ** 2)
+        # delta_r > 0 (trailing edge left) yaws the nose left: positive for a heading right of the target
+        error = wrap_angle(float(nav.euler[2]) - target)
+        rudder = schedule * (g.k_psi_ground * error + g.k_r_ground * float(nav.omega[2]))
+        return float(np.clip(rudder, -RUDDER_LIMIT, RUDDER_LIMIT))
+
+    def _command(self, memory: AutopilotMemory, *, aileron: float, elevator: float, rudder: float, throttle: float,
+                 brake: float, phi_ref: float = math.nan, lateral_command: FloatArray | None = None,
+                 lateral_saturated: NDArray[np.bool_] | None = None) -> tuple[AutopilotCommand, AutopilotMemory]:
+        command = AutopilotCommand(
+            aileron=float(aileron), elevator=float(elevator), rudder=float(rudder), throttle=float(throttle),
+            brake=float(brake), phi_ref=float(phi_ref),
+            lateral_command=np.zeros(2) if lateral_command is None else lateral_command,
+            lateral_saturated=np.zeros(2, dtype=bool) if lateral_saturated is None else lateral_saturated)
+        return command, replace(memory, applied=(float(aileron), float(rudder)))
+
+    def _standing(self, memory: AutopilotMemory, nav: NavInput) -> tuple[AutopilotCommand, AutopilotMemory]:
+        return self._command(memory, aileron=0.0, elevator=0.0, rudder=0.0,
+                             throttle=0.0, brake=self.gains.stand_brake)
+
+    def _takeoff(self, memory: AutopilotMemory, nav: NavInput) -> tuple[AutopilotCommand, AutopilotMemory]:
+        rudder = self._ground_steering(nav, self.runway_heading)
+        return self._command(memory, aileron=0.0, elevator=self.gains.takeoff_elevator, rudder=rudder,
+                             throttle=self.plan.takeoff_throttle, brake=0.0)
+
+    def _rollout(self, memory: AutopilotMemory, nav: NavInput) -> tuple[AutopilotCommand, AutopilotMemory]:
+        g = self.gains
+        rudder = self._ground_steering(nav, self.runway_heading)
+        # up elevator as the dynamic pressure decays (airspeed, so that a headwind does not lift it off again)
+        slow = min(1.0, max(0.0, 1.0 - nav.airspeed / self.plan.rotation_speed_mps))
+        elevator = g.rollout_elevator * slow
+        mains_down = len(nav.wheels_on_ground) < 2 or (nav.wheels_on_ground[0] and nav.wheels_on_ground[1])
+        braking = nav.t - memory.phase_since >= self.plan.brake_delay_s and mains_down
+        brake = g.rollout_brake if braking else 0.0
+        aileron = 0.0
+        if memory.lateral is not None:
+            # the roll channel keeps the wings level (phi_ref = 0) while the rudder steers on the runway
+            out, lateral = self.lateral.step(memory.lateral, float(nav.omega[0]), float(nav.omega[2]),
+                                             self._phi_measured(nav), 0.0, 0.0)
+            aileron = float(out.applied[0])
+            memory = replace(memory, lateral=lateral)
+        return self._command(memory, aileron=aileron, elevator=elevator, rudder=rudder, throttle=0.0, brake=brake)
+
+    def _phi_measured(self, nav: NavInput) -> float:
+        return float(nav.euler[0]) if nav.phi_feedback is None else float(nav.phi_feedback)
+
+    def _bank_limit(self, memory: AutopilotMemory, nav: NavInput) -> float:
+        if memory.phase == FLARE:
+            return self.gains.flare_bank
+        fraction = min(1.0, max(0.2, self.height(memory, nav) / self.gains.low_bank_height))
+        return self.max_bank * fraction
+
+    def _roll_reference(self, memory: AutopilotMemory, nav: NavInput) -> tuple[float, float]:
+        """``(phi_ref, phi_ref_next)`` for the roll channel; the guidance's command is rate bounded
+        from the last reference (after a doublet, from its last value)."""
+        plan = self.plan
+        position = (float(nav.position[0]), float(nav.position[1]))
+        velocity = (float(nav.velocity[0]), float(nav.velocity[1]))
+        heading = float(nav.euler[2])
+        if memory.phase in (APPROACH, FLARE):
+            start, end = plan.approach_entry, plan.touchdown_point
+        else:
+            start, end = memory.leg_start, plan.waypoints[memory.waypoint].position
+            if math.hypot(end[0] - start[0], end[1] - start[1]) < 1e-6:
+                start = position
+        if memory.phase == DOUBLET:
+            t_leg = nav.t - memory.established_since
+            now = doublet_reference(t_leg, plan)
+            ahead = doublet_reference(t_leg + self.dt, plan)
+            value = 0.0 if now is None else now
+            return value, value if ahead is None else ahead
+        limit = self._bank_limit(memory, nav)
+        wanted = l1_roll_command(position, velocity, heading, start, end, l1_distance=self.gains.l1_distance,
+                                 max_bank=limit)
+        step = self.gains.roll_ref_rate * self.dt
+        value = float(np.clip(wanted, memory.phi_ref - step, memory.phi_ref + step))
+        value = float(np.clip(value, -limit, limit))
+        return value, value
+
+    def _airborne(self, memory: AutopilotMemory, nav: NavInput) -> tuple[AutopilotCommand, AutopilotMemory]:
+        plan, g = self.plan, self.gains
+        phase = memory.phase
+        phi_ref, phi_next = self._roll_reference(memory, nav)
+        lateral = memory.lateral if memory.lateral is not None else self.lateral.initial_memory(memory.applied)
+        out, lateral = self.lateral.step(lateral, float(nav.omega[0]), float(nav.omega[2]), self._phi_measured(nav),
+                                         phi_ref, phi_next)
+        height = self.height(memory, nav)
+        climb_rate = -float(nav.velocity[2])
+        throttle_override: float | None = None
+        theta_max: float | None = None
+        climb_rate_ref: float | None = None
+        climb_ff = 0.0
+        theta_bias = 0.0
+        max_sink = plan.sink_rate_limit_mps
+        if phase in (APPROACH, FLARE):
+            leg = leg_geometry((float(nav.position[0]), float(nav.position[1])), plan.approach_entry,
+                               plan.touchdown_point)
+            to_go = leg.length_m - leg.along_m
+            fraction = min(1.0, max(0.0, to_go / plan.approach_length_m))
+            altitude_ref = plan.approach_altitude_m * fraction
+            slope = plan.approach_altitude_m / plan.approach_length_m
+            if 0.0 < fraction < 1.0:
+                climb_ff = -nav.ground_speed * slope
+            speed_ref = plan.approach_speed_mps
+            max_sink = 0.8 * plan.sink_rate_limit_mps
+            if phase == FLARE:
+                tau = plan.flare_height_m / max(plan.approach_speed_mps * slope, plan.flare_sink_rate_mps)
+                climb_rate_ref = -max(plan.flare_sink_rate_mps, max(height, 0.0) / tau)
+                speed_ref = plan.approach_speed_mps - g.flare_speed_drop
+                theta_bias = min(g.flare_pitch_rate * (nav.t - memory.phase_since), g.flare_pitch)
+                theta_max = self.climb_pitch
+        else:
+            altitude_ref = plan.waypoints[min(memory.waypoint, len(plan.waypoints) - 1)].altitude_m
+            speed_ref = plan.cruise_speed_mps
+            if phase == CLIMB:
+                throttle_override = plan.takeoff_throttle
+                theta_max = self.climb_pitch
+        command, longitudinal = longitudinal_step(
+            g.longitudinal, self.trim, memory.longitudinal, dt=self.dt, altitude=height, climb_rate=climb_rate,
+            theta=float(nav.euler[1]), q=float(nav.omega[1]), airspeed=nav.airspeed, altitude_ref=altitude_ref,
+            speed_ref=speed_ref, max_climb=plan.max_climb_rate_mps, max_sink=max_sink, climb_rate_ff=climb_ff,
+            theta_max=theta_max, throttle_override=throttle_override, climb_rate_ref=climb_rate_ref,
+            flare=phase == FLARE, theta_bias=theta_bias)
+        memory = replace(memory, lateral=lateral, longitudinal=longitudinal, phi_ref=phi_ref)
+        return self._command(memory, aileron=float(out.applied[0]), elevator=command.elevator,
+                             rudder=float(out.applied[1]), throttle=command.throttle, brake=0.0, phi_ref=phi_ref,
+                             lateral_command=out.command, lateral_saturated=out.saturated)
+

@@ -1,0 +1,136 @@
+"""`uavtrack fly` end to end on the JSBSim aircraft: flight.json, logs that `uavtrack estimate` reads like a real
+one, the EKF's mode sequence on the default plan, the campaign tables, and the bad-input paths
+(flight-simulation spec "Output" and "Checks"; attitude spec §8.2)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from uavtrack.analysis.attitude_campaign import CAMPAIGN_COLUMNS
+from uavtrack.cli import app
+from uavtrack.estimation.attitude import AttitudeEKFConfig, run_attitude_ekf
+from uavtrack.estimation.logs import detect_format, read_log
+
+pytest.importorskip("jsbsim", reason="the nonlinear flight needs jsbsim (the [sim] extra, installed by make test)")
+
+runner = CliRunner()
+FLIGHT_KEYS = {"lifted_off", "landed", "stopped", "max_sink_rate_mps", "waypoints_passed", "waypoints_total",
+               "realtime_factor"}
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("fly")
+    result = runner.invoke(app, ["fly", "--case", "N/B/NW", "--case", "NN/NB/W", "--seed", "2", "--quiet",
+                                 "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_flight_json_has_the_spec_keys_and_the_plan_completes(flown: Path) -> None:
+    summary = json.loads((flown / "flight.json").read_text())
+    assert set(summary) >= FLIGHT_KEYS
+    assert summary["lifted_off"] and summary["landed"] and summary["stopped"]
+    assert summary["waypoints_passed"] == summary["waypoints_total"] > 0
+    assert 0.0 < summary["max_sink_rate_mps"] < 1.5
+    assert set(summary["flights"]) == {"NW", "W"}
+    for name, flight in summary["flights"].items():
+        assert flight["status"] == "completed", (name, flight["reason"])
+        assert flight["liftoff_s"] < flight["touchdown_s"] < flight["stop_s"]
+    for name in ("meta.json", "truth_NW.npz", "truth_W.npz", "figures/NW/path.png", "figures/W/attitude.png",
+                 "figures/W/surfaces.png"):
+        assert (flown / name).is_file(), name
+
+
+def test_our_ekf_switches_modes_as_the_spec_expects_on_the_default_flight(flown: Path) -> None:
+    """flight-simulation spec "Checks": 1 -> 2 after the init window, 2 -> 3 in the take-off roll, 3 -> 5 after
+    the landing, no other switch."""
+    summary = json.loads((flown / "flight.json").read_text())
+    flight = summary["flights"]["NW"]
+    switches = summary["cases"]["N/B/NW"]["mode_switches"]
+    assert [(s["from"], s["to"]) for s in switches] == [(1, 2), (2, 3), (3, 5)]
+    assert switches[1]["t_s"] < flight["liftoff_s"]
+    assert flight["touchdown_s"] < switches[2]["t_s"] <= flight["stop_s"] + 1.0
+
+
+def test_estimate_reads_a_fly_log_like_a_real_one(flown: Path, tmp_path: Path) -> None:
+    path = flown / "log_N-B-NW.npz"
+    assert detect_format(path) == "uavtrack-npz"
+    log = read_log(path)
+    assert log.truth is not None and log.reference is not None and log.reference.label == "truth"
+    assert set(log.events) == {"liftoff", "touchdown", "stop"}
+    result = runner.invoke(app, ["estimate", str(path), "--no-figures", "--out", str(tmp_path)])
+    assert result.exit_code in (0, 1), result.output  # 1: a generic target fails, the log was read and scored
+    assert "uavtrack-npz" in result.output
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    assert meta["command"] == "estimate" and meta["config"]["format"] == "uavtrack-npz"
+    direct = run_attitude_ekf(log, AttitudeEKFConfig())
+    stored = np.genfromtxt(tmp_path / "attitude.csv", delimiter=",", names=True)
+    np.testing.assert_allclose(stored["t_s"], direct.t, atol=6e-5)
+    # the command ran the same filter on the same data: the same estimate (the CSV keeps 4 decimals in deg)
+    for j, angle in enumerate(("phi", "theta")):
+        np.testing.assert_allclose(stored[f"{angle}_deg"], np.degrees(direct.euler[:, j]), atol=6e-5, equal_nan=True)
+
+
+def test_bias_is_recovered_and_the_attitude_is_accurate_in_flight(flown: Path) -> None:
+    summary = json.loads((flown / "flight.json").read_text())
+    rms = summary["cases"]["N/B/NW"]["airborne_rms_deg"]
+    assert rms[0] < 1.5 and rms[1] < 1.5 and rms[2] < 3.0
+
+
+@pytest.mark.parametrize(("arguments", "message"), [
+    (["--case", "N/XB/W"], "bias part must be 'B' or 'NB'"),
+    (["--turbulence", "violent"], "turbulence"),
+    (["--plan", "missing-plan.toml"], "missing-plan.toml"),
+    (["--controller", "nope"], "nope"),
+    (["--drop-gps", "300-360"], "drop-gps"),
+])
+def test_bad_fly_options_exit_2_naming_the_option(tmp_path: Path, arguments: list[str], message: str) -> None:
+    result = runner.invoke(app, ["fly", *arguments, "--quiet", "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("campaign")
+    result = runner.invoke(app, ["fly", "--campaign", "--seeds", "1", "--no-figures", "--quiet", "--out", str(out)])
+    assert result.exit_code in (0, 1), result.output  # 1: a claim does not hold (the tables say which)
+    return out
+
+
+def test_campaign_tables_have_every_case_estimator_and_window(campaign: Path) -> None:
+    with (campaign / "campaign.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert tuple(rows[0]) == CAMPAIGN_COLUMNS
+    estimators = {r["estimator"] for r in rows}
+    assert {"ours", "ours-wind", "ref42"} <= estimators
+    cases = {r["case"] for r in rows}
+    assert cases == {"NN/NB/NW", "NN/NB/W", "N/NB/NW", "N/NB/W", "N/B/NW", "N/B/W"}
+    assert {r["window"] for r in rows} == {"whole", "airborne"}
+    assert {r["seed"] for r in rows if r["case"].startswith("N/")} == {"0", "mean"}
+    for row in rows:
+        for angle in ("phi", "theta", "psi"):
+            low, high, mean = (float(row[f"{angle}_{s}_deg"]) for s in ("min", "max", "mean_abs"))
+            assert low <= high and 0.0 <= mean <= max(abs(low), abs(high)) + 1e-9
+    text = (campaign / "campaign.md").read_text()
+    for heading in ("## Pass criteria", "## ours, whole run", "## ref42, airborne part", "init-offset", "B-late",
+                    "pitot 1.05"):
+        assert heading in text
+
+
+def test_wind_correction_lowers_the_windy_yaw_error(campaign: Path) -> None:
+    """Claim C3's first half, measured: without the correction the course-based yaw is off by the crab angle."""
+    with (campaign / "campaign.csv").open() as handle:
+        rows = [r for r in csv.DictReader(handle) if r["window"] == "airborne" and r["seed"] in ("0",)]
+    mean = {(r["estimator"], r["case"]): float(r["psi_mean_abs_deg"]) for r in rows}
+    for case in ("NN/NB/W", "N/NB/W", "N/B/W"):
+        assert mean["ours-wind", case] < mean["ours", case]
+    claims = json.loads((campaign / "campaign.json").read_text())["claims"]
+    assert {c["name"] for c in claims} == {"C2", "C3", "C4", "init-offset", "provisional goal", "lag T_e", "saw"}
