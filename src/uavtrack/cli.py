@@ -366,6 +366,8 @@ def estimate(
 @app.command()
 def fly(
     plan: Annotated[Path | None, typer.Option(help="flight-plan TOML (default: the packaged plan)")] = None,
+    write_plan: Annotated[Path | None, typer.Option(help="write the default plan to this TOML file to edit, "
+                                                    "and exit")] = None,
     case: Annotated[list[str] | None, typer.Option("--case", help="estimator case NOISE/BIAS/WIND, e.g. N/NB/W "
                                                    "(repeatable)")] = None,
     controller: Annotated[ControllerChoice, typer.Option(help="roll-channel controller")] = ControllerChoice.lq_tracker,  # type: ignore[attr-defined]
@@ -387,8 +389,17 @@ def fly(
     """Fly the nonlinear 6-DOF Ultrastick (JSBSim) through the flight plan with sensors and wind (exit 1 when
     the flight does not complete, or with --campaign when a claim of attitude spec 8.2 fails)."""
     from .experiments.estimate import parse_drop_gps
+    from .experiments.fly.plan_file import default_plan_text
     from .experiments.fly.runner import FlyConfig, run_fly, run_fly_campaign
 
+    if write_plan is not None:
+        try:
+            write_plan.write_text(default_plan_text())
+        except OSError as exc:
+            _fail(exc)
+            return
+        console.print(f"wrote the default flight plan to {write_plan}", highlight=False, markup=False)
+        return
     try:
         outages = tuple((t0, t1 - t0) for t0, t1 in parse_drop_gps(drop_gps or []))
         config = FlyConfig(plan=None if plan is None else str(plan), cases=tuple(case or ("N/NB/W",)),

@@ -134,3 +134,19 @@ def test_wind_correction_lowers_the_windy_yaw_error(campaign: Path) -> None:
         assert mean["ours-wind", case] < mean["ours", case]
     claims = json.loads((campaign / "campaign.json").read_text())["claims"]
     assert {c["name"] for c in claims} == {"C2", "C3", "C4", "init-offset", "provisional goal", "lag T_e", "saw"}
+
+
+def test_write_plan_gives_the_editable_default_and_an_edited_plan_is_used(tmp_path: Path) -> None:
+    from uavtrack.experiments.fly.plan_file import load_plan
+    from uavtrack.sim.fixed_wing.plan import default_plan
+
+    plan_file = tmp_path / "plan.toml"
+    result = runner.invoke(app, ["fly", "--write-plan", str(plan_file)])
+    assert result.exit_code == 0, result.output
+    assert load_plan(plan_file) == default_plan()
+    edited = plan_file.read_text().replace('feedback = "truth"', 'feedback = "estimate"')
+    assert edited != plan_file.read_text()
+    plan_file.write_text(edited)
+    refused = runner.invoke(app, ["fly", "--plan", str(plan_file), "--quiet", "--out", str(tmp_path / "x")])
+    assert refused.exit_code == 2
+    assert "feedback" in refused.output and "not available" in refused.output

@@ -261,7 +261,12 @@ def test_init_offset_bias_converges_within_100_s(offset_deg):
     first = reference.euler[start]
     shifted = wrap_angle(result.euler[start] - first)
     np.testing.assert_allclose(shifted, np.radians(offset_deg), atol=1.0 * DEG)
+    # the field reference keeps the mode-1 attitude: only the state starts wrong, so the tilt recovers for good
+    np.testing.assert_allclose(result.init["field_ned"], reference.init["field_ned"], atol=1e-12)
     t_end = float(result.init["t_end_s"])
+    settled = result.t >= t_end + 60.0
+    tilt = np.abs(wrap_angle(result.euler[settled, :2] - reference.euler[settled, :2]))
+    assert tilt.max() < 0.5 * DEG, f"largest tilt difference 60 s after init: {tilt.max() / DEG:.2f} deg"
     later = (result.t >= t_end + 100.0) & airborne(result, thesis_log())
     assert later.any()
     error = np.abs(result.bias[later, :2] - np.asarray(truth.bias)[np.searchsorted(truth.t, result.t[later])][:, :2])

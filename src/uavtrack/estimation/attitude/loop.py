@@ -551,10 +551,6 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     phi0 = math.atan2(-mean_a[1], -mean_a[2])
                     theta0 = math.atan2(mean_a[0], math.sqrt(mean_a[1] * mean_a[1] + mean_a[2] * mean_a[2]))
                     psi0 = wrap(level_heading(mean_m, phi0, theta0) + par[PAR_DECLINATION])
-                    # the thesis' init-offset test (§4.4.1) starts from a given attitude error and bias estimate
-                    phi0 += par[PAR_INIT_OFFSET_PHI]
-                    theta0 += par[PAR_INIT_OFFSET_THETA]
-                    psi0 = wrap(psi0 + par[PAR_INIT_OFFSET_PSI])
                     x[:4] = quaternion_of_euler(phi0, theta0, psi0)
                     P[:, :] = 0.0
                     inflate(P, x[:4], par[PAR_P0_ATTITUDE], mekf)
@@ -577,6 +573,13 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         P[bias0 + 2, bias0 + 2] = 0.0
                     h_n = quaternion_rotate(x[:4], mean_m / math.sqrt(mean_m @ mean_m))
                     m_ref_norm = math.sqrt(mean_m @ mean_m)
+                    # the thesis' init-offset test (§4.4.1): the state starts with a given attitude error; the
+                    # field reference above keeps the mode-1 attitude, so only the estimate is wrong
+                    if (par[PAR_INIT_OFFSET_PHI] != 0.0 or par[PAR_INIT_OFFSET_THETA] != 0.0
+                            or par[PAR_INIT_OFFSET_PSI] != 0.0):
+                        x[:4] = quaternion_of_euler(phi0 + par[PAR_INIT_OFFSET_PHI],
+                                                    theta0 + par[PAR_INIT_OFFSET_THETA],
+                                                    wrap(psi0 + par[PAR_INIT_OFFSET_PSI]))
                     if degraded:
                         # the quietest window of a handled start is not still: take the dip (the angle
                         # between the gravity direction and the field, which needs no attitude) and the

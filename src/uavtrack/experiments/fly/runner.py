@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ...analysis.attitude_campaign import window_masks
 from ...analysis.attitude_scores import angle_errors, reference_at
+from ...errors import InvalidValueError
 from ...estimation.attitude import AttitudeEKFConfig, run_attitude_ekf
 from ...estimation.logs.npz import save_flight_log
 from ...models.flight import Turbulence
@@ -55,7 +56,12 @@ class FlyConfig(BaseModel):
         """The flight setup: the plan read, the wind, the sensors."""
         severity = {"none": None, "light": 1, "moderate": 3, "severe": 5}[self.turbulence]
         sensors = SensorConfig(pitot_scale=self.pitot_scale, gps_dropouts=self.gps_dropouts)
-        return FlightSetup(plan=load_plan(self.plan), controller=self.controller, seed=self.seed,
+        plan = load_plan(self.plan)
+        if plan.feedback != "truth":
+            raise InvalidValueError(
+                f"plan key 'feedback' = {plan.feedback!r} is not available in uavtrack fly yet: the attitude EKF runs "
+                "over whole logs, not step by step inside the flight; use feedback = \"truth\"")
+        return FlightSetup(plan=plan, controller=self.controller, seed=self.seed,
                            wind_speed_mps=self.wind_speed_mps, wind_from_deg=self.wind_from_deg,
                            turbulence=None if severity is None else Turbulence(severity=severity), sensors=sensors)
 
