@@ -145,6 +145,23 @@ def positive_scalar(name: str, value: float) -> float:
     return number
 
 
+def finite_number(name: str, value: object, meaning: str = "") -> float:
+    """Return ``value`` as a finite float; the error names ``name`` and, when given, what it means.
+
+    Booleans, strings and bytes are refused even though ``float()`` would take some of them.
+    """
+    expected = f"{name} must be a finite number{f' ({meaning})' if meaning else ''}; got {value!r}"
+    if isinstance(value, bool | str | bytes):
+        raise InvalidValueError(expected)
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(expected) from exc
+    if not np.isfinite(number):
+        raise InvalidValueError(expected)
+    return number
+
+
 def whole_number(name: str, value: object, minimum: int = 0) -> int:
     """Return ``value`` as an ``int`` after checking it is a whole number ``>= minimum``."""
     if isinstance(value, str | bytes | bool):

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._validation import finite_number
 from ..errors import DimensionError, InvalidValueError
 from ..estimation.logs.types import (
     AirStream,
@@ -105,15 +106,7 @@ def _events(value: Mapping[str, Any] | None) -> dict[str, float]:
     for name, time in value.items():
         if not isinstance(name, str) or not name:
             raise InvalidValueError(f"events: every name must be a non-empty string; got {name!r}")
-        if isinstance(time, bool | str | bytes):
-            raise InvalidValueError(f"events[{name!r}] must be a finite time in s; got {time!r}")
-        try:
-            number = float(time)
-        except (TypeError, ValueError) as exc:
-            raise InvalidValueError(f"events[{name!r}] must be a finite time in s; got {time!r}") from exc
-        if not np.isfinite(number):
-            raise InvalidValueError(f"events[{name!r}] must be a finite time in s; got {time!r}")
-        events[name] = number
+        events[name] = finite_number(f"events[{name!r}]", time, "a time in s")
     return events
 
 

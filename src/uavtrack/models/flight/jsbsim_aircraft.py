@@ -30,7 +30,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..._types import FloatArray
-from ..._validation import as_vector, whole_number
+from ..._validation import as_vector, finite_number, whole_number
 from ...conventions import euler_to_quaternion, rotation_body_to_ned
 from ...errors import InvalidValueError, TrimError, UavtrackError
 from .actuators import SurfaceActuators
@@ -72,17 +72,6 @@ def _finite_in_range(name: str, value: object, low: float, high: float, unit: st
     except (TypeError, ValueError) as exc:
         raise InvalidValueError(expected) from exc
     if not math.isfinite(number) or not low <= number <= high:
-        raise InvalidValueError(expected)
-    return number
-
-
-def _finite(name: str, value: object, unit: str) -> float:
-    expected = f"{name} must be a finite number ({unit}); got {value!r}"
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise InvalidValueError(expected) from exc
-    if not math.isfinite(number):
         raise InvalidValueError(expected)
     return number
 
@@ -365,7 +354,7 @@ class JSBSimAircraft:
         The aircraft is placed on its three wheels and settled for 1 s with the brakes on; the clock
         :attr:`AircraftState.t` then restarts at 0 and the brakes are released.
         """
-        heading = _finite("heading_rad", heading_rad, "rad")
+        heading = finite_number("heading_rad", heading_rad, "rad")
         self._load()
         fdm = self._fdm
         self._initial_position()
@@ -413,7 +402,7 @@ class JSBSimAircraft:
         """
         airspeed = _finite_in_range("airspeed_mps", airspeed_mps, 12.0, 30.0, " m/s")
         altitude = _finite_in_range("altitude_m", altitude_m, 5.0, 3000.0, " m")
-        heading = _finite("heading_rad", heading_rad, "rad")
+        heading = finite_number("heading_rad", heading_rad, "rad")
         self._load()
         fdm = self._fdm
         self._initial_position()
@@ -500,9 +489,9 @@ class JSBSimAircraft:
             Wheel brakes of the two mains in ``[0, 1]``.
         """
         surfaces = np.array([
-            _finite("aileron_rad", aileron_rad, "rad"),
-            _finite("elevator_rad", elevator_rad, "rad"),
-            _finite("rudder_rad", rudder_rad, "rad"),
+            finite_number("aileron_rad", aileron_rad, "rad"),
+            finite_number("elevator_rad", elevator_rad, "rad"),
+            finite_number("rudder_rad", rudder_rad, "rad"),
         ])
         throttle_value = _finite_in_range("throttle", throttle, 0.0, 1.0)
         brake_value = _finite_in_range("brake", brake, 0.0, 1.0)

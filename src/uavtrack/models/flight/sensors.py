@@ -47,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..._types import FloatArray
-from ..._validation import as_vector, whole_number
+from ..._validation import as_vector, finite_number, whole_number
 from ...conventions import rotation_body_to_ned
 from ...errors import DimensionError, InvalidValueError
 from ..earth import (
@@ -196,18 +196,6 @@ def _record_array(name: str, value: Any, columns: int | None, length: int | None
     return array
 
 
-def _finite_number(where: str, value: Any, meaning: str) -> float:
-    if isinstance(value, bool | str | bytes):
-        raise InvalidValueError(f"{where} must be a finite number ({meaning}); got {value!r}")
-    try:
-        number = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidValueError(f"{where} must be a finite number ({meaning}); got {value!r}") from exc
-    if not np.isfinite(number):
-        raise InvalidValueError(f"{where} must be a finite number ({meaning}); got {value!r}")
-    return number
-
-
 @dataclass(frozen=True)
 class FlightTruthRecord:
     """The exact state of a simulated flight at the integration rate (flight-simulation spec "Output").
@@ -298,16 +286,16 @@ class FlightTruthRecord:
         flags = ground.astype(bool)
         flags.setflags(write=False)
         object.__setattr__(self, "on_ground", flags)
-        lat = _finite_number("FlightTruthRecord.origin_lat_deg", self.origin_lat_deg, "latitude in deg")
+        lat = finite_number("FlightTruthRecord.origin_lat_deg", self.origin_lat_deg, "latitude in deg")
         if abs(lat) >= MAX_ORIGIN_LATITUDE_DEG:
             raise InvalidValueError(
                 f"FlightTruthRecord.origin_lat_deg must lie within ±{MAX_ORIGIN_LATITUDE_DEG:g}° (flat earth); "
                 f"got {lat}"
             )
         object.__setattr__(self, "origin_lat_deg", lat)
-        lon = _finite_number("FlightTruthRecord.origin_lon_deg", self.origin_lon_deg, "longitude in deg")
+        lon = finite_number("FlightTruthRecord.origin_lon_deg", self.origin_lon_deg, "longitude in deg")
         object.__setattr__(self, "origin_lon_deg", lon)
-        alt = _finite_number("FlightTruthRecord.origin_alt_m", self.origin_alt_m, "altitude in m")
+        alt = finite_number("FlightTruthRecord.origin_alt_m", self.origin_alt_m, "altitude in m")
         object.__setattr__(self, "origin_alt_m", alt)
 
     @property
@@ -335,14 +323,14 @@ class FlightTruthRecord:
 
 
 def _sigma(name: str, value: Any) -> float:
-    number = _finite_number(f"SensorConfig.{name}", value, "a standard deviation >= 0")
+    number = finite_number(f"SensorConfig.{name}", value, "a standard deviation >= 0")
     if number < 0.0:
         raise InvalidValueError(f"SensorConfig.{name} must be a standard deviation >= 0; got {value!r}")
     return number
 
 
 def _positive(name: str, value: Any, meaning: str) -> float:
-    number = _finite_number(f"SensorConfig.{name}", value, meaning)
+    number = finite_number(f"SensorConfig.{name}", value, meaning)
     if number <= 0.0:
         raise InvalidValueError(f"SensorConfig.{name} must be > 0 ({meaning}); got {value!r}")
     return number
@@ -360,8 +348,8 @@ def _dropouts(value: Any) -> tuple[tuple[float, float], ...]:
             start, duration = item
         except (TypeError, ValueError) as exc:
             raise InvalidValueError(f"{where}[{k}] must be a (start_s, duration_s) pair; got {item!r}") from exc
-        start = _finite_number(f"{where}[{k}] start", start, "time in s")
-        duration = _finite_number(f"{where}[{k}] duration", duration, "time in s")
+        start = finite_number(f"{where}[{k}] start", start, "time in s")
+        duration = finite_number(f"{where}[{k}] duration", duration, "time in s")
         if duration <= 0.0:
             raise InvalidValueError(f"{where}[{k}] duration must be > 0 s; got {duration}")
         windows.append((start, duration))
@@ -441,19 +429,19 @@ class SensorConfig:
         bias = as_vector("SensorConfig.gyro_bias", self.gyro_bias, 3, "gyro bias (p, q, r) in rad/s")
         object.__setattr__(self, "gyro_bias", tuple(float(x) for x in bias))
         if self.gyro_bias_step_s is not None:
-            step = _finite_number("SensorConfig.gyro_bias_step_s", self.gyro_bias_step_s, "a time in s, or None")
+            step = finite_number("SensorConfig.gyro_bias_step_s", self.gyro_bias_step_s, "a time in s, or None")
             object.__setattr__(self, "gyro_bias_step_s", step)
         strength = _positive("field_strength_g", self.field_strength_g, "the field magnitude in G")
         object.__setattr__(self, "field_strength_g", strength)
-        dip = _finite_number("SensorConfig.field_dip_deg", self.field_dip_deg, "the dip in deg")
+        dip = finite_number("SensorConfig.field_dip_deg", self.field_dip_deg, "the dip in deg")
         if abs(dip) > 90.0:
             raise InvalidValueError(f"SensorConfig.field_dip_deg must lie within [-90, 90] deg; got {dip}")
         object.__setattr__(self, "field_dip_deg", dip)
-        declination = _finite_number("SensorConfig.declination_deg", self.declination_deg, "the declination in deg")
+        declination = finite_number("SensorConfig.declination_deg", self.declination_deg, "the declination in deg")
         object.__setattr__(self, "declination_deg", declination)
         object.__setattr__(self, "pitot_scale", _positive("pitot_scale", self.pitot_scale, "k of TAS = k·IAS"))
         object.__setattr__(self, "gps_dropouts", _dropouts(self.gps_dropouts))
-        tow0 = _finite_number("SensorConfig.gps_tow0_s", self.gps_tow0_s, "a time of week in s")
+        tow0 = finite_number("SensorConfig.gps_tow0_s", self.gps_tow0_s, "a time of week in s")
         object.__setattr__(self, "gps_tow0_s", tow0)
 
     def sigmas(self, case: EstimatorCase | str) -> dict[str, float]:

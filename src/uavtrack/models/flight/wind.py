@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..._types import FloatArray
-from ..._validation import as_vector
+from ..._validation import as_vector, finite_number
 from ...conventions import DEG, RAD_TO_DEG
 from ...errors import InvalidValueError
 from .sensors import EstimatorCase
@@ -37,16 +37,6 @@ FOOT_M = 0.3048
 """One international foot in metres (JSBSim's length unit)."""
 
 
-def _finite(name: str, value: float) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidValueError(f"{name} must be a finite number; got {value!r}") from exc
-    if not np.isfinite(number):
-        raise InvalidValueError(f"{name} must be a finite number; got {value!r}")
-    return number
-
-
 def steady_wind_ned(speed_mps: float, from_deg: float) -> FloatArray:
     """The NED wind vector [m/s] the air moves toward, from a speed and the direction it blows from.
 
@@ -67,10 +57,10 @@ def steady_wind_ned(speed_mps: float, from_deg: float) -> FloatArray:
     InvalidValueError
         A negative or non-finite speed, a non-finite direction.
     """
-    speed = _finite("speed_mps", speed_mps)
+    speed = finite_number("speed_mps", speed_mps)
     if speed < 0.0:
         raise InvalidValueError(f"speed_mps must be >= 0 m/s; got {speed_mps!r}")
-    toward = (_finite("from_deg", from_deg) - 180.0) * DEG
+    toward = (finite_number("from_deg", from_deg) - 180.0) * DEG
     return np.array([speed * np.cos(toward), speed * np.sin(toward), 0.0])
 
 
