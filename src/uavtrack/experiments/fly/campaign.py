@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ...analysis.attitude_campaign import CampaignRow, campaign_rows, mean_rows
+from ...analysis.attitude_campaign import CampaignRow, campaign_rows, mean_rows, window_masks
 from ...analysis.attitude_scores import angle_errors, reference_at
 from ...analysis.estimator_effects import fit_roll_lag, saw_profile
 from ...conventions import wrap_angle
@@ -175,8 +175,6 @@ def _claims(rows: Sequence[CampaignRow], names: Sequence[str]) -> list[Claim]:
 
 
 def _airborne_rms(result: AttitudeResult, log: FlightLog) -> np.ndarray:
-    from ...analysis.attitude_campaign import window_masks
-
     truth = reference_at(result.t, log.reference, max_gap_s=0.011)
     return np.degrees(angle_errors(result.euler, truth, window_masks(result, log)["airborne"]).rms)
 
