@@ -13,11 +13,14 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "DamagedFileError",
     "DimensionError",
+    "FolderLockedError",
     "InfeasibleAttenuationError",
     "InvalidValueError",
     "LogFormatError",
     "NotStabilizableError",
+    "OutputPathError",
     "RiccatiError",
     "TrimError",
     "UavtrackError",
@@ -68,3 +71,19 @@ class LogFormatError(UavtrackError, ValueError):
 
 class TrimError(UavtrackError, RuntimeError):
     """A flight-dynamics model found no trimmed (steady) flight condition for the requested point."""
+
+
+class OutputPathError(UavtrackError, OSError):
+    """An output path cannot be used: it is a file, lies under a file, or cannot be created or written.
+
+    Raised by the output-folder check that every command runs before any work, and for a failed
+    write (the errno text of the operating system is in the message).
+    """
+
+
+class DamagedFileError(UavtrackError, ValueError):
+    """A stored result is truncated, corrupt, or does not match its recorded checksum or identity."""
+
+
+class FolderLockedError(UavtrackError, RuntimeError):
+    """Another live process holds the output folder's lock; the message names its pid."""

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from .._files import atomic_write_text
 from ..analysis.comparison import Comparison
 from ..analysis.findings import disturbance_findings, no_disturbance_findings
 from ..reporting.tables import comparison_csv, comparison_markdown
@@ -28,8 +29,7 @@ def write_meta(out: Path, command: str, config: dict[str, Any], seed: int | None
     meta = {"command": command, "config": config, "seed": seed, "uavtrack_version": __version__,
             "git_revision": git_revision()}
     path = out / "meta.json"
-    path.write_text(json.dumps(meta, indent=2, default=str) + "\n")
-    return path
+    return atomic_write_text(path, json.dumps(meta, indent=2, default=str) + "\n")
 
 
 FINDING_NOTES = (
@@ -51,9 +51,9 @@ def write_comparison(comparison: Comparison, out: Path, design_notes: list[str])
 
     out.mkdir(parents=True, exist_ok=True)
     written = [out / "comparison.csv", out / "comparison.md"]
-    written[0].write_text(comparison_csv(comparison.runs))
+    atomic_write_text(written[0], comparison_csv(comparison.runs))
     findings = no_disturbance_findings(comparison) + disturbance_findings(comparison)
-    written[1].write_text(comparison_markdown(comparison, design_notes, findings, FINDING_NOTES))
+    atomic_write_text(written[1], comparison_markdown(comparison, design_notes, findings, FINDING_NOTES))
     written.append(write_meta(out, "compare", dict(comparison.config)))
     for disturbed in sorted({run.disturbed for run in comparison.runs}):
         runs = [run for run in comparison.runs if run.disturbed == disturbed and run.metrics is not None]

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
+from .._files import atomic_path
 from ..analysis.comparison import ComparisonRun
 from ..analysis.metrics import washout
 from ..conventions import RAD_TO_DEG
@@ -137,9 +138,10 @@ def plot_simulation(result: SimulationResult, *, title: str = "") -> Figure:
 
 def save(fig: Figure, path: object, *, tight: bool = False) -> Path:
     """Write ``fig`` as PNG (cropped to its contents with ``tight``), release it and return the path."""
-    if tight:
-        fig.savefig(str(path), dpi=110, bbox_inches="tight")
-    else:
-        fig.savefig(str(path), dpi=110)
-    plt.close(fig)
-    return Path(str(path))
+    target = Path(str(path))
+    try:
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, dpi=110, bbox_inches="tight" if tight else None)
+    finally:
+        plt.close(fig)
+    return target

@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
+from .._files import atomic_path
 from ..analysis.quadrotor_metrics import tracking_error
 
 _GROUPS = (("position [m]", (0, 1, 2), ("x", "y", "z")),
@@ -106,7 +107,10 @@ def inputs_figure(runs: Sequence[Any], title: str, omega_max: float | None = Non
 def save(fig: Figure, path: Path) -> list[Path]:
     """Save ``fig`` as ``path`` (PNG) and beside it as PDF, then close it; returns both paths."""
     pdf = path.with_suffix(".pdf")
-    fig.savefig(path, dpi=110)
-    fig.savefig(pdf)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as png_tmp, atomic_path(pdf) as pdf_tmp:
+            fig.savefig(png_tmp, dpi=110)
+            fig.savefig(pdf_tmp)
+    finally:
+        plt.close(fig)
     return [path, pdf]

@@ -106,7 +106,8 @@ def simulate(
             x = np.where(bad[..., None], 0.0, x)
             memory = np.where(bad[..., None], 0.0, memory)
     status, reason = _statuses(diverged_at, scenario.dt)
-    xs, ys, us, sat = (np.moveaxis(a, 0, len(shape)) for a in (xs, ys, us, sat))
+    xs, ys, us = (np.moveaxis(a, 0, len(shape)) for a in (xs, ys, us))
+    sat = np.moveaxis(sat, 0, len(shape))  # on its own: a joint unpacking would widen the bool mask's dtype
     for index in np.argwhere(diverged_at >= 0):
         member = tuple(index)
         start = int(diverged_at[member])

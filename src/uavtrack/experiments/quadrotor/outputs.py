@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import scipy
 
+from ..._files import atomic_open, atomic_write_text
 from ...models.quadrotor import INPUT_NAMES, STATE_NAMES
 from ..outputs import write_meta
 from .scenarios import ScenarioResult, Table
@@ -49,14 +50,14 @@ def _cell(value: Any) -> str:
 def write_table(table: Table, out: Path) -> list[Path]:
     """Write ``<name>.csv`` and ``<name>.md``."""
     csv_path, md_path = out / f"{table.name}.csv", out / f"{table.name}.md"
-    with csv_path.open("w", newline="") as handle:
+    with atomic_open(csv_path, newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(table.columns)
         writer.writerows([[_cell(v) for v in row] for row in table.rows])
     lines = [f"# {table.title or table.name}", "", "| " + " | ".join(table.columns) + " |",
              "|" + "---|" * len(table.columns)]
     lines += ["| " + " | ".join(_cell(v) for v in row) + " |" for row in table.rows]
-    md_path.write_text("\n".join(lines) + "\n")
+    atomic_write_text(md_path, "\n".join(lines) + "\n")
     return [csv_path, md_path]
 
 
@@ -72,7 +73,7 @@ def write_trajectories(result: ScenarioResult, out: Path) -> list[Path]:
               *(f"omega_{i}" for i in range(1, 5)), "saturated", "status"]
     for plant in dict.fromkeys(run.plant for run in result.runs):
         path = out / f"trajectory_{plant}.csv"
-        with path.open("w", newline="") as handle:
+        with atomic_open(path, newline="") as handle:
             writer = csv.writer(handle)
             writer.writerow(header)
             for run in (r for r in result.runs if r.plant == plant):
@@ -110,7 +111,7 @@ def write_scenario(result: ScenarioResult, out: Path) -> list[Path]:
     metrics = {"scenario": cfg.scenario, "passed": result.passed, **_clean(result.metrics),
                "checks": [_clean(c.as_dict()) for c in result.checks]}
     path = out / "metrics.json"
-    path.write_text(json.dumps(metrics, indent=2) + "\n")
+    atomic_write_text(path, json.dumps(metrics, indent=2) + "\n")
     written.append(path)
     written += write_trajectories(result, out)
     for table in result.tables:

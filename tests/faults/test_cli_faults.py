@@ -1,0 +1,148 @@
+"""Every command of the CLI against the classes of fault: bad output paths, a full disk, damaged
+inputs, an interrupted run, an ``OSError`` in the middle of the work.
+
+Wanted of each: the exit code of the README's table, one ``error:`` line without a traceback that
+names the path and the reason, and no file left that looks complete but is not. The command list
+is read from the CLI itself, so a command added later fails :func:`test_every_command_has_fault_cases`
+until it has cases here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import typer.main
+
+from uavtrack.cli import app
+
+from .harness import (
+    assert_no_partial_files,
+    assert_one_line_error,
+    invoke,
+    invoke_with_file_size_limit,
+)
+
+SWISS = "flightlogs/px4_fixedwing_swisslog1/SwissLog1.mat"
+
+# The cheapest complete invocation of each command; ``{out}`` is its output folder, ``{log}`` a real
+# flight log and ``{campaign}`` a finished mini campaign folder.
+COMMANDS: dict[str, list[str]] = {
+    "compare": ["compare", "--plant", "design", "--quiet", "--out", "{out}"],
+    "design": ["design", "lq-tracker", "--out", "{out}"],
+    "tune": ["tune", "simple-lq", "--budget", "2", "--quiet", "--out", "{out}"],
+    "quadrotor": ["quadrotor", "open-loop", "--plant", "linear", "--quiet", "--out", "{out}"],
+    "estimate": ["estimate", "{log}", "--no-figures", "--quiet", "--out", "{out}"],
+    "fly": ["fly", "--no-figures", "--quiet", "--out", "{out}"],
+    "robustness run": ["robustness", "run", "--levels", "0", "--limit-corners", "16", "--workers", "1",
+                       "--quiet", "--out", "{out}"],
+    "robustness report": ["robustness", "report", "{out}", "--no-figures"],
+    "robustness replay": ["robustness", "replay", "{out}", "--corner", "0,1"],
+    "robustness export": ["robustness", "export", "{out}"],
+}
+"""Commands whose ``{out}`` is the folder they write into (or, for report / replay / export, read)."""
+
+FULL_DISK: dict[str, tuple[list[str], int, int]] = {
+    "compare": (COMMANDS["compare"], 20_000, 2),
+    "design": (COMMANDS["design"], 600, 2),
+    "tune": (COMMANDS["tune"], 600, 2),
+    "quadrotor": (COMMANDS["quadrotor"], 20_000, 2),
+    "estimate": (COMMANDS["estimate"], 100_000, 2),
+    "robustness run": (COMMANDS["robustness run"], 2_000, 74),
+}
+"""Commands run with a file-size limit (EFBIG, like a full disk): the limit in bytes and the exit code."""
+
+NOT_WRITING = {"robustness report": "reads DIR; its writes are covered by the campaign tests",
+               "robustness replay": "reads DIR; its writes are covered by the campaign tests",
+               "robustness export": "reads DIR; its CSV target is covered below",
+               "fly": "a whole flight per case; its disk-full case is in tests/experiments/test_fly_command.py"}
+"""Commands left out of :data:`FULL_DISK`, with the reason."""
+
+
+def _cli_commands() -> set[str]:
+    group = typer.main.get_command(app)
+    names = set()
+    for name, command in group.commands.items():  # type: ignore[attr-defined]
+        sub = getattr(command, "commands", None)
+        names |= {f"{name} {s}" for s in sub} if sub else {name}
+    return names
+
+
+def test_every_command_has_fault_cases():
+    commands = _cli_commands()
+    assert commands == set(COMMANDS), "give every CLI command its cases in COMMANDS"
+    assert commands == set(FULL_DISK) | set(NOT_WRITING), "give every command a disk-full case or a reason"
+
+
+def _args(name: str, out: Path, data_dir: Path | None = None) -> list[str]:
+    log = str(data_dir / SWISS) if data_dir is not None else "missing.mat"
+    return [part.format(out=out, log=log) for part in COMMANDS[name]]
+
+
+@pytest.fixture(scope="module")
+def logs(request) -> Path:
+    return request.getfixturevalue("data_dir")
+
+
+@pytest.mark.parametrize("name", sorted(COMMANDS))
+def test_out_is_an_existing_file(name, tmp_path, data_dir):
+    target = tmp_path / "taken"
+    target.write_text("keep me\n")
+    line = assert_one_line_error(invoke(_args(name, target, data_dir)), mentions=(str(target),))
+    assert "not a folder" in line or "not a campaign folder" in line or "is a file" in line, line
+    assert target.read_text() == "keep me\n"
+
+
+@pytest.mark.parametrize("name", sorted(COMMANDS))
+def test_out_lies_under_a_file(name, tmp_path, data_dir):
+    blocker = tmp_path / "file"
+    blocker.write_text("x\n")
+    assert_one_line_error(invoke(_args(name, blocker / "sub" / "out", data_dir)), mentions=(str(blocker),))
+
+
+@pytest.mark.parametrize("name", sorted(FULL_DISK))
+def test_full_disk_leaves_no_partial_file(name, tmp_path, data_dir):
+    args, limit, code = FULL_DISK[name]
+    out = tmp_path / "out"
+    log = str(data_dir / SWISS)
+    outcome = invoke_with_file_size_limit([part.format(out=out, log=log) for part in args], limit, tmp_path)
+    assert_one_line_error(outcome, code=code, mentions=("File too large",))
+    assert_no_partial_files(out)
+
+
+def test_export_csv_under_a_file(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x\n")
+    outcome = invoke(["robustness", "export", str(tmp_path), "--csv", str(blocker / "corners.csv")])
+    assert outcome.exit_code == 2 and "Traceback" not in outcome.stdout + outcome.stderr
+
+
+def test_interrupted_command_exits_130(monkeypatch, tmp_path):
+    import uavtrack.cli as cli
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "run_comparison", interrupted)
+    outcome = invoke(["compare", "--plant", "design", "--quiet", "--out", str(tmp_path)])
+    assert outcome.exit_code == 130 and outcome.error_lines == ["interrupted"]
+
+
+def test_os_error_in_the_work_is_one_line(monkeypatch, tmp_path):
+    import errno
+
+    import uavtrack.cli as cli
+
+    def disk_full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "comparison.csv"))
+
+    monkeypatch.setattr(cli, "write_comparison", disk_full)
+    outcome = invoke(["compare", "--plant", "design", "--quiet", "--out", str(tmp_path)])
+    assert_one_line_error(outcome, mentions=("No space left on device", "comparison.csv"))
+
+
+def test_messages_carry_user_text_without_emoji(tmp_path):
+    blocker = tmp_path / ":smile:"
+    blocker.write_text("x\n")
+    line = assert_one_line_error(invoke(["design", "lq-tracker", "--out", str(blocker)]))
+    assert ":smile:" in line and "\N{SMILING FACE WITH OPEN MOUTH AND SMILING EYES}" not in line
