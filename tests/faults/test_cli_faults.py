@@ -146,3 +146,37 @@ def test_messages_carry_user_text_without_emoji(tmp_path):
     blocker.write_text("x\n")
     line = assert_one_line_error(invoke(["design", "lq-tracker", "--out", str(blocker)]))
     assert ":smile:" in line and "\N{SMILING FACE WITH OPEN MOUTH AND SMILING EYES}" not in line
+
+
+DAMAGED_TEXT = {
+    "truncated": b"R_diag = [1, \n",
+    "binary": bytes(range(128, 256)),
+    "empty-table": b"[",
+}
+"""Damaged TOML files: cut in the middle of a value, not text at all, a broken table header."""
+
+CONFIG_COMMANDS = {
+    "design": ["design", "lq-tracker", "--config", "{file}", "--out", "{out}"],
+    "tune": ["tune", "simple-lq", "--budget", "2", "--quiet", "--config", "{file}", "--out", "{out}"],
+    "fly": ["fly", "--plan", "{file}", "--no-figures", "--quiet", "--out", "{out}"],
+}
+"""Commands that read a TOML file of the user's."""
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGED_TEXT))
+@pytest.mark.parametrize("name", sorted(CONFIG_COMMANDS))
+def test_damaged_toml_input(name, damage, tmp_path):
+    source = tmp_path / f"{damage}.toml"
+    source.write_bytes(DAMAGED_TEXT[damage])
+    out = tmp_path / "out"
+    args = [part.format(file=source, out=out) for part in CONFIG_COMMANDS[name]]
+    assert_one_line_error(invoke(args), mentions=(str(source),))
+    if out.exists():
+        assert_no_partial_files(out)
+
+
+@pytest.mark.parametrize("name", sorted(CONFIG_COMMANDS))
+def test_toml_input_that_is_a_folder(name, tmp_path):
+    out = tmp_path / "out"
+    args = [part.format(file=tmp_path, out=out) for part in CONFIG_COMMANDS[name]]
+    assert_one_line_error(invoke(args), mentions=(str(tmp_path),))
