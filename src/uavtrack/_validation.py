@@ -17,11 +17,55 @@ from .errors import DimensionError, InvalidValueError
 
 
 def _to_float(name: str, value: ArrayLike) -> FloatArray:
+    """``value`` as a new float64 array; complex input is refused, not cast (which drops the imaginary part)."""
     try:
-        array = np.array(value, dtype=float)
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"{name} must be a numeric array; got {value!r}") from exc
+    if np.iscomplexobj(raw) or (raw.dtype == object and any(isinstance(v, complex) for v in raw.flat)):
+        raise InvalidValueError(_complex_message(name, raw))
+    try:
+        array = np.array(raw, dtype=float)
     except (TypeError, ValueError) as exc:
         raise InvalidValueError(f"{name} must be a numeric array; got {value!r}") from exc
     return array
+
+
+def _complex_message(name: str, raw: np.ndarray) -> str:
+    advice = "complex values are not cast to real; pass the real part explicitly if that is what is meant"
+    try:
+        values = np.asarray(raw, dtype=complex)
+    except (TypeError, ValueError):
+        return f"{name} must be real; got complex entries; {advice}"
+    bad = np.argwhere(values.imag != 0.0)
+    if bad.size:
+        where = tuple(int(i) for i in bad[0])
+        return f"{name} must be real; entry {where} is complex ({complex(values[where])}); {advice}"
+    return f"{name} must be real; got a complex array (dtype {raw.dtype}, imaginary parts zero); {advice}"
+
+
+def _reject_complex(name: str, value: object, expected: str) -> None:
+    if isinstance(value, complex | np.complexfloating) or (isinstance(value, np.ndarray) and np.iscomplexobj(value)):
+        raise InvalidValueError(f"{name} must be {expected} (real); got the complex value {value!r}")
+
+
+def real_float(name: str, value: object, expected: str = "a number") -> float:
+    """``float(value)`` for a real number; complex values (Python or NumPy), strings and bools are refused.
+
+    ``expected`` describes the value in the message, e.g. ``"a finite gain >= 0"``.
+    """
+    _reject_complex(name, value, expected)
+    if isinstance(value, bool | str | bytes):
+        raise InvalidValueError(f"{name} must be {expected}; got {value!r}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"{name} must be {expected}; got {value!r}") from exc
+
+
+def real_array(name: str, value: ArrayLike) -> FloatArray:
+    """``value`` as a new float64 array of any shape; complex or non-numeric input raises :class:`InvalidValueError`."""
+    return _to_float(name, value)
 
 
 def _require_finite(name: str, array: FloatArray) -> None:
@@ -135,7 +179,8 @@ def weight_matrix(
 
 
 def positive_scalar(name: str, value: float) -> float:
-    """Return ``value`` as a float after checking it is finite and strictly positive."""
+    """Return ``value`` as a float after checking it is finite and strictly positive (and not complex)."""
+    _reject_complex(name, value, "a positive number")
     try:
         number = float(value)
     except (TypeError, ValueError) as exc:
@@ -151,6 +196,7 @@ def finite_number(name: str, value: object, meaning: str = "") -> float:
     Booleans, strings and bytes are refused even though ``float()`` would take some of them.
     """
     expected = f"{name} must be a finite number{f' ({meaning})' if meaning else ''}; got {value!r}"
+    _reject_complex(name, value, f"a finite number{f' ({meaning})' if meaning else ''}")
     if isinstance(value, bool | str | bytes):
         raise InvalidValueError(expected)
     try:
@@ -164,6 +210,7 @@ def finite_number(name: str, value: object, meaning: str = "") -> float:
 
 def whole_number(name: str, value: object, minimum: int = 0) -> int:
     """Return ``value`` as an ``int`` after checking it is a whole number ``>= minimum``."""
+    _reject_complex(name, value, f"a whole number >= {minimum}")
     if isinstance(value, str | bytes | bool):
         raise InvalidValueError(f"{name} must be a whole number >= {minimum}; got {value!r}")
     try:

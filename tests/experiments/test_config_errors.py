@@ -6,7 +6,9 @@ import re
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
+from uavtrack.cli import app
 from uavtrack.errors import DimensionError, InvalidValueError
 from uavtrack.experiments.config import (
     LQTrackerConfig,
@@ -143,3 +145,20 @@ def test_bad_values_are_rejected_by_design(
 ) -> None:
     with pytest.raises(error, match=re.escape(message)):
         config.design()
+
+
+# --- issue 13, fault 3: a tiny input weight through the command line -------------------------------
+
+
+@pytest.mark.parametrize("controller", ["lq-tracker", "minimax", "simple-lq", "lq-servo"])
+def test_design_command_with_a_tiny_input_weight_exits_2_naming_r(tmp_path: Path, controller: str) -> None:
+    config = _write(tmp_path, "R_diag = [1e-20, 1e-20]\n")
+    result = CliRunner().invoke(app, ["design", controller, "--config", str(config), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.output and "Singular matrix" not in result.output
+    assert lines[0].startswith("error: the ")
+    assert "the input weight R is lost to rounding next to B^T P B in R[" in lines[0]
+    assert "(eigenvalue of R 1e-20, against " in lines[0]
+    assert "condition number of R + B^T P B" in lines[0]
+    assert not (tmp_path / "out" / f"{controller}.json").exists()

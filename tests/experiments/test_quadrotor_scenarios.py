@@ -9,7 +9,9 @@ import pytest
 from typer.testing import CliRunner
 
 from uavtrack.cli import app
+from uavtrack.errors import InvalidValueError
 from uavtrack.experiments.quadrotor import SCENARIOS, QuadrotorConfig, run_scenario
+from uavtrack.experiments.quadrotor.config import MAX_HORIZON_S, MAX_STEPS
 
 runner = CliRunner()
 
@@ -96,3 +98,28 @@ def test_monte_carlo_is_seed_reproducible():
     first, second = run_scenario(cfg), run_scenario(cfg)
     assert first.metrics["yaw_std_measured"] == second.metrics["yaw_std_measured"]
     assert (first.runs[0].x == second.runs[0].x).all()
+
+
+# --- issue 13, fault 11: the horizon is bounded before any work ------------------------------------
+
+
+def test_huge_horizon_is_refused_up_front_in_one_line(tmp_path):
+    result = runner.invoke(app, ["quadrotor", "open-loop", "--horizon", "1e9", "--out", str(tmp_path / "out"),
+                                 "--quiet"])
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.output and "MemoryError" not in result.output
+    assert lines[0].startswith("error: horizon (--horizon) must be at most 3600 s (36000 steps of 0.1 s")
+    assert "got 1e+09 s (10000000000 steps" in lines[0]
+    assert not (tmp_path / "out" / "open-loop").exists()
+
+
+def test_horizon_bound_of_the_config():
+    assert QuadrotorConfig("track-sine-noise", horizon=MAX_HORIZON_S).steps == MAX_STEPS
+    with pytest.raises(InvalidValueError, match=r"must be at most 3600 s .*got 3600\.1 s \(36001 steps"):
+        QuadrotorConfig("track-sine-noise", horizon=MAX_HORIZON_S + 0.1)
+    # the bound is on the step count: a tiny sample time cannot get around it
+    with pytest.raises(InvalidValueError, match=r"must be at most 3\.6 s \(36000 steps of 0\.0001 s.*got 30 s"):
+        QuadrotorConfig("track-sine-noise", dt=1e-4)
+    with pytest.raises(InvalidValueError, match=r"horizon \(--horizon\) must be a finite number of seconds"):
+        QuadrotorConfig("open-loop", horizon=float("inf"))

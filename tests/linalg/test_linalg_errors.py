@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from uavtrack.errors import RiccatiError, UavtrackError
+from uavtrack.errors import InvalidValueError, RiccatiError, UavtrackError
 from uavtrack.linalg import DareDiagnosis, solve_dare
 
 
@@ -76,3 +76,51 @@ def test_diagnosis_in_the_message_reports_the_tracking_structure() -> None:
         solve_dare(A, B, Q, R, C_r=C_r, Q1=Q1, Q2=Q2)
     assert "Theorem 1 (sufficient weighting) does not apply" in str(info.value)
     assert info.value.report.theorem1_applies is False
+
+
+# --- issue 13: what failed numerically, negligible R, complex data ---------------------------------
+
+
+def test_diagnosis_says_what_failed_numerically_when_the_conditions_hold() -> None:
+    # an integrator weighted by Q = 1e-24: both conditions hold, but the stabilizing closed loop has its
+    # pole at 1 - 1e-12, which the Schur margin refuses; the report must not just say "a solution exists"
+    with pytest.raises(RiccatiError) as info:
+        solve_dare(np.eye(1), np.eye(1), np.array([[1e-24]]), np.eye(1))
+    message = str(info.value)
+    report = info.value.report
+    assert report.solvable is True
+    assert "spectral radius" in report.numerical_failure
+    assert "a stabilizing solution exists in exact arithmetic, but the computed one failed numerically" in message
+    assert "both conditions hold: a stabilizing solution exists" not in message
+    assert re.search(r"spectral radius 1 = 1 - 1e-12", message)
+
+
+def test_failed_solver_is_named_in_the_suggestion() -> None:
+    with pytest.raises(RiccatiError) as info:
+        solve_dare(np.eye(1), np.eye(1), np.array([[1e-30]]), np.eye(1))
+    assert "failed numerically: the solver failed" in info.value.report.suggestion
+
+
+def test_negligible_input_weight_raises_naming_r_and_the_condition() -> None:
+    A, B, Q = np.array([[1.1]]), np.array([[1.0]]), np.array([[1.0]])
+    with pytest.raises(RiccatiError, match=r"^the DARE cannot be solved reliably: the input weight R is lost to "
+                                           r"rounding next to B\^T P B \(eigenvalue of R 1e-20, against 1 from "
+                                           r"B\^T P B.*condition number of R \+ B\^T P B 1\)") as info:
+        solve_dare(A, B, Q, np.array([[1e-20]]))
+    assert "\n" not in str(info.value)
+    with pytest.raises(RiccatiError, match=r"the input weight V is lost to rounding"):
+        solve_dare(A, B, Q, np.array([[1e-20]]), R_name="V")
+    # a diagonal R names the entry that is lost
+    with pytest.raises(RiccatiError, match=r"lost to rounding next to B\^T P B in R\[1, 1\]"):
+        solve_dare(np.eye(2) * 1.1, np.eye(2), np.eye(2), np.diag([1.0, 1e-20]))
+    # a small R that still counts is solved (cheap control): P -> Q, K -> A / B
+    solution = solve_dare(A, B, Q, np.array([[1e-12]]))
+    assert solution.K[0, 0] == pytest.approx(1.1, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["A", "B", "Q", "R"])
+def test_complex_dare_data_is_refused(name: str) -> None:
+    data = {"A": np.eye(2) * 0.5, "B": np.ones((2, 1)), "Q": np.eye(2), "R": np.eye(1)}
+    data[name] = data[name] * (1.0 + 1e-3j)
+    with pytest.raises(InvalidValueError, match=rf"^{name} must be real"):
+        solve_dare(data["A"], data["B"], data["Q"], data["R"])

@@ -14,6 +14,7 @@ from uavtrack.linalg import (
     riccati_recursion,
     solve_dare,
 )
+from uavtrack.linalg.riccati import ACCEPTED_RESIDUAL
 
 
 def test_solve_dare_agrees_with_python_control_and_scipy(rng):
@@ -36,7 +37,9 @@ def test_residual_detects_a_wrong_solution(rng):
     Q, R = np.eye(3), np.eye(1)
     P = solve_dare(A, B, Q, R).P
     assert dare_residual(A, B, Q, R, P) < 1e-10
-    assert dare_residual(A, B, Q, R, 1.01 * P) > 1e-4
+    # relative to the balanced terms (about 4 ||P|| here, which mostly cancel): 1 % off gives ~1e-4
+    assert dare_residual(A, B, Q, R, 1.01 * P) > 1e-5
+    assert dare_residual(A, B, Q, R, 1.01 * P) > 1e3 * ACCEPTED_RESIDUAL
 
 
 def test_riccati_recursion_converges_to_the_dare(rng):

@@ -31,3 +31,15 @@ def test_unseen_unit_circle_mode_does_not_converge():
     B = np.array([[1.0], [1.0]])
     with pytest.raises(RiccatiError, match="did not converge"):
         iterate_riccati(A, B, np.diag([0.0, 1.0]), np.eye(1), np.eye(2), max_iter=200)
+
+
+def test_non_convergence_with_both_conditions_holding_says_what_failed():
+    # a barely weighted integrator: a stabilizing solution exists, but the iteration crawls; the diagnosis
+    # must report the failed iteration instead of only "a stabilizing solution exists"
+    A, B = np.eye(1), np.eye(1)
+    with pytest.raises(RiccatiError, match=r"did not converge in 50 steps \(last relative change") as info:
+        iterate_riccati(A, B, np.array([[1e-16]]), np.eye(1), np.eye(1), max_iter=50)
+    report = info.value.report
+    assert report.solvable
+    assert "failed numerically: the Riccati iteration did not converge" in report.suggestion
+    assert "both conditions hold: a stabilizing solution exists" not in str(info.value)

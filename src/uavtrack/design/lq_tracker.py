@@ -25,6 +25,7 @@ from ..errors import DimensionError, InvalidValueError
 from ..linalg import is_schur_stable, solve_dare
 from ..models.linear import LinearSystem
 from .controller import ModelBasedController, StateReconstruction
+from .dc_gain import zero_dc_gain_outputs
 from .prestabilize import Prestabilization, prestabilizing_gain
 from .weights import TrackingWeights, tracking_weights
 
@@ -52,10 +53,13 @@ class LQTracker:
     K_x: FloatArray
     K_r: FloatArray
     dare_residual: float
-    """``||DARE(P)||_F / max(1, ||Q||_F)`` of the centred problem."""
+    """Relative residual of the centred DARE (:func:`uavtrack.linalg.dare_residual`)."""
     prestabilized_eigenvalues: ComplexArray
     closed_loop_eigenvalues: ComplexArray
     """Eigenvalues of ``A - B K_x``."""
+    zero_dc_gain_outputs: tuple[str, ...] = ()
+    """Tracked outputs with zero DC gain (zero rows of ``F``): their constant references get a zero column
+    of ``K_r`` (e.g. the washed-out yaw rate ``r_bar``); see :mod:`uavtrack.design.dc_gain`."""
 
     @property
     def dt(self) -> float | None:
@@ -140,11 +144,14 @@ def design_lq_tracker(
     ------
     DimensionError, InvalidValueError
         Bad shapes, non-finite entries, non-symmetric or indefinite weights, ``r > m``,
-        rank-deficient ``C_r``, a continuous model.
+        rank-deficient ``C_r``, a continuous model; tracked outputs that all have zero DC gain
+        (``B = 0``, say), so that ``K_r`` would be 0.
     NotStabilizableError
         ``(A, B)`` not stabilizable.
     RiccatiError
-        The centred DARE has no valid stabilizing solution (the message holds the diagnosis).
+        The centred DARE has no valid stabilizing solution (the message holds the diagnosis), or
+        ``R`` is lost to rounding next to ``B^T P B`` / ``R + B^T P B`` is ill-conditioned (the
+        message names ``R`` and the numbers).
     """
     if not isinstance(system, LinearSystem):
         raise InvalidValueError(f"system must be a LinearSystem; got {type(system).__name__}")
@@ -164,6 +171,7 @@ def design_lq_tracker(
         raise InvalidValueError("prestabilize did not give a Schur-stable A - B K_x1")
     resolvent_B = np.linalg.solve(np.eye(n) - Phi, B)
     F = C_r @ resolvent_B
+    zero_gain = zero_dc_gain_outputs(F, C_r, resolvent_B, B, system.output_names)
     F_pinv = np.linalg.pinv(F, rcond=RANK_RTOL)  # r_bar behind the washout has zero DC gain: drop it
     if r > m:
         warnings.warn(
@@ -174,13 +182,15 @@ def design_lq_tracker(
     dare = solve_dare(Phi, B, Q, R_w, what="the centred tracking DARE", C_r=C_r, Q1=weights.Q1,
                       Q2=weights.Q2, state_names=system.state_names)
     P, K_x2 = dare.P, dare.K
-    M2 = np.linalg.inv(np.eye(n) + P @ B @ np.linalg.solve(R_w, B.T))
+    # R^-1 B^T M2 = (R + B^T P B)^-1 B^T and M2 = (I + P B R^-1 B^T)^-1 = I - P B (R + B^T P B)^-1 B^T
+    # (Woodbury): R^-1 is never formed, so a small R (cheap control) does not make M2 singular.
+    RinvBtM2 = np.linalg.solve(R_w + B.T @ P @ B, B.T)
+    M2 = np.eye(n) - P @ B @ RinvBtM2
     N = Phi.T @ M2
     QH = Q @ weights.H
     I_minus_N = np.eye(n) - N
     S2 = -np.linalg.solve(I_minus_N @ I_minus_N, N @ QH)
     S1 = QH + N @ S2
-    RinvBtM2 = np.linalg.solve(R_w, B.T @ M2)
     K_S1, K_S2 = RinvBtM2 @ S1, RinvBtM2 @ S2
     K_x = K_x1 + K_x2
     K_r = (K_x2 @ resolvent_B + np.eye(m)) @ F_pinv
@@ -191,4 +201,5 @@ def design_lq_tracker(
         dare_residual=dare.residual,
         prestabilized_eigenvalues=readonly(np.linalg.eigvals(Phi)),
         closed_loop_eigenvalues=readonly(np.linalg.eigvals(A - B @ K_x)),
+        zero_dc_gain_outputs=zero_gain,
     )

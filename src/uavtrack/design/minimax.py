@@ -26,10 +26,11 @@ from .._validation import positive_scalar, readonly, weight_matrix
 from ..conventions import RANK_RTOL
 from ..errors import DimensionError, InfeasibleAttenuationError, InvalidValueError
 from ..estimation.inversion_ude import InversionUDE
-from ..linalg import is_schur_stable
+from ..linalg import is_schur_stable, solve_dare
 from ..linalg.game_riccati import GameDareSolution, solve_game_dare
 from ..models.linear import LinearSystem
 from .controller import ModelBasedController, StateReconstruction
+from .dc_gain import zero_dc_gain_outputs
 from .prestabilize import Prestabilization, prestabilizing_gain
 from .weights import TrackingWeights, tracking_weights
 
@@ -62,6 +63,8 @@ class MinimaxTracker:
     game_dare_residual: float
     closed_loop_eigenvalues: ComplexArray
     """Eigenvalues of ``A - B K_x`` (the control-only loop with a perfect estimate)."""
+    zero_dc_gain_outputs: tuple[str, ...] = ()
+    """Tracked outputs with zero DC gain (zero columns of ``K_r``; see :mod:`uavtrack.design.dc_gain`)."""
 
     @property
     def dt(self) -> float | None:
@@ -152,9 +155,11 @@ def critical_gamma(Phi: FloatArray, B: FloatArray, B_d: FloatArray, Q: FloatArra
     def valid(gamma: float) -> bool:
         return isinstance(_game_gains(Phi, B, B_d, Q, R_u, R_d, gamma), GameDareSolution)
 
-    if not valid(high):
+    at_high = _game_gains(Phi, B, B_d, Q, R_u, R_d, high)
+    if not isinstance(at_high, GameDareSolution):
         raise InfeasibleAttenuationError(
-            f"no valid game-DARE solution even at gamma = {high:g}; check that (Phi, B) is stabilizable and the weights"
+            f"no valid game-DARE solution even at gamma = {high:g} ({at_high}); check that (Phi, B) is stabilizable "
+            "and the weights"
         )
     if valid(low):
         return low
@@ -198,6 +203,17 @@ def design_minimax_tracker(
         Margin above the critical gamma (``>= 1``) when ``gamma`` is not given.
     gamma_rtol
         Relative tolerance of the bisection.
+
+    Raises
+    ------
+    DimensionError, InvalidValueError
+        Bad shapes or weights, ``r > m``, no disturbance input, tracked outputs that all have zero
+        DC gain (``K_r`` would be 0).
+    RiccatiError
+        The LQ limit of the game (``gamma -> infinity``) has no valid stabilizing solution, or ``R``
+        is lost to rounding next to ``B^T P B`` (the message names ``R`` and the numbers).
+    InfeasibleAttenuationError
+        ``gamma`` below the critical level, or no valid game solution at any searched gamma.
     """
     if not isinstance(system, LinearSystem) or not system.is_discrete:
         raise InvalidValueError("system must be a discrete LinearSystem (dt set)")
@@ -216,10 +232,17 @@ def design_minimax_tracker(
     Phi = A - B @ K_x1
     if not is_schur_stable(Phi):
         raise InvalidValueError("prestabilize did not give a Schur-stable A - B K_x1")
+    resolvent = np.linalg.inv(np.eye(n) - Phi)
+    F = C_r @ resolvent @ B
+    zero_gain = zero_dc_gain_outputs(F, C_r, resolvent @ B, B, system.output_names)
     B_pinv = np.linalg.pinv(B, rcond=RANK_RTOL)
     M_B = np.eye(n) - B @ B_pinv
     B_d = np.hstack([G, -B @ B_pinv @ G])
     Q, R_u = weights.Q, weights.R
+    # the game tends to the LQ problem as gamma grows: solve that first, so that a DARE without a valid
+    # solution or an input weight lost to rounding is reported as such (naming R), not as an attenuation level
+    solve_dare(Phi, B, Q, R_u, what="the centred tracking DARE (the game's gamma -> infinity limit)", C_r=C_r,
+               Q1=weights.Q1, Q2=weights.Q2, state_names=system.state_names)
     critical = critical_gamma(Phi, B, B_d, Q, R_u, W_d, rtol=positive_scalar("gamma_rtol", gamma_rtol))
     used = factor * critical if gamma is None else positive_scalar("gamma", gamma)
     solved = _game_gains(Phi, B, B_d, Q, R_u, W_d, used)
@@ -231,15 +254,16 @@ def design_minimax_tracker(
     P, K_x2 = solved.P, solved.K_x2
     B_bar = np.hstack([B, B_d])
     R_bar = np.block([[R_u, np.zeros((m, 2 * q))], [np.zeros((2 * q, m)), -used**2 * W_d]])
-    M2 = np.linalg.inv(np.eye(n) + P @ B_bar @ np.linalg.solve(R_bar, B_bar.T))
+    # R_bar^-1 B_bar^T M2 = (R_bar + B_bar^T P B_bar)^-1 B_bar^T and, by Woodbury,
+    # M2 = (I + P B_bar R_bar^-1 B_bar^T)^-1 = I - P B_bar (R_bar + B_bar^T P B_bar)^-1 B_bar^T: no R_bar^-1
+    RinvBtM2 = np.linalg.solve(R_bar + B_bar.T @ P @ B_bar, B_bar.T)
+    M2 = np.eye(n) - P @ B_bar @ RinvBtM2
     N = Phi.T @ M2
     QH = Q @ weights.H
     I_minus_N = np.eye(n) - N
     S2 = -np.linalg.solve(I_minus_N @ I_minus_N, N @ QH)
     S1 = QH + N @ S2
-    K_S2 = np.linalg.solve(R_u, B.T @ M2 @ S2)
-    resolvent = np.linalg.inv(np.eye(n) - Phi)
-    F = C_r @ resolvent @ B
+    K_S2 = RinvBtM2[:m] @ S2  # the first m rows: R_u^-1 B^T M2 (R_bar is block diagonal)
     F_pinv = np.linalg.pinv(F, rcond=RANK_RTOL)
     K_r = (K_x2 @ resolvent @ B + np.eye(m)) @ F_pinv
     leak = resolvent @ M_B @ G
@@ -249,4 +273,5 @@ def design_minimax_tracker(
               "S2": S2, "K_S2": K_S2, "K_x": K_x, "K_r": K_r, "K_d": K_d}
     return MinimaxTracker(system=system, weights=weights, R_d=readonly(W_d), gamma=used, gamma_critical=critical,
                           **{k: readonly(v) for k, v in arrays.items()}, game_dare_residual=solved.residual,
-                          closed_loop_eigenvalues=readonly(np.linalg.eigvals(A - B @ K_x)))
+                          closed_loop_eigenvalues=readonly(np.linalg.eigvals(A - B @ K_x)),
+                          zero_dc_gain_outputs=zero_gain)

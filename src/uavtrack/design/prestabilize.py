@@ -70,7 +70,7 @@ def prestabilizing_gain(A: FloatArray, B: FloatArray, spec: Prestabilization, *,
     if isinstance(spec, PrestabilizeLQR):
         Q = weight_matrix(f"{argument}.Q", spec.Q, n, f"(n, n) = ({n}, {n})", definite=False)
         R = weight_matrix(f"{argument}.R", spec.R, m, f"(m, m) = ({m}, {m})", definite=True)
-        return solve_dare(A, B, Q, R, what="the pre-stabilizing LQR DARE").K
+        return solve_dare(A, B, Q, R, what="the pre-stabilizing LQR DARE", R_name=f"{argument}.R").K
     if isinstance(spec, PolePlacement):
         poles = np.asarray(spec.poles, dtype=complex)
         if poles.shape != (n,):

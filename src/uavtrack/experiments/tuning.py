@@ -19,9 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import positive_scalar, whole_number
 from ..analysis.metrics import roll_doublet_metrics
 from ..conventions import RAD_TO_DEG
-from ..errors import UavtrackError
+from ..errors import InvalidValueError, UavtrackError
 from ..models.ultrastick import AILERON_LIMIT, RUDDER_LIMIT, truth_plant
 from ..sim import roll_doublet, simulate
 from ..sim.scenario import ROLL_DOUBLET_TIMES
@@ -78,6 +79,49 @@ def _set(data: dict[str, Any], tunable: Tunable, value: float) -> None:
         node[last] = value
     else:
         node[last][tunable.index] = value
+
+
+def start_point(config: ControllerConfig) -> np.ndarray:
+    """The search coordinates of ``config``'s tunable parameters, checked before any simulation.
+
+    Raises
+    ------
+    InvalidValueError
+        When a tunable parameter is missing from the configuration (a list too short, or
+        ``prestabilize.poles`` unset with another method), or its value cannot be searched: a
+        ``positive`` parameter must be finite and > 0 (log scale), a ``pole`` must lie in ``(0, 1)``
+        (logit scale). The message names the parameter, its value and the allowed range.
+    """
+    data = config.model_dump()
+    name = type(config).controller_id or type(config).__name__
+    coordinates = []
+    for tunable in type(config).TUNABLE:
+        try:
+            value = _get(data, tunable)
+        except (KeyError, IndexError, TypeError) as exc:
+            raise InvalidValueError(_missing_message(name, data, tunable)) from exc
+        if tunable.kind == "positive" and not (math.isfinite(value) and value > 0.0):
+            raise InvalidValueError(
+                f"tune {name}: the start value of {tunable.label} is {value!r}; it is searched on a log scale and must "
+                "be a finite number > 0 (start from a small positive value instead, e.g. 1e-6)")
+        if tunable.kind == "pole" and not (0.0 < value < 1.0):
+            raise InvalidValueError(
+                f"tune {name}: the start value of {tunable.label} is {value!r}; poles are searched on a logit scale "
+                "and must lie strictly between 0 and 1")
+        coordinates.append(_to_search(value, tunable.kind))
+    return np.array(coordinates)
+
+
+def _missing_message(name: str, data: dict[str, Any], tunable: Tunable) -> str:
+    node: Any = data
+    for key in tunable.field.split("."):
+        node = node.get(key) if isinstance(node, dict) else None
+    if node is None:
+        hint = " (set prestabilize.method = 'poles' and the poles)" if tunable.field == "prestabilize.poles" else ""
+        return f"tune {name}: the start config does not set {tunable.field}, which the tuner searches{hint}"
+    count = len(node) if isinstance(node, list) else 1
+    return (f"tune {name}: {tunable.field} holds {count} value(s); the tuner searches {tunable.label}, so it needs "
+            f"at least {(tunable.index or 0) + 1}")
 
 
 def _to_search(value: float, kind: str) -> float:
@@ -143,10 +187,19 @@ def tune(
     min_step: float = 0.02,
     progress: Callable[[int, float], None] | None = None,
 ) -> TuningResult:
-    """Coordinate search over ``config.TUNABLE`` minimizing :func:`evaluate` (deterministic)."""
+    """Coordinate search over ``config.TUNABLE`` minimizing :func:`evaluate` (deterministic).
+
+    Raises
+    ------
+    InvalidValueError
+        Before any simulation: a ``budget`` that is not a whole number >= 1, steps that are not
+        positive, or a start value that cannot be searched (see :func:`start_point`).
+    """
+    budget = whole_number("budget", budget, minimum=1)
+    initial_step = positive_scalar("initial_step", initial_step)
+    min_step = positive_scalar("min_step", min_step)
     tunables = type(config).TUNABLE
-    data = config.model_dump()
-    point = np.array([_to_search(_get(data, t), t.kind) for t in tunables])
+    point = start_point(config)
     cls = type(config)
 
     def configured(vector: np.ndarray) -> ControllerConfig | None:

@@ -15,10 +15,14 @@ import numpy as np
 import scipy.linalg
 
 from .._types import FloatArray
+from .riccati import dare_residual, input_weight_problem, refine_dare
 from .structure import spectral_radius
 
 GAME_RESIDUAL_RTOL = 1e-8
-"""Largest relative residual of an accepted game-DARE solution."""
+"""Largest relative residual (:func:`game_dare_residual`) of an accepted game-DARE solution."""
+
+GAME_REFINE_RESIDUAL = 1e-12
+"""Above this relative residual the solver's ``P`` gets Newton refinement steps."""
 
 
 @dataclass(frozen=True)
@@ -31,18 +35,27 @@ class GameDareSolution:
     game_margin: float
     """Smallest eigenvalue of ``gamma^2 R_d - B_d^T P B_d`` (positive for a valid solution)."""
     control_only_radius: float
+    newton_steps: int = 0
+    """Newton refinement steps applied to the solver's ``P``."""
 
 
 def game_dare_residual(Phi: FloatArray, B_bar: FloatArray, Q: FloatArray, R_bar: FloatArray, P: FloatArray) -> float:
-    """``||Q + Phi^T P (I + B_bar R_bar^-1 B_bar^T P)^-1 Phi - P|| / max(1, ||Q||)``."""
-    n = Phi.shape[0]
-    inner = np.linalg.solve(np.eye(n) + B_bar @ np.linalg.solve(R_bar, B_bar.T) @ P, Phi)
-    return float(np.linalg.norm(Q + Phi.T @ P @ inner - P)) / max(1.0, float(np.linalg.norm(Q)))
+    """Relative residual of ``P = Q + Phi^T P (I + B_bar R_bar^-1 B_bar^T P)^-1 Phi``.
+
+    Computed in the equivalent form ``Q + Phi^T P Phi - Phi^T P B_bar (R_bar + B_bar^T P B_bar)^-1 B_bar^T P Phi - P``
+    (no ``R_bar^-1``, so a small ``R_u`` does not spoil it) and divided by the sum of the norms of
+    these four terms (:func:`uavtrack.linalg.dare_residual`), so that rescaled states read the same.
+    """
+    return dare_residual(Phi, B_bar, Q, R_bar, P)
 
 
 def solve_game_dare(Phi: FloatArray, B: FloatArray, B_d: FloatArray, Q: FloatArray, R_u: FloatArray,
                     R_d: FloatArray, gamma: float) -> tuple[GameDareSolution | None, str]:
-    """Solve the game DARE at ``gamma``; ``(solution, "")`` when valid, ``(None, reason)`` otherwise."""
+    """Solve the game DARE at ``gamma``; ``(solution, "")`` when valid, ``(None, reason)`` otherwise.
+
+    Where the solver's relative residual is above :data:`GAME_REFINE_RESIDUAL`, Newton steps
+    (:func:`uavtrack.linalg.riccati.refine_dare`, with the indefinite ``R_bar``) refine it first.
+    """
     m, k = B.shape[1], B_d.shape[1]
     B_bar = np.hstack([B, B_d])
     R_bar = np.block([[R_u, np.zeros((m, k))], [np.zeros((k, m)), -gamma**2 * R_d]])
@@ -58,14 +71,27 @@ def solve_game_dare(Phi: FloatArray, B: FloatArray, B_d: FloatArray, Q: FloatArr
     P = 0.5 * (P + P.T)
     if np.linalg.eigvalsh(P)[0] < -1e-9 * scale:
         return None, "P not positive semidefinite"
-    residual = game_dare_residual(Phi, B_bar, Q, R_bar, P)
+    steps = 0
+    try:
+        residual = game_dare_residual(Phi, B_bar, Q, R_bar, P)
+        if residual > GAME_REFINE_RESIDUAL:
+            P, steps = refine_dare(Phi, B_bar, Q, R_bar, P, target=GAME_REFINE_RESIDUAL)
+            residual = game_dare_residual(Phi, B_bar, Q, R_bar, P)
+    except np.linalg.LinAlgError as exc:
+        return None, f"R_bar + B_bar^T P B_bar is singular ({exc})"
+    if steps and np.linalg.eigvalsh(P)[0] < -1e-9 * max(1.0, float(np.linalg.norm(P))):
+        return None, "refined P not positive semidefinite"
     if residual > GAME_RESIDUAL_RTOL:
         return None, f"residual {residual:.3g}"
     margin = float(np.linalg.eigvalsh(gamma**2 * R_d - B_d.T @ P @ B_d)[0])
     if margin <= 0.0:
         return None, f"game condition gamma^2 R_d - B_d^T P B_d > 0 violated ({margin:.3g})"
+    weight_problem = input_weight_problem(B, R_u, P, "R")
+    if weight_problem:
+        return None, weight_problem
     gain = np.linalg.solve(R_bar + B_bar.T @ P @ B_bar, B_bar.T @ P @ Phi)[:m]
     radius = spectral_radius(Phi - B @ gain)
     if radius >= 1.0 - 1e-9:
         return None, f"control-only loop Phi - B K_x2 not Schur stable (radius {radius:.6g})"
-    return GameDareSolution(P=P, K_x2=gain, residual=residual, game_margin=margin, control_only_radius=radius), ""
+    return GameDareSolution(P=P, K_x2=gain, residual=residual, game_margin=margin, control_only_radius=radius,
+                            newton_steps=steps), ""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -14,8 +15,24 @@ from ..errors import DimensionError, InvalidValueError, RiccatiError
 from .solvability import diagnose_dare
 from .structure import spectral_radius
 
-ACCEPTED_RESIDUAL = 1e-6
-"""Largest relative DARE residual ``||res|| / max(1, ||Q||)`` a solution may have to be accepted."""
+ACCEPTED_RESIDUAL = 1e-8
+"""Largest relative DARE residual (:func:`dare_residual`) a solution may have to be accepted.
+
+The residual is relative to the size of the terms it balances, so rounding alone leaves it near
+``n`` machine epsilons on any scaling; the Newton refinement brings a solver's ``P`` there."""
+
+REFINE_RESIDUAL = 1e-12
+"""Above this relative residual the solver's ``P`` gets Newton (Kleinman / Hewer) refinement steps."""
+
+NEWTON_STEPS = 8
+"""Most Newton refinement steps taken on one solution (each must lower the residual to be kept)."""
+
+NEGLIGIBLE_INPUT_WEIGHT = float(np.finfo(float).eps)
+"""``R`` counts as lost to rounding when, along one of its eigenvectors ``v``, ``v^T R v`` is below this
+fraction of ``v^T B^T P B v`` (machine epsilon, 2.2e-16): ``R + B^T P B`` does not see it there."""
+
+GAIN_CONDITION_LIMIT = 1e12
+"""Largest accepted condition number of ``R + B^T P B`` (diagonal scaled to 1), which every gain solves with."""
 
 
 @dataclass(frozen=True)
@@ -25,25 +42,87 @@ class DareSolution:
     P: FloatArray
     K: FloatArray
     residual: float
-    """``||DARE(P)||_F / max(1, ||Q||_F)``."""
+    """Relative residual of :func:`dare_residual` (the residual over the size of the terms it balances)."""
     closed_loop_eigenvalues: ComplexArray
+    newton_steps: int = 0
+    """Newton refinement steps applied to the solver's ``P`` (0 when its residual was already small)."""
+
+
+def _dare_terms(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray,
+                P: FloatArray) -> tuple[FloatArray, float]:
+    """The residual matrix and the sum of the Frobenius norms of the four terms it balances."""
+    APA = A.T @ P @ A
+    BPA = B.T @ P @ A
+    gain_term = BPA.T @ np.linalg.solve(B.T @ P @ B + R, BPA)
+    residual = Q + APA - gain_term - P
+    scale = sum(float(np.linalg.norm(term)) for term in (Q, APA, gain_term, P))
+    return residual, scale
 
 
 def dare_residual_matrix(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray) -> FloatArray:
-    """``Q + A^T P A - A^T P B (B^T P B + R)^-1 B^T P A - P`` (zero at a solution; thesis eq. 2.26)."""
-    gain_term = np.linalg.solve(B.T @ P @ B + R, B.T @ P @ A)
-    return Q + A.T @ P @ A - A.T @ P @ B @ gain_term - P
+    """``Q + A^T P A - A^T P B (B^T P B + R)^-1 B^T P A - P`` (zero at a solution; thesis eq. 2.26).
+
+    ``R`` may be indefinite (the game DARE of :mod:`uavtrack.linalg.game_riccati`) as long as
+    ``B^T P B + R`` is invertible; ``R^-1`` itself is never formed.
+    """
+    return _dare_terms(A, B, Q, R, P)[0]
 
 
 def dare_residual(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray) -> float:
-    """Relative residual ``||DARE(P)||_F / max(1, ||Q||_F)``."""
-    scale = max(1.0, float(np.linalg.norm(Q)))
-    return float(np.linalg.norm(dare_residual_matrix(A, B, Q, R, P))) / scale
+    """Relative residual ``||DARE(P)||_F / (||Q|| + ||A^T P A|| + ||A^T P B (R + B^T P B)^-1 B^T P A|| + ||P||)``.
+
+    The residual is measured against the size of the terms it balances, so that it reads the same
+    for a problem and for the same problem with its states rescaled (``x -> T x``), and rounding in
+    large terms is not taken for an error. 0 when every term is zero.
+    """
+    residual, scale = _dare_terms(A, B, Q, R, P)
+    norm = float(np.linalg.norm(residual))
+    return norm / scale if scale > 0.0 else norm
 
 
 def lq_gain(A: FloatArray, B: FloatArray, R: FloatArray, P: FloatArray) -> FloatArray:
     """``(B^T P B + R)^-1 B^T P A``: the gain belonging to a Riccati matrix ``P``."""
     return np.linalg.solve(B.T @ P @ B + R, B.T @ P @ A)
+
+
+def refine_dare(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray, *,
+                steps: int = NEWTON_STEPS, target: float = REFINE_RESIDUAL) -> tuple[FloatArray, int]:
+    """Newton (Kleinman / Hewer) refinement of an approximate stabilizing DARE solution ``P``.
+
+    Each step solves the Stein equation ``A_K^T D A_K - D + DARE(P) = 0`` with the closed loop
+    ``A_K = A - B K(P)`` and takes ``P + D`` (Newton's method on the DARE, whose derivative at ``P``
+    is ``D -> A_K^T D A_K - D``). A step is kept only when it lowers the relative residual of
+    :func:`dare_residual`; the refinement stops at ``target``, after ``steps`` steps, when ``A_K`` is
+    not Schur stable, or when a step does not help (the residual is at rounding level). ``R`` may be
+    indefinite (game DARE) as long as ``B^T P B + R`` is invertible.
+
+    Returns
+    -------
+    (P, steps_taken)
+        The refined symmetric matrix and the number of Newton steps kept.
+    """
+    best = 0.5 * (P + P.T)
+    best_residual = dare_residual(A, B, Q, R, best)
+    taken = 0
+    for _ in range(steps):
+        if not best_residual > target:
+            break
+        try:
+            closed = A - B @ lq_gain(A, B, R, best)
+            if spectral_radius(closed) >= 1.0 - SCHUR_MARGIN:
+                break
+            with warnings.catch_warnings():
+                # an ill-conditioned Stein solve is judged by the residual it leaves, not by its warning
+                warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+                step = scipy.linalg.solve_discrete_lyapunov(closed.T, dare_residual_matrix(A, B, Q, R, best))
+            candidate = best + 0.5 * (step + step.T)
+            candidate_residual = dare_residual(A, B, Q, R, candidate)
+        except (np.linalg.LinAlgError, ValueError):
+            break
+        if not (np.all(np.isfinite(candidate)) and candidate_residual < best_residual):
+            break
+        best, best_residual, taken = candidate, candidate_residual, taken + 1
+    return best, taken
 
 
 def solve_dare(
@@ -57,40 +136,111 @@ def solve_dare(
     Q1: FloatArray | None = None,
     Q2: FloatArray | None = None,
     state_names: Sequence[str] | None = None,
+    R_name: str = "R",
 ) -> DareSolution:
     """Solve the DARE and accept the result only when it is a valid stabilizing solution.
 
     SciPy's solver can return a matrix without raising when the problem has no stabilizing
     solution; this function therefore checks the result itself: finite, symmetric, positive
-    semidefinite, relative residual below :data:`ACCEPTED_RESIDUAL`, and ``A - B K`` Schur stable.
+    semidefinite, relative residual (:func:`dare_residual`, scaled by the terms it balances) below
+    :data:`ACCEPTED_RESIDUAL`, an input weight that is not negligible next to ``B^T P B``, a
+    well-conditioned ``R + B^T P B``, and ``A - B K`` Schur stable. Where the solver's residual is
+    above :data:`REFINE_RESIDUAL`, Newton steps (:func:`refine_dare`) refine ``P`` first.
+
+    Parameters
+    ----------
+    A, B, Q, R
+        The DARE data (``R`` positive definite).
+    what
+        Name of the equation in error messages.
+    C_r, Q1, Q2, state_names
+        Passed on to :func:`~uavtrack.linalg.diagnose_dare` for the report of a failure.
+    R_name
+        Name of ``R`` in error messages (the argument the caller's user set).
 
     Raises
     ------
     RiccatiError
         When any check fails. The message and ``error.report`` hold the
         :func:`~uavtrack.linalg.diagnose_dare` report (``C_r``, ``Q1``, ``Q2`` and
-        ``state_names`` are passed on to it).
+        ``state_names`` are passed on to it); a negligible ``R`` or an ill-conditioned
+        ``R + B^T P B`` gives a one-line message naming ``R_name`` and the numbers.
     """
     _check_dare_shapes(A, B, Q, R)
     problem = ""
     P = None
+    steps = 0
     try:
         P = scipy.linalg.solve_discrete_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
         problem = f"the solver failed ({exc})"
     if P is not None:
-        problem = _invalid_solution(A, B, Q, R, P)
+        problem = _invalid_raw_solution(P)
+    if P is not None and not problem:
+        P = 0.5 * (P + P.T)
+        try:
+            if dare_residual(A, B, Q, R, P) > REFINE_RESIDUAL:
+                P, steps = refine_dare(A, B, Q, R, P)
+            problem = _invalid_solution(A, B, Q, R, P)
+        except np.linalg.LinAlgError as exc:
+            problem = f"R + B^T P B is singular at the returned P ({exc})"
     if problem or P is None:
-        report = diagnose_dare(A, B, Q, R, C_r=C_r, Q1=Q1, Q2=Q2, state_names=state_names)
+        report = diagnose_dare(A, B, Q, R, C_r=C_r, Q1=Q1, Q2=Q2, state_names=state_names, failure=problem)
         raise RiccatiError(f"{what} has no valid stabilizing solution: {problem}.\n{report}", report)
-    P = 0.5 * (P + P.T)
+    weight_problem = input_weight_problem(B, R, P, R_name)
+    if weight_problem:
+        report = diagnose_dare(A, B, Q, R, C_r=C_r, Q1=Q1, Q2=Q2, state_names=state_names, failure=weight_problem)
+        raise RiccatiError(f"{what} cannot be solved reliably: {weight_problem}", report)
+    radius = spectral_radius(A - B @ lq_gain(A, B, R, P))
+    if radius >= 1.0 - SCHUR_MARGIN:
+        problem = (f"the closed loop A - B K of the computed solution is not Schur stable (spectral radius "
+                   f"{radius:.10g} = 1 - {1.0 - radius:.3g}, not below 1 - {SCHUR_MARGIN:g})")
+        report = diagnose_dare(A, B, Q, R, C_r=C_r, Q1=Q1, Q2=Q2, state_names=state_names, failure=problem)
+        raise RiccatiError(f"{what} has no valid stabilizing solution: {problem}.\n{report}", report)
     K = lq_gain(A, B, R, P)
     return DareSolution(
         P=P,
         K=K,
         residual=dare_residual(A, B, Q, R, P),
         closed_loop_eigenvalues=np.linalg.eigvals(A - B @ K),
+        newton_steps=steps,
     )
+
+
+def input_weight_problem(B: FloatArray, R: FloatArray, P: FloatArray, R_name: str = "R") -> str:
+    """Why ``R + B^T P B`` cannot be trusted for the gains (empty when it can).
+
+    ``R`` (positive definite) is lost to rounding when along one of its eigenvectors ``v`` its
+    weight ``v^T R v`` is below :data:`NEGLIGIBLE_INPUT_WEIGHT` times ``v^T B^T P B v``: the sum
+    ``R + B^T P B`` then does not see it, and the design would not depend on it. ``R + B^T P B`` is
+    ill-conditioned when its condition number, after scaling its diagonal to 1 (so that input units
+    do not count), exceeds :data:`GAIN_CONDITION_LIMIT`.
+    """
+    BPB = B.T @ P @ B
+    BPB = 0.5 * (BPB + BPB.T)
+    gain_matrix = R + BPB
+    weights, vectors = np.linalg.eigh(0.5 * (R + R.T))
+    along = np.einsum("ij,ik,kj->j", vectors, BPB, vectors)
+    ratios = weights / np.maximum(np.abs(along), np.finfo(float).tiny)
+    worst = int(np.argmin(ratios))
+    diagonal = np.sqrt(np.abs(np.diag(gain_matrix)))
+    scaled = gain_matrix / np.outer(diagonal, diagonal) if np.all(diagonal > 0.0) else gain_matrix
+    condition = float(np.linalg.cond(scaled))
+    if ratios[worst] < NEGLIGIBLE_INPUT_WEIGHT:
+        vector = vectors[:, worst]
+        axis = np.flatnonzero(np.abs(vector) > 1e-12)
+        direction = ("" if R.shape[0] == 1 else f" in {R_name}[{axis[0]}, {axis[0]}]" if axis.size == 1 else
+                     f" along its eigenvector {np.array2string(vector, precision=3, separator=', ')}")
+        return (f"the input weight {R_name} is lost to rounding next to B^T P B{direction} (eigenvalue of {R_name} "
+                f"{weights[worst]:.3g}, against {along[worst]:.3g} from B^T P B: ratio {ratios[worst]:.3g}, below "
+                f"machine epsilon {NEGLIGIBLE_INPUT_WEIGHT:.3g}; condition number of {R_name} + B^T P B "
+                f"{condition:.3g}): the gains would not depend on it; raise {R_name} (e.g. above 1e-12 x "
+                f"{along[worst]:.3g} = {1e-12 * along[worst]:.3g})")
+    if not condition <= GAIN_CONDITION_LIMIT:
+        return (f"{R_name} + B^T P B is nearly singular (condition number {condition:.3g} with its diagonal scaled to "
+                f"1, above {GAIN_CONDITION_LIMIT:g}): the gains cannot be computed reliably; change {R_name} or the "
+                "inputs (B)")
+    return ""
 
 
 def _check_dare_shapes(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray) -> None:
@@ -101,24 +251,34 @@ def _check_dare_shapes(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArra
     for name, value, shape, meaning in checks:
         if np.shape(value) != shape or n < 1 or m < 1:
             raise DimensionError(f"{name} must be {meaning}; got shape {np.shape(value)}")
+        if np.iscomplexobj(value):
+            raise InvalidValueError(f"{name} must be real; got an array of dtype {np.asarray(value).dtype}")
         if not np.all(np.isfinite(value)):
             raise InvalidValueError(f"{name} must have only finite entries")
 
 
-def _invalid_solution(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray) -> str:
+def _not_psd(P: FloatArray) -> bool:
+    scale = max(1.0, float(np.linalg.norm(P)))
+    return bool(np.linalg.eigvalsh(0.5 * (P + P.T))[0] < -1e-8 * scale)
+
+
+def _invalid_raw_solution(P: FloatArray) -> str:
     if not np.all(np.isfinite(P)):
         return "the solver returned non-finite entries"
     scale = max(1.0, float(np.linalg.norm(P)))
     if np.linalg.norm(P - P.T) > 1e-8 * scale:
         return "the returned P is not symmetric"
-    if np.linalg.eigvalsh(0.5 * (P + P.T))[0] < -1e-8 * scale:
+    if _not_psd(P):
         return "the returned P is not positive semidefinite"
+    return ""
+
+
+def _invalid_solution(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray) -> str:
+    if _not_psd(P):
+        return "the refined P is not positive semidefinite"
     residual = dare_residual(A, B, Q, R, P)
     if residual > ACCEPTED_RESIDUAL:
-        return f"the returned P has relative residual {residual:.3g}"
-    radius = spectral_radius(A - B @ lq_gain(A, B, R, P))
-    if radius >= 1.0 - SCHUR_MARGIN:
-        return f"the closed loop A - B K is not Schur stable (spectral radius {radius:.6g})"
+        return f"the returned P has relative residual {residual:.3g} (accepted up to {ACCEPTED_RESIDUAL:g})"
     return ""
 
 
@@ -169,12 +329,16 @@ def iterate_riccati(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, 
     """
     _check_dare_shapes(A, B, Q, R)
     P = np.array(P0, dtype=float)
+    P_next = P_previous = P
     for iteration in range(1, max_iter + 1):
         K = lq_gain(A, B, R, P)
         P_next = Q + A.T @ P @ (A - B @ K)
         P_next = 0.5 * (P_next + P_next.T)
         if np.max(np.abs(P_next - P)) <= rtol * np.max(np.abs(P_next)):
             return RiccatiIteration(P=P_next, K=lq_gain(A, B, R, P_next), iterations=iteration)
-        P = P_next
-    report = diagnose_dare(A, B, Q, R)
-    raise RiccatiError(f"the Riccati iteration did not converge in {max_iter} steps.\n{report}", report)
+        P_previous, P = P, P_next
+    change = float(np.max(np.abs(P_next - P_previous))) / max(float(np.max(np.abs(P_next))), np.finfo(float).tiny)
+    failure = (f"the Riccati iteration did not converge in {max_iter} steps (last relative change {change:.3g}, "
+               f"tolerance {rtol:g})")
+    report = diagnose_dare(A, B, Q, R, failure=failure)
+    raise RiccatiError(f"{failure}.\n{report}", report)

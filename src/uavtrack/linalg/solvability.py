@@ -60,10 +60,12 @@ class DareDiagnosis:
     theorem1_applies: bool | None
     """``None`` when ``C_r``, ``Q1`` and ``Q2`` were not given."""
     suggestion: str
+    numerical_failure: str = ""
+    """What a solver's computed solution failed (residual, closed-loop radius...), when it was refused."""
 
     @property
     def solvable(self) -> bool:
-        """Both conditions of Section 2.3 hold, so a stabilizing solution exists."""
+        """Both conditions of Section 2.3 hold, so a stabilizing solution exists (in exact arithmetic)."""
         return self.stabilizable and all(mode.observable for mode in self.unit_circle_modes)
 
     def __str__(self) -> str:
@@ -127,6 +129,7 @@ def diagnose_dare(
     Q1: FloatArray | None = None,
     Q2: FloatArray | None = None,
     state_names: Sequence[str] | None = None,
+    failure: str = "",
 ) -> DareDiagnosis:
     """Diagnose the solvability of the DARE for ``(A, B, Q, R)`` (thesis Section 2.3, Theorem 1).
 
@@ -139,6 +142,10 @@ def diagnose_dare(
         report says whether Theorem 1's sufficient weighting applies.
     state_names
         Names used in the report (default ``x0, x1, ...``).
+    failure
+        What a solver's computed solution failed numerically (e.g. its residual or the closed-loop
+        spectral radius), when one was refused; when both conditions hold the suggestion then says
+        that the solution exists but was not computed reliably, instead of only that it exists.
 
     Returns
     -------
@@ -172,7 +179,7 @@ def diagnose_dare(
         q1_diagonal_pd = bool(np.allclose(Q1, np.diag(np.diag(Q1))) and np.all(np.diag(Q1) > 0))
         q2_pd = bool(np.linalg.eigvalsh(0.5 * (Q2 + Q2.T))[0] > 0)
         theorem1 = structure.m_is_zero and q1_diagonal_pd and q2_pd and not unreachable
-    suggestion = _suggest(unreachable, modes)
+    suggestion = _suggest(unreachable, modes, failure)
     return DareDiagnosis(
         n=n,
         stabilizable=not unreachable,
@@ -183,10 +190,11 @@ def diagnose_dare(
         output_structure=structure,
         theorem1_applies=theorem1,
         suggestion=suggestion,
+        numerical_failure=failure,
     )
 
 
-def _suggest(unreachable: tuple[complex, ...], modes: list[UnitCircleMode]) -> str:
+def _suggest(unreachable: tuple[complex, ...], modes: list[UnitCircleMode], failure: str = "") -> str:
     if unreachable:
         listed = ", ".join(_format_complex(z) for z in unreachable)
         return (
@@ -201,4 +209,10 @@ def _suggest(unreachable: tuple[complex, ...], modes: list[UnitCircleMode]) -> s
             for mode in hidden
         ]
         return "; ".join(parts) + "; or pre-stabilize so that no eigenvalue is on the unit circle"
+    if failure:
+        return (
+            "both conditions hold, so a stabilizing solution exists in exact arithmetic, but the computed one "
+            f"failed numerically: {failure}; the problem is badly conditioned: rescale the states, bring the "
+            "weights closer in size, or keep closed-loop modes away from the unit circle"
+        )
     return "both conditions hold: a stabilizing solution exists"

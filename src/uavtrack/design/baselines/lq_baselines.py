@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..._types import FloatArray
-from ..._validation import positive_scalar, weight_matrix
+from ..._validation import positive_scalar, real_float, weight_matrix
 from ...errors import InvalidValueError
 from ...linalg import solve_dare
 from ...models.linear import LinearSystem
@@ -24,7 +24,7 @@ WASHED_YAW = 1
 
 
 def _nonnegative(name: str, value: float) -> float:
-    number = float(value)
+    number = real_float(name, value, "a finite weight >= 0")
     if not np.isfinite(number) or number < 0.0:
         raise InvalidValueError(f"{name} must be a finite weight >= 0; got {value!r}")
     return number

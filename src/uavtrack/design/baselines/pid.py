@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..._types import FloatArray
-from ..._validation import positive_scalar
+from ..._validation import positive_scalar, real_float
 from ...errors import InvalidValueError
 
 UMN_ROLL_GAINS = (0.64, 0.20, 0.07)
@@ -56,7 +56,7 @@ class PIDDesign:
 
 
 def _gain(name: str, value: float) -> float:
-    number = float(value)
+    number = real_float(name, value, "a finite gain >= 0")
     if not np.isfinite(number) or number < 0.0:
         raise InvalidValueError(f"{name} must be a finite gain >= 0; got {value!r}")
     return number

@@ -84,6 +84,21 @@ MONTE_CARLO_RUNS = 200
 SATURATION_CASE3_OMEGA_MAX = 700.0
 """Rotor limit of saturation case 3 [rad/s] (thrust-to-weight 1.27)."""
 
+MAX_STEPS = 36_000
+"""Most control steps of one scenario run (3600 s at the 0.1 s sample time), checked before any work.
+
+The largest arrays grow with the step count ``N``: track-sine-noise keeps the 12 states of its
+200-run Monte Carlo (``200 x 12 x 8`` bytes, 19.2 kB per step), causal-vs-preview runs ``2 N``
+steps with a preview tracker's ``(2 N + 1, 12, 12)`` Riccati matrices (2.3 kB per step); at the
+bound that is about 0.7 GB and 0.2 GB, and the nonlinear runs take minutes."""
+MAX_HORIZON_S = MAX_STEPS * SAMPLE_TIME
+"""The longest ``--horizon`` [s] at the default sample time (:data:`MAX_STEPS` steps)."""
+
+
+def step_memory_bytes(steps: int) -> int:
+    """Bytes of the largest arrays of a run of ``steps`` steps (the Monte Carlo states, see :data:`MAX_STEPS`)."""
+    return (MONTE_CARLO_RUNS * 12 * 8) * (steps + 1)
+
 
 @dataclass(frozen=True)
 class QuadrotorConfig:
@@ -129,12 +144,18 @@ class QuadrotorConfig:
             raise InvalidValueError(f"scenario must be one of {', '.join(SCENARIOS)}; got {self.scenario!r}")
         if not self.plants or any(p not in ("linear", "nonlinear") for p in self.plants):
             raise InvalidValueError(f"plants must be a non-empty tuple of 'linear'/'nonlinear'; got {self.plants!r}")
-        if self.horizon is not None and not (np.isfinite(self.horizon) and self.horizon >= self.dt):
-            raise InvalidValueError(f"horizon must be at least one sample ({self.dt} s); got {self.horizon!r}")
         for name in ("omega_max", "kf_inflate", "dt"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise InvalidValueError(f"{name} must be a positive number; got {value!r}")
+        if self.horizon is not None and not (np.isfinite(self.horizon) and self.horizon >= self.dt):
+            raise InvalidValueError(f"horizon (--horizon) must be a finite number of seconds, at least one sample "
+                                    f"({self.dt} s); got {self.horizon!r}")
+        if self.steps > MAX_STEPS:
+            raise InvalidValueError(
+                f"horizon (--horizon) must be at most {MAX_STEPS * self.dt:g} s ({MAX_STEPS} steps of {self.dt:g} s, "
+                f"about {step_memory_bytes(MAX_STEPS) / 1e9:.1f} GB of scenario arrays); got {self.horizon_s:g} s "
+                f"({self.steps} steps, about {step_memory_bytes(self.steps) / 1e9:.3g} GB)")
         if not (np.isfinite(self.amp) and self.amp >= 0):
             raise InvalidValueError(f"amp must be a non-negative number [m]; got {self.amp!r}")
         if self.seed < 0:

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ...._types import FloatArray
-from ...._validation import readonly
+from ...._validation import readonly, real_array, real_float
 from ....errors import DimensionError, InvalidValueError
 
 DEFAULT_WEIGHTS: dict[str, float] = {
@@ -89,10 +89,7 @@ DEFAULT_WN_D = (0.1, 0.1)
 
 # --- validation ---------------------------------------------------------------------------------
 def _nonnegative(name: str, value: object, *, positive: bool = False, why: str = "") -> float:
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise InvalidValueError(f"{name} must be a number; got {value!r}") from exc
+    number = real_float(name, value)
     if not np.isfinite(number) or number < 0.0 or (positive and number == 0.0):
         kind = "positive" if positive else "non-negative"
         raise InvalidValueError(f"{name} must be a finite {kind} number{why}; got {value!r}")
@@ -100,10 +97,7 @@ def _nonnegative(name: str, value: object, *, positive: bool = False, why: str =
 
 
 def _weight_vector(name: str, value: ArrayLike, size: int, meaning: str, why: str) -> FloatArray:
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidValueError(f"{name} must be numeric; got {value!r}") from exc
+    array = real_array(name, value)
     if array.ndim == 0:
         array = np.full(size, float(array))
     if array.shape != (size,):
