@@ -37,7 +37,7 @@ def design_steady_kalman(A: ArrayLike, C: ArrayLike, W: ArrayLike, V: ArrayLike)
     p = C_m.shape[0]
     W_m = weight_matrix("W", W, n, f"(n, n) = ({n}, {n})", definite=False)
     V_m = weight_matrix("V", V, p, f"(p, p) = ({p}, {p}) for {p} measurements", definite=True)
-    Sigma = solve_dare(A_m.T, C_m.T, W_m, V_m, what="the Kalman filter DARE").P
+    Sigma = solve_dare(A_m.T, C_m.T, W_m, V_m, what="the Kalman filter DARE", R_name="V").P
     L = Sigma @ C_m.T @ np.linalg.inv(C_m @ Sigma @ C_m.T + V_m)
     posterior = (np.eye(n) - L @ C_m) @ Sigma
     return SteadyKalman(A=readonly(A_m), C=readonly(C_m), L=readonly(L), Sigma=readonly(Sigma),
