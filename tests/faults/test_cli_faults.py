@@ -55,7 +55,7 @@ FULL_DISK: dict[str, tuple[list[str], int, int]] = {
 NOT_WRITING = {"robustness report": "reads DIR; its writes are covered by the campaign tests",
                "robustness replay": "reads DIR; its writes are covered by the campaign tests",
                "robustness export": "reads DIR; its CSV target is covered below",
-               "fly": "a whole flight per case; its disk-full case is in tests/experiments/test_fly_command.py"}
+               "fly": "a whole flight per case; its disk-full case is in tests/experiments/test_fly_faults.py"}
 """Commands left out of :data:`FULL_DISK`, with the reason."""
 
 
@@ -180,3 +180,12 @@ def test_toml_input_that_is_a_folder(name, tmp_path):
     out = tmp_path / "out"
     args = [part.format(file=tmp_path, out=out) for part in CONFIG_COMMANDS[name]]
     assert_one_line_error(invoke(args), mentions=(str(tmp_path),))
+
+
+def test_written_files_get_the_mode_of_a_new_file(tmp_path):
+    import os
+
+    assert invoke(["design", "lq-tracker", "--out", str(tmp_path)]).exit_code == 0
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (tmp_path / "lq-tracker.json").stat().st_mode & 0o777 == 0o666 & ~mask

@@ -263,7 +263,7 @@ def test_corrupt_archive(tmp_path: Path):
     with pytest.raises(LogFormatError, match=expected):
         read_log(path)
     path.write_bytes(b"garbage, not a zip file at all")
-    with pytest.raises(LogFormatError, match=r"could not open it"):
+    with pytest.raises(LogFormatError, match=r"not a NumPy \.npz archive"):
         detect_format(path)
 
 

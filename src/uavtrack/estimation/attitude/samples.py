@@ -19,7 +19,7 @@ from uavtrack.estimation.logs.types import FlightLog
 
 from .loop import GPS_INVALID, GPS_NONE, GPS_STALE, GPS_VALID
 
-__all__ = ["PreparedSamples", "gps_validity", "prepare_samples"]
+__all__ = ["PreparedSamples", "check_imu_time", "gps_validity", "prepare_samples", "usable_imu_steps"]
 
 _MAX_GPS_SPEED = 100.0
 _GOOD_FIX = 3
@@ -63,6 +63,78 @@ def gps_validity(log: FlightLog) -> np.ndarray:
     code[ok & moved] = GPS_VALID
     code[ok & ~moved] = GPS_STALE
     return code
+
+
+def usable_imu_steps(t: FloatArray) -> np.ndarray:
+    """Which IMU time stamps the filter loop uses: each one later than every earlier one.
+
+    The loop skips a step whose time does not increase on the last step it used (``TIME_NONMONOTONIC``);
+    this mask is that rule applied to the whole vector.
+
+    Parameters
+    ----------
+    t : FloatArray
+        IMU time stamps (N,) in s.
+
+    Returns
+    -------
+    numpy.ndarray
+        Boolean (N,), True for the steps the loop runs.
+
+    Examples
+    --------
+    >>> usable_imu_steps(np.array([0.0, 0.1, 0.1, 0.05, 0.2])).tolist()
+    [True, True, False, False, True]
+    """
+    times = np.asarray(t, dtype=float)
+    out = np.zeros(times.size, dtype=bool)
+    if times.size:
+        out[0] = True
+        out[1:] = times[1:] > np.maximum.accumulate(times)[:-1]
+    return out
+
+
+def check_imu_time(t: FloatArray, *, init_s: float, channel: str = "imu.t") -> None:
+    """Raise unless the IMU time stamps give the filter at least the ``init_s`` seconds mode 1 averages over.
+
+    A reversed or constant time vector leaves the filter one usable step, so it would estimate
+    nothing (attitude spec §5.2, §10).
+
+    Parameters
+    ----------
+    t : FloatArray
+        IMU time stamps (N,) in s.
+    init_s : float
+        The mode-1 averaging window of the configuration, in s.
+    channel : str
+        The time channel's name for the message (``"IMUtime"``, ``"imu.t"``...).
+
+    Raises
+    ------
+    LogFormatError
+        Fewer than two usable steps, or usable steps spanning less than ``init_s``; the message names
+        ``channel``, how many stamps are usable and what is wrong with the others.
+    """
+    times = np.asarray(t, dtype=float)
+    usable = usable_imu_steps(times)
+    kept = times[usable]
+    span = float(kept[-1] - kept[0]) if kept.size else 0.0
+    if kept.size >= 2 and span >= init_s:
+        return
+    steps = np.diff(times)
+    need = f"the initialization needs increasing time stamps over at least init_s = {init_s:g} s"
+    if times.size < 2:
+        found = f"found {times.size} time stamp{'' if times.size == 1 else 's'}"
+    elif np.all(steps == 0.0):
+        found = f"found {times.size} equal time stamps ({times[0]:.6g} s: constant)"
+    elif np.all(steps <= 0.0):
+        found = f"found {times.size} time stamps decreasing from {times[0]:.6g} to {times[-1]:.6g} s (reversed?)"
+    else:
+        skipped = int(np.count_nonzero(~usable))
+        found = (f"found {int(usable.sum())} of {times.size} stamps usable, spanning {span:.6g} s"
+                 + (f" ({skipped} do not increase on the one before)" if skipped else ""))
+    head = "no usable IMU samples" if kept.size < 2 else "too few IMU samples for the initialization"
+    raise LogFormatError(f"{channel}: {head}: {need}; {found}")
 
 
 def _attach(t_imu: FloatArray, t_other: FloatArray) -> np.ndarray:

@@ -32,7 +32,16 @@ from .types import (
     TruthStream,
 )
 from .ulog import PyulogMissingError, read_ulog
-from .utils import LogUnitWarning, fit_hard_iron, gps_epochs, mat_variables, require_file, sha256_of
+from .utils import (
+    HardIronFitWarning,
+    LogUnitWarning,
+    fit_hard_iron,
+    gps_epochs,
+    mat_truncation,
+    mat_variables,
+    require_file,
+    sha256_of,
+)
 
 __all__ = [
     "FORMATS",
@@ -40,6 +49,7 @@ __all__ = [
     "AirStream",
     "FlightLog",
     "GpsStream",
+    "HardIronFitWarning",
     "ImuStream",
     "LogUnitWarning",
     "MagStream",
@@ -116,6 +126,9 @@ def detect_format(path: str | Path) -> str:
         check_npz_log(source)
         return NPZ_FORMAT
     looked_for = "; ".join(f"{' and '.join(names)} ({name})" for name, names in _MAT_SIGNATURES)
+    cut = mat_truncation(source)
+    if cut is not None:
+        raise LogFormatError(f"{source}: unreadable MATLAB file, {cut}; copy the log again")
     variables = mat_variables(source)
     if variables is None:
         raise LogFormatError(

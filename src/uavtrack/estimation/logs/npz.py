@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from uavtrack._files import atomic_open, atomic_write_text
 from uavtrack.errors import InvalidValueError, LogFormatError
 
 from .types import (
@@ -132,6 +133,8 @@ def save_flight_log(log: FlightLog, path: str | Path) -> Path:
     InvalidValueError
         ``log`` is not a :class:`FlightLog`, ``path`` does not end in ``.npz``, or ``meta`` / ``events`` are not
         JSON-serializable.
+    OutputPathError
+        A file cannot be written (full disk, a folder that is a file); neither file is left half written.
     """
     if not isinstance(log, FlightLog):
         raise InvalidValueError(f"log must be a FlightLog; got {type(log).__name__}")
@@ -174,20 +177,39 @@ def save_flight_log(log: FlightLog, path: str | Path) -> Path:
     except (TypeError, ValueError) as exc:
         raise InvalidValueError(f"log.meta and log.events must be JSON-serializable: {exc}") from exc
     target.parent.mkdir(parents=True, exist_ok=True)
-    with target.open("wb") as handle:
+    # each file appears whole or not at all; a sidecar left from an earlier save no longer matches the new
+    # archive's sha256, so a crash between the two renames is detected by the reader
+    with atomic_open(target, "wb") as handle:
         np.savez_compressed(handle, allow_pickle=False, **arrays)
     header["npz_sha256"] = _sha256(target)
-    sidecar_path(target).write_text(json.dumps(header, indent=1, default=_json_default) + "\n", encoding="utf-8")
+    atomic_write_text(sidecar_path(target), json.dumps(header, indent=1, default=_json_default) + "\n")
     return target
 
 
 def _open_archive(source: Path) -> Any:
+    # np.load takes any file without the zip or .npy magic for a pickle, and says so ("allow_pickle"): an .npz
+    # is a zip archive, so anything else is refused here by its first bytes
     try:
-        return np.load(source, allow_pickle=False)
+        with source.open("rb") as handle:
+            head = handle.read(4)
+    except OSError as exc:
+        raise LogFormatError(f"{source}: cannot read it: {exc.strerror or exc}") from exc
+    if head != b"PK\x03\x04" and head != b"PK\x05\x06":
+        shown = "an empty file" if not head else f"it starts with {head!r}"
+        raise LogFormatError(
+            f"{source}: not a NumPy .npz archive (a zip file starting with b'PK\\x03\\x04'); {shown}. A "
+            f"{FORMAT_NAME} log is the .npz that uavtrack fly writes, with its .json sidecar"
+        )
+    try:
+        archive = np.load(source, allow_pickle=False)
     except _LOAD_ERRORS as exc:
         raise LogFormatError(
-            f"{source}: expected a NumPy .npz archive ({FORMAT_NAME}), could not open it: {exc}"
+            f"{source}: expected a NumPy .npz archive ({FORMAT_NAME}), could not open it (truncated or damaged): "
+            f"{exc}"
         ) from exc
+    if not isinstance(archive, np.lib.npyio.NpzFile):
+        raise LogFormatError(f"{source}: expected a NumPy .npz archive ({FORMAT_NAME}), found a single array")
+    return archive
 
 
 def _archive_marker(source: Path) -> str:

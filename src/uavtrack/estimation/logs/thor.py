@@ -9,6 +9,7 @@ in-air window of the reference). ``read_log(path, "thor")`` returns both applied
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from pathlib import Path
 from typing import Any, ClassVar, Protocol, TypeVar
 
@@ -29,6 +30,7 @@ from .types import (
     TimedChannel,
 )
 from .utils import (
+    HardIronFitWarning,
     as_channel,
     as_time,
     check_accel_units,
@@ -36,6 +38,7 @@ from .utils import (
     fit_hard_iron,
     get_channel,
     gps_epochs,
+    hard_iron_fit_problem,
     load_mat,
     require_file,
     sha256_of,
@@ -57,6 +60,8 @@ THOR_EVENTS = {"liftoff": 213.0, "touchdown": 579.5}
 """Flight-phase times from the data README's timeline (lift-off ≈ 213 s, touchdown ≈ 579-580 s)."""
 
 _SURFACES = ("de", "da_l", "da_r", "dr")
+_MIN_FIT_SAMPLES = 4
+"""Fewest magnetometer samples a sphere fit (four unknowns) needs."""
 
 
 class _Stream(Protocol):
@@ -252,18 +257,43 @@ def prepare_thor(
     -------
     FlightLog
         The prepared log; ``meta`` gains ``hard_iron_offset`` (G), ``hard_iron_radius``,
-        ``hard_iron_residual``, ``fit_window``, ``t_start`` and ``reference_window``.
+        ``hard_iron_residual``, ``hard_iron_samples``, ``hard_iron_problem`` (None, or why the fit does not
+        look like the Earth's field), ``fit_window``, ``t_start`` and ``reference_window``.
 
     Raises
     ------
     LogFormatError
-        If the log was already prepared, or the fit window holds too few samples.
+        If the log was already prepared, or the fit window holds too few samples (the message names the
+        window and the span of the log's magnetometer).
+
+    Warns
+    -----
+    HardIronFitWarning
+        The fitted radius is not an Earth field magnitude or the residual is large
+        (:func:`~uavtrack.estimation.logs.utils.hard_iron_fit_problem`).
     """
     if "hard_iron_offset" in log.meta:
         raise LogFormatError("prepare_thor: expected an unprepared log, found meta['hard_iron_offset'] already set")
     lo, hi = (float(v) for v in fit_window)
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+        raise LogFormatError(f"hard-iron fit window: expected T0 < T1 in s, found {lo:g}-{hi:g}")
     in_window = (log.mag.t >= lo) & (log.mag.t <= hi)
+    usable = int(np.count_nonzero(in_window & np.all(np.isfinite(log.mag.field), axis=1)))
+    if usable < _MIN_FIT_SAMPLES:
+        span = f"{log.mag.t[0]:.6g}-{log.mag.t[-1]:.6g} s" if log.mag.t.size else "no samples"
+        raise LogFormatError(
+            f"hard-iron fit window {lo:g}-{hi:g} s: expected at least {_MIN_FIT_SAMPLES} finite magnetometer "
+            f"samples in it, found {usable}; the log's magnetometer spans {span}: choose a window inside it"
+        )
     offset, radius, residual = fit_hard_iron(log.mag.field, in_window)
+    problem = hard_iron_fit_problem(radius, residual, log.mag.unit)
+    if problem is not None:
+        warnings.warn(
+            f"hard-iron fit on {lo:g}-{hi:g} s ({usable} samples): {problem}: the magnetometer is disturbed in "
+            "the fit window (a spike, a nearby current), so headings will be off; fit on another window",
+            HardIronFitWarning,
+            stacklevel=2,
+        )
     mag = dataclasses.replace(log.mag, field=log.mag.field - offset)
 
     reference = log.reference
@@ -278,6 +308,8 @@ def prepare_thor(
             "hard_iron_offset": [float(v) for v in offset],
             "hard_iron_radius": radius,
             "hard_iron_residual": residual,
+            "hard_iron_samples": usable,
+            "hard_iron_problem": problem,
             "fit_window": [lo, hi],
             "t_start": float(t_start),
             "reference_window": [float(v) for v in reference_window],

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import hashlib
+import struct
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -26,7 +27,10 @@ from uavtrack.conventions import STANDARD_GRAVITY
 from uavtrack.errors import LogFormatError
 
 __all__ = [
+    "EARTH_FIELD_G",
     "GYRO_REST_MEDIAN_MAX",
+    "HARD_IRON_RESIDUAL_MAX_G",
+    "HardIronFitWarning",
     "LogUnitWarning",
     "as_channel",
     "as_time",
@@ -36,7 +40,9 @@ __all__ = [
     "fit_hard_iron",
     "get_channel",
     "gps_epochs",
+    "hard_iron_fit_problem",
     "load_mat",
+    "mat_truncation",
     "mat_variables",
     "require_file",
     "sha256_of",
@@ -57,6 +63,20 @@ _REST_MIN_SAMPLES = 10
 
 class LogUnitWarning(UserWarning):
     """A reader reinterpreted the unit or sign of a channel because its values said so (§11.4)."""
+
+
+class HardIronFitWarning(UserWarning):
+    """The hard-iron sphere fit does not look like the Earth's field (a disturbed magnetometer in the fit window)."""
+
+
+EARTH_FIELD_G = (0.22, 0.67)
+"""Range of the Earth's field magnitude at the surface in gauss (World Magnetic Model: about 22-67 µT)."""
+
+HARD_IRON_RESIDUAL_MAX_G = 0.05
+"""Largest RMS of ``|m - c| - R`` in gauss that a sphere fit of an undisturbed magnetometer shows (about a
+tenth of the field; UMN Thor flight 75: 0.011 G)."""
+
+_GAUSS_PER_UNIT = {"G": 1.0, "mG": 1e-3, "T": 1e4, "mT": 10.0, "uT": 1e-2, "µT": 1e-2, "nT": 1e-5}
 
 
 def sha256_of(path: str | Path) -> str:
@@ -84,23 +104,88 @@ MAT_LOAD_ERRORS = (OSError, ValueError, NotImplementedError, TypeError, MatReadE
 
 
 def require_file(path: str | Path) -> Path:
-    """``path`` as a :class:`~pathlib.Path`, or a :class:`LogFormatError` naming it when no such file exists."""
+    """``path`` as a :class:`~pathlib.Path`, or a :class:`LogFormatError` naming it when it is no readable file.
+
+    The message says whether the path does not exist, is a directory, or is something else (a device, a
+    pipe).
+    """
     source = Path(path)
-    if not source.is_file():
-        raise LogFormatError(f"{source}: no such flight-log file")
-    return source
+    if source.is_file():
+        return source
+    if source.is_dir():
+        raise LogFormatError(f"{source}: is a directory, not a flight-log file; name the log file in it")
+    if source.exists():
+        raise LogFormatError(f"{source}: not a regular file (a device, pipe or socket); expected a flight-log file")
+    raise LogFormatError(f"{source}: no such flight-log file")
+
+
+_MAT_HEADER = 128
+_MAT_COMPRESSED = 15
+
+
+def mat_truncation(source: Path) -> str | None:
+    """Why a MATLAB v5 file is cut short, or None when it is complete (or not a v5 file at all).
+
+    Walks the top-level data elements after the 128-byte header: each tag gives its type and byte count
+    (uncompressed elements are padded to 8 bytes; a "small" element packs its data into the tag). A file
+    whose last element runs past its end was truncated, for example by an interrupted copy.
+
+    Parameters
+    ----------
+    source : Path
+        The file.
+
+    Returns
+    -------
+    str or None
+        ``"truncated: ..."`` with the element, its declared size and the bytes left; None otherwise.
+    """
+    try:
+        with source.open("rb") as handle:
+            header = handle.read(_MAT_HEADER)
+            size = source.stat().st_size
+            if len(header) < _MAT_HEADER:
+                return None if not header.startswith(b"MATLAB") else (
+                    f"truncated: {size} bytes, shorter than the {_MAT_HEADER}-byte MATLAB header")
+            order = {b"IM": "<", b"MI": ">"}.get(header[126:128])
+            if order is None or struct.unpack(order + "H", header[124:126])[0] != 0x0100:
+                return None
+            position, index = _MAT_HEADER, 0
+            while position < size:
+                handle.seek(position)
+                tag = handle.read(8)
+                if len(tag) < 8:
+                    return (f"truncated: data element {index + 1} at byte {position} has only {len(tag)} of the "
+                            f"8 bytes of its tag ({size} bytes in all)")
+                kind, count = struct.unpack(order + "II", tag)
+                if kind >> 16:  # small data element: the data is in the tag
+                    position, index = position + 8, index + 1
+                    continue
+                end = position + 8 + count + (0 if kind == _MAT_COMPRESSED else -count % 8)
+                if position + 8 + count > size:
+                    return (f"truncated: data element {index + 1} at byte {position} declares {count} bytes, "
+                            f"only {size - position - 8} remain ({size} bytes in all)")
+                position, index = end, index + 1
+    except OSError:
+        return None
+    return None
 
 
 def load_mat(source: Path, layout: str, **options: Any) -> dict[str, Any]:
     """``scipy.io.loadmat(source, **options)``, with load failures raised as :class:`LogFormatError`.
 
-    ``layout`` names the expected layout in the message ("UMN Thor", "InertialNav", ...).
+    ``layout`` names the expected layout in the message ("UMN Thor", "InertialNav", ...); a file cut short
+    is reported as truncated (:func:`mat_truncation`).
     """
+    cut = mat_truncation(source)
+    if cut is not None:
+        raise LogFormatError(f"{source}: unreadable MATLAB file, {cut}; copy the log again")
     try:
         return dict(scipy.io.loadmat(str(source), **options))
     except MAT_LOAD_ERRORS as exc:
         raise LogFormatError(
-            f"{source}: expected a MATLAB v5 file of the {layout} layout, could not load it: {exc}"
+            f"{source}: expected a MATLAB v5 file of the {layout} layout, could not load it (damaged or "
+            f"unreadable): {exc}"
         ) from exc
 
 
@@ -384,3 +469,44 @@ def fit_hard_iron(
     radius = float(np.sqrt(max(float(solution[3] + offset @ offset), 0.0)))  # = mean |m - c|² >= 0
     residual = np.linalg.norm(rows - offset, axis=1) - radius
     return np.array(offset, dtype=float), radius, float(np.sqrt(np.mean(residual**2)))
+
+
+def hard_iron_fit_problem(radius: float, residual_rms: float, unit: str) -> str | None:
+    """Why a hard-iron fit does not describe the Earth's field, or None when it does.
+
+    The sphere's radius is the local field magnitude and must lie within :data:`EARTH_FIELD_G` (with a
+    margin of a quarter); the RMS residual must stay below :data:`HARD_IRON_RESIDUAL_MAX_G`. A
+    magnetometer disturbed in the fit window (a spike, a motor's field) breaks one or both.
+
+    Parameters
+    ----------
+    radius : float
+        The fitted radius in ``unit``.
+    residual_rms : float
+        The fit's RMS residual in ``unit``.
+    unit : str
+        The magnetometer's unit (``"G"``, ``"mG"``, ``"uT"``...); an unknown unit skips the check.
+
+    Returns
+    -------
+    str or None
+        The numbers that fail, in gauss, or None.
+
+    Examples
+    --------
+    >>> hard_iron_fit_problem(0.54, 0.011, "G") is None
+    True
+    >>> hard_iron_fit_problem(5.0, 0.096, "G")
+    'radius 5.000 G outside the Earth field range 0.22-0.67 G; RMS residual 0.096 G above 0.05 G'
+    """
+    scale = _GAUSS_PER_UNIT.get(unit)
+    if scale is None:
+        return None
+    radius_g, residual_g = radius * scale, residual_rms * scale
+    low, high = EARTH_FIELD_G
+    problems = []
+    if not (0.75 * low <= radius_g <= 1.25 * high):
+        problems.append(f"radius {radius_g:.3f} G outside the Earth field range {low:g}-{high:g} G")
+    if not residual_g <= HARD_IRON_RESIDUAL_MAX_G:
+        problems.append(f"RMS residual {residual_g:.3f} G above {HARD_IRON_RESIDUAL_MAX_G:g} G")
+    return "; ".join(problems) or None

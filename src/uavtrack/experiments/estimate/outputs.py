@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..._files import atomic_open, atomic_write_text, prepare_output_dir
 from ...analysis.attitude_scores import reference_at
 from ...conventions import RAD_TO_DEG
 from ...estimation.attitude.flags import Mode, Sensor
@@ -30,7 +31,7 @@ def _cell(value: float, digits: int) -> str:
 def _write_attitude(path: Path, result: AttitudeResult, reference: np.ndarray) -> Path:
     euler = result.euler * RAD_TO_DEG
     ref = reference * RAD_TO_DEG
-    with path.open("w", newline="") as handle:
+    with atomic_open(path, "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(ATTITUDE_COLUMNS)
         for k in range(result.t.size):
@@ -44,7 +45,7 @@ def _write_attitude(path: Path, result: AttitudeResult, reference: np.ndarray) -
 def _write_wind(path: Path, result: AttitudeResult) -> Path:
     inn = result.innovations
     updates = inn["t_s"][(inn["sensor"] == int(Sensor.WIND)) & (inn["accepted"] > 0.5)]
-    with path.open("w", newline="") as handle:
+    with atomic_open(path, "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(WIND_COLUMNS)
         if result.wind is None:
@@ -60,7 +61,7 @@ def _write_wind(path: Path, result: AttitudeResult) -> Path:
 
 def _write_innovations(path: Path, result: AttitudeResult) -> Path:
     inn = result.innovations
-    with path.open("w", newline="") as handle:
+    with atomic_open(path, "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow([*INNOVATION_COLUMNS[:1], "sensor_name", *INNOVATION_COLUMNS[1:]])
         for row in inn:
@@ -71,8 +72,12 @@ def _write_innovations(path: Path, result: AttitudeResult) -> Path:
 
 
 def write_estimate(run: EstimateRun, out: Path, *, figures: bool = True) -> list[Path]:
-    """Write every file of spec §11.4 into ``out`` and return the paths."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Write every file of spec §11.4 into ``out`` and return the paths.
+
+    Each file is written to a temporary name and renamed into place, so a full disk or an interruption
+    never leaves a table cut mid-row; the error (an :class:`~uavtrack.errors.OutputPathError`) names the file.
+    """
+    prepare_output_dir(out)
     reference = reference_at(run.result.t, run.log.reference)
     written = [
         _write_attitude(out / "attitude.csv", run.result, reference),
@@ -81,9 +86,8 @@ def write_estimate(run: EstimateRun, out: Path, *, figures: bool = True) -> list
     ]
     for name, other in run.compared.items():
         written.append(_write_attitude(out / f"attitude_{name}.csv", other, reference_at(other.t, run.log.reference)))
-    targets_path = out / "targets.json"
-    targets_path.write_text(json.dumps([t.as_json() for t in run.targets], indent=2) + "\n")
-    written.append(targets_path)
+    written.append(atomic_write_text(out / "targets.json", json.dumps([t.as_json() for t in run.targets], indent=2)
+                                     + "\n"))
     config = {
         "log": str(run.path),
         "format": run.log_format,
@@ -91,6 +95,10 @@ def write_estimate(run: EstimateRun, out: Path, *, figures: bool = True) -> list
         "sha256": run.log.meta.get("sha256"),
         "drop_gps": [list(p) for p in run.drop_gps],
         "compare": sorted(run.compared),
+        "targets": run.target_set,
+        "hard_iron": run.hard_iron(),
+        "warnings": list(run.warnings),
+        "notes": list(run.notes),
         "backend": run.result.backend,
         "attitude_ekf": run.config.model_dump(),
         "summary": run.result.summary(),

@@ -26,7 +26,7 @@ from ...estimation.attitude.flags import EventReason, Mode, Sensor, StatusFlag
 from ...estimation.attitude.result import AttitudeResult
 from ...estimation.logs.types import FlightLog
 
-__all__ = ["Target", "generic_targets", "swisslog_targets", "thor_targets"]
+__all__ = ["SWISSLOG1_SHA256", "Target", "generic_targets", "is_swisslog1", "swisslog_targets", "thor_targets"]
 
 AXES = ("roll", "pitch", "yaw")
 THOR_AIR = (215.0, 579.0)
@@ -40,6 +40,14 @@ THOR_QUIET_WINDOWS = [(15.0, 20.0), (110.0, 120.0), (130.0, 175.0), (640.0, 650.
 THOR_WIND_WINDOW = (240.0, 530.0)
 THOR_WIND_SPEED, THOR_WIND_FROM_DEG = 6.4, 276.0
 SWISSLOG_LAUNCH_S = 17.4
+SWISSLOG1_SHA256 = "c2a2fa79e92d87165dc3f0f476bb42e79d03f1e3e165cffa5d6fead0dd20226a"
+"""SHA-256 of ``SwissLog1.mat`` as published in priseborough/InertialNav (the data README)."""
+SWISSLOG1_HARNESS = {"startTime": 1.0, "alignTime": 11.0, "endTime": 90.0, "EAS2TAS": 1.0}
+SWISSLOG1_DELAYS_MS = {"msecVelDelay": 230.0, "msecPosDelay": 210.0, "msecHgtDelay": 350.0, "msecMagDelay": 30.0,
+                       "msecTasDelay": 210.0}
+SWISSLOG1_SITE_DEG = (47.389, 8.034)
+"""Where SwissLog1 was flown (latitude, longitude): with the harness settings, its signature."""
+_SITE_TOLERANCE_DEG = 0.02
 
 
 @dataclass(frozen=True)
@@ -233,6 +241,33 @@ def thor_targets(result: AttitudeResult, log: FlightLog, *, drop_gps: list[tuple
     if compared:
         targets += _comparison_targets(result, log, compared)
     return targets
+
+
+def _matches(found: Any, expected: dict[str, float], tolerance: float = 0.01) -> bool:
+    if not isinstance(found, dict) or set(found) != set(expected):
+        return False
+    return all(isinstance(found[k], int | float) and abs(found[k] - v) <= tolerance for k, v in expected.items())
+
+
+def is_swisslog1(log: FlightLog) -> bool:
+    """Whether ``log`` is the SwissLog1 flight, by content rather than file name (spec §8.4).
+
+    True when the file's SHA-256 is the published one, or when an InertialNav log carries SwissLog1's harness
+    settings and sensor delays and its first GPS fix lies at its site (a copy whose bytes changed).
+    """
+    if log.meta.get("sha256") == SWISSLOG1_SHA256:
+        return True
+    if log.meta.get("format") != "inertialnav":
+        return False
+    if not (_matches(log.meta.get("harness"), SWISSLOG1_HARNESS)
+            and _matches(log.meta.get("delays_ms"), SWISSLOG1_DELAYS_MS)):
+        return False
+    fixes = np.isfinite(log.gps.lat_deg) & np.isfinite(log.gps.lon_deg) & (np.abs(log.gps.lat_deg) > 1e-6)
+    if not fixes.any():
+        return False
+    first = int(np.flatnonzero(fixes)[0])
+    return bool(abs(log.gps.lat_deg[first] - SWISSLOG1_SITE_DEG[0]) < _SITE_TOLERANCE_DEG
+                and abs(log.gps.lon_deg[first] - SWISSLOG1_SITE_DEG[1]) < _SITE_TOLERANCE_DEG)
 
 
 def swisslog_targets(result: AttitudeResult) -> list[Target]:

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..._files import atomic_open, atomic_path, atomic_write_text
 from ...analysis.attitude_campaign import ANGLES, CAMPAIGN_COLUMNS, CampaignRow
 from ...sim.fixed_wing.record import FlightRecord
 from .campaign import CampaignResult, result_summary
@@ -25,7 +26,8 @@ def save_truth(record: FlightRecord, path: Path) -> Path:
     """The whole 200 Hz flight record as a compressed ``.npz`` (``phase_names`` alongside)."""
     arrays: dict[str, Any] = {name: np.asarray(getattr(record, name)) for name in _TRUTH_FIELDS}
     arrays["phase_names"] = np.array(record.phase_names)
-    np.savez_compressed(path, **arrays)
+    with atomic_path(path) as tmp:
+        np.savez_compressed(tmp, **arrays)
     return Path(path)
 
 
@@ -50,7 +52,7 @@ def flight_summary_json(flights: Mapping[str, FlightRecord]) -> dict[str, Any]:
 
 
 def _write_csv(rows: Iterable[CampaignRow], path: Path) -> None:
-    with path.open("w", newline="") as handle:
+    with atomic_open(path, "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=CAMPAIGN_COLUMNS)
         writer.writeheader()
         for row in rows:
@@ -118,6 +120,6 @@ def write_campaign(result: CampaignResult, flights: Mapping[str, FlightRecord], 
     out.mkdir(parents=True, exist_ok=True)
     csv_path, md_path, json_path = out / "campaign.csv", out / "campaign.md", out / "campaign.json"
     _write_csv(result.rows, csv_path)
-    md_path.write_text(campaign_markdown(result, flights, seeds))
-    json_path.write_text(json.dumps({**result_summary(result), "angles": list(ANGLES)}, indent=2))
+    atomic_write_text(md_path, campaign_markdown(result, flights, seeds))
+    atomic_write_text(json_path, json.dumps({**result_summary(result), "angles": list(ANGLES)}, indent=2))
     return [csv_path, md_path, json_path]

@@ -12,10 +12,11 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
+from ..._files import atomic_write_text
 from ...errors import InvalidValueError
 from ...sim.fixed_wing.plan import FlightPlan, plan_from_mapping
 
-__all__ = ["DEFAULT_PLAN_NAME", "default_plan_text", "load_plan", "parse_plan"]
+__all__ = ["DEFAULT_PLAN_NAME", "default_plan_text", "load_plan", "parse_plan", "write_default_plan"]
 
 DEFAULT_PLAN_NAME = "default_plan.toml"
 """File name of the packaged default plan."""
@@ -24,6 +25,38 @@ DEFAULT_PLAN_NAME = "default_plan.toml"
 def default_plan_text() -> str:
     """Text of the packaged default plan file."""
     return resources.files(__package__).joinpath(DEFAULT_PLAN_NAME).read_text(encoding="utf-8")
+
+
+def write_default_plan(path: Path | str, *, force: bool = False) -> Path:
+    """Write the packaged default plan to ``path`` to edit (``uavtrack fly --write-plan``), atomically.
+
+    Parameters
+    ----------
+    path : Path or str
+        The TOML file to write.
+    force : bool
+        Overwrite an existing file (``--force``); without it an existing file is refused.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InvalidValueError
+        ``path`` exists and ``force`` is false, or is a directory.
+    OutputPathError
+        The file cannot be written (its folder is missing or a file, a full disk).
+    """
+    target = Path(path)
+    if target.is_dir():
+        raise InvalidValueError(f"--write-plan {target}: is a directory; name the TOML file to write")
+    if target.exists() and not force:
+        raise InvalidValueError(f"--write-plan {target}: the file exists; add --force to overwrite it")
+    if not target.parent.is_dir():
+        raise InvalidValueError(f"--write-plan {target}: its folder {target.parent} does not exist or is a file")
+    return atomic_write_text(target, default_plan_text())
 
 
 def parse_plan(text: str, *, source: str = "<plan>") -> FlightPlan:

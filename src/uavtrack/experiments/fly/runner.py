@@ -9,29 +9,33 @@ mode switches). :func:`run_fly_campaign` flies NW and W and runs the §8.2 campa
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from ..._files import atomic_write_text, prepare_output_dir
 from ...analysis.attitude_campaign import window_masks
 from ...analysis.attitude_scores import angle_errors, reference_at
-from ...errors import InvalidValueError
+from ...errors import InvalidValueError, LogFormatError
 from ...estimation.attitude import AttitudeEKFConfig, run_attitude_ekf
+from ...estimation.attitude.samples import check_imu_time
 from ...estimation.logs.npz import save_flight_log
 from ...models.flight import Turbulence
 from ...models.flight.sensors import ESTIMATOR_CASES, SensorConfig, parse_case
 from ...sim.fixed_wing.record import FlightRecord
+from ..estimate.runner import require_estimate
+from ..option_errors import option_error
 from ..outputs import write_meta
-from .campaign import NOISY_SEEDS, CampaignResult, score_campaign
+from .campaign import NOISY_SEEDS, CampaignResult, Claim, score_campaign
 from .flights import FlightSetup, case_log, fly_wind_setting
 from .outputs import flight_summary_json, save_truth, write_campaign
 from .plan_file import load_plan
 
-__all__ = ["FlyConfig", "FlyRun", "run_fly", "run_fly_campaign"]
+__all__ = ["FLY_OPTIONS", "FlyConfig", "FlyRun", "fly_config", "run_fly", "run_fly_campaign"]
 
 Progress = Callable[[str], None]
 
@@ -66,6 +70,30 @@ class FlyConfig(BaseModel):
                            turbulence=None if severity is None else Turbulence(severity=severity), sensors=sensors)
 
 
+FLY_OPTIONS: Mapping[str, str] = {
+    "plan": "--plan", "cases": "--case", "controller": "--controller", "seed": "--seed", "seeds": "--seeds",
+    "wind_speed_mps": "--wind-speed", "wind_from_deg": "--wind-from-deg", "turbulence": "--turbulence",
+    "pitot_scale": "--pitot-scale", "gps_dropouts": "--drop-gps",
+}
+"""FlyConfig field -> the ``uavtrack fly`` option it comes from (for messages)."""
+
+
+def fly_config(**settings: Any) -> FlyConfig:
+    """A :class:`FlyConfig`; a refused value raises a one-line :class:`InvalidValueError` naming its option.
+
+    Examples
+    --------
+    >>> fly_config(wind_speed_mps=50.0)
+    Traceback (most recent call last):
+    ...
+    uavtrack.errors.InvalidValueError: --wind-speed: expected 0 <= value <= 20, found 50.0
+    """
+    try:
+        return FlyConfig(**settings)
+    except ValidationError as exc:
+        raise option_error(exc, FlyConfig, FLY_OPTIONS) from None
+
+
 @dataclass(frozen=True)
 class FlyRun:
     """What :func:`run_fly` / :func:`run_fly_campaign` produced: the flights, the summary and the files."""
@@ -90,20 +118,47 @@ def _fly_all(setup: FlightSetup, settings: list[str], progress: Progress | None)
 
 
 def _estimate_summary(record: FlightRecord, case: str, setup: FlightSetup, log_path: Path) -> dict[str, Any]:
+    """Save the case's log and score our EKF on it; a log the filter cannot initialize on is not scored.
+
+    A flight that ended early (blown over while standing, crashed) can be shorter than the filter's
+    initialization: the entry then has ``estimated = False`` and the ``reason``.
+    """
     log = case_log(record, case, seed=setup.seed, sensors=setup.sensors)
     save_flight_log(log, log_path)
-    result = run_attitude_ekf(log, AttitudeEKFConfig())
+    cfg = AttitudeEKFConfig()
+    try:
+        check_imu_time(log.imu.t, init_s=cfg.init_s, channel="imu.t")
+        result = run_attitude_ekf(log, cfg)
+        require_estimate(result, log, cfg, log_path.name)
+    except LogFormatError as exc:
+        return {"log": log_path.name, "estimated": False, "reason": str(exc), "rms_deg": None,
+                "airborne_rms_deg": None, "mode_switches": []}
     truth = reference_at(result.t, log.reference, max_gap_s=0.011)
     masks = window_masks(result, log)
     whole = angle_errors(result.euler, truth, masks["whole"])
     airborne = angle_errors(result.euler, truth, masks["airborne"])
     return {
         "log": log_path.name,
+        "estimated": True,
+        "reason": "",
         "rms_deg": [round(float(v), 4) for v in np.degrees(whole.rms)],
         "airborne_rms_deg": [round(float(v), 4) for v in np.degrees(airborne.rms)],
         "mode_switches": [{"t_s": round(e.t, 3), "from": int(e.from_mode), "to": int(e.to_mode)}
                           for e in result.events],
     }
+
+
+def _not_completed(flights: Mapping[str, FlightRecord]) -> dict[str, str]:
+    """Flight name -> why it did not complete (its status and reason), for the flights that did not."""
+    out = {}
+    for name, record in flights.items():
+        summary = record.summary
+        if not summary.completed:
+            reason = summary.reason or (f"{summary.waypoints_passed} of {summary.waypoints_total} waypoints, "
+                                        f"lifted off {summary.lifted_off}, landed {summary.landed}, "
+                                        f"stopped {summary.stopped}")
+            out[name] = f"{summary.status}: {reason}"
+    return out
 
 
 def _write_flights(flights: dict[str, FlightRecord], out: Path, figures: bool) -> list[Path]:
@@ -118,12 +173,17 @@ def _write_flights(flights: dict[str, FlightRecord], out: Path, figures: bool) -
 
 
 def run_fly(config: FlyConfig, out: Path, *, progress: Progress | None = None, figures: bool = True) -> FlyRun:
-    """Fly the plan for ``config.cases`` and write the logs, truth, figures, ``flight.json``, ``meta.json``."""
+    """Fly the plan for ``config.cases`` and write the logs, truth, figures, ``flight.json``, ``meta.json``.
+
+    A flight that does not complete (``flight.json``: ``completed`` false, each flight's ``status`` and
+    ``reason``) is still written with its logs; a case whose log is too short for the estimator has
+    ``estimated`` false and the reason. Every file is written atomically.
+    """
+    prepare_output_dir(out)
     setup = config.setup()
     cases = [parse_case(c).label for c in config.cases]
     settings = sorted({"W" if parse_case(c).wind else "NW" for c in cases}, key=["NW", "W"].index)
     flights = _fly_all(setup, settings, progress)
-    out.mkdir(parents=True, exist_ok=True)
     files = _write_flights(flights, out, figures)
     estimates = {}
     for case in cases:
@@ -133,10 +193,10 @@ def run_fly(config: FlyConfig, out: Path, *, progress: Progress | None = None, f
         path = out / f"log_{_slug(case)}.npz"
         estimates[case] = _estimate_summary(record, case, setup, path)
         files.extend([path, path.with_suffix(".json")])
-    summary = {**flight_summary_json(flights), "cases": estimates}
-    flight_json = out / "flight.json"
-    flight_json.write_text(json.dumps(summary, indent=2))
-    files.append(flight_json)
+    failures = _not_completed(flights)
+    summary = {**flight_summary_json(flights), "completed": not failures, "not_completed": failures,
+               "cases": estimates}
+    files.append(atomic_write_text(out / "flight.json", json.dumps(summary, indent=2)))
     files.append(write_meta(out, "fly", config.model_dump(mode="json"), seed=config.seed))
     return FlyRun(flights, summary, tuple(files))
 
@@ -144,16 +204,19 @@ def run_fly(config: FlyConfig, out: Path, *, progress: Progress | None = None, f
 def run_fly_campaign(config: FlyConfig, out: Path, *, progress: Progress | None = None,
                      figures: bool = True) -> FlyRun:
     """Fly NW and W and run the six cases of attitude spec §8.2; write the campaign tables and the flights."""
+    prepare_output_dir(out)
     setup = config.setup()
     flights = _fly_all(setup, ["NW", "W"], progress)
-    out.mkdir(parents=True, exist_ok=True)
     files = _write_flights(flights, out, figures)
-    result = score_campaign(flights, setup, seeds=config.seeds, progress=progress)
+    failures = _not_completed(flights)
+    if failures:  # the tables compare whole flights: with one cut short there is nothing to compare
+        detail = "; ".join(f"{name}: {why}" for name, why in failures.items())
+        result = CampaignResult((), (), (Claim("flights completed", False, detail),), ())
+    else:
+        result = score_campaign(flights, setup, seeds=config.seeds, progress=progress)
     files.extend(write_campaign(result, flights, out, config.seeds))
-    summary = {**flight_summary_json(flights), "cases": [c.label for c in ESTIMATOR_CASES],
-               "claims": {c.name: c.holds for c in result.claims}}
-    flight_json = out / "flight.json"
-    flight_json.write_text(json.dumps(summary, indent=2))
-    files.append(flight_json)
+    summary = {**flight_summary_json(flights), "completed": not failures, "not_completed": failures,
+               "cases": [c.label for c in ESTIMATOR_CASES], "claims": {c.name: c.holds for c in result.claims}}
+    files.append(atomic_write_text(out / "flight.json", json.dumps(summary, indent=2)))
     files.append(write_meta(out, "fly --campaign", config.model_dump(mode="json"), seed=config.seed))
     return FlyRun(flights, summary, tuple(files), result)
