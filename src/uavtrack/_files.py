@@ -198,8 +198,8 @@ class FolderLock:
             handle.seek(0)
             holder = handle.read().strip() or "another process"
             handle.close()
-            raise FolderLockedError(f"{self.folder} is in use by {holder}; wait for it to finish or choose "
-                                    "another --out") from exc
+            raise FolderLockedError(f"{self.folder} is in use by {holder}; wait for it to finish or use "
+                                    "another folder") from exc
         handle.seek(0)
         handle.truncate()
         handle.write(f"pid {os.getpid()} ({self.command})\n")

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import json
+from collections.abc import Callable
 from contextlib import nullcontext as _nullcontext
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, NoReturn, ParamSpec, TypeVar
 
 import numpy as np
 import typer
@@ -15,6 +17,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
+from ._files import atomic_write_text, os_error_text, prepare_output_dir
 from .design import LQTracker
 from .design.minimax import MinimaxTracker
 from .errors import InvalidValueError, UavtrackError
@@ -26,13 +29,14 @@ from .experiments.quadrotor import SCENARIOS as QUADROTOR_SCENARIOS
 from .experiments.quadrotor import QuadrotorConfig
 from .experiments.quadrotor.config import PLANT_CHOICES
 from .experiments.quadrotor.runner import resolve_scenarios, run_and_write
+from .experiments.tuning import start_point
 from .experiments.tuning import tune as tune_config
 from .reporting.tables import DISPLAY_COLUMNS, TABLE_LEGEND, display_rows
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Optimal tracking control and state estimation of small UAVs.")
-console = Console()
-errors = Console(stderr=True)
+console = Console(emoji=False)
+errors = Console(stderr=True, emoji=False)
 TABLE_WIDTH = 180
 """Width the comparison table is laid out for (wider than most terminals' default of 80)."""
 
@@ -41,9 +45,38 @@ ControllerChoice = StrEnum("ControllerChoice", {name.replace("-", "_"): name for
 """Controller ids that ``uavtrack design`` and ``uavtrack tune`` know."""
 
 
-def _fail(exc: Exception) -> None:
-    errors.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+EXIT_INTERRUPTED = 130
+"""Exit code after Ctrl-C (128 + SIGINT), as shells report it."""
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def _fail(exc: Exception) -> NoReturn:
+    text = os_error_text(exc) if isinstance(exc, OSError) and not isinstance(exc, UavtrackError) else str(exc)
+    errors.print(f"[bold red]error:[/] {escape(' '.join(text.split()))}", highlight=False, soft_wrap=True)
     raise typer.Exit(code=2)
+
+
+def guarded(command: Callable[_P, _R]) -> Callable[_P, _R]:
+    """Run a command so that every fault ends in one line and a documented exit code.
+
+    A :class:`~uavtrack.errors.UavtrackError`, a missing optional dependency or an ``OSError``
+    (full disk, a file that vanished) prints ``error: ...`` and exits 2; Ctrl-C prints
+    ``interrupted`` and exits 130. Exit codes of the command itself (0, 1) pass through.
+    """
+
+    @functools.wraps(command)
+    def run(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        try:
+            return command(*args, **kwargs)
+        except (UavtrackError, ImportError, OSError) as exc:
+            _fail(exc)
+        except KeyboardInterrupt:
+            errors.print("interrupted", highlight=False)
+            raise typer.Exit(code=EXIT_INTERRUPTED) from None
+
+    return run
 
 
 def _design_notes(configs: dict[str, ControllerConfig]) -> list[str]:
@@ -67,6 +100,7 @@ def _complex_text(z: complex) -> str:
 
 
 @app.command()
+@guarded
 def compare(
     plant: Annotated[str, typer.Option(help="truth plant(s) to fly the doublet on: design, thesis, sideslip, "
                                        "nonlinear (JSBSim 6-DOF), all (the linear ones) or a comma list")] = "all",
@@ -77,6 +111,7 @@ def compare(
     """Thesis Chapter 2 and 3 comparisons: design, fly the roll doublet, print and save the tables and figures."""
     try:
         plants = resolve_plants(plant)
+        prepare_output_dir(out)
         configs = default_configs()
         with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
                       console=errors, transient=True, disable=quiet) as bar:
@@ -95,7 +130,7 @@ def compare(
         table.add_column(escape(heading), justify="right", no_wrap=True)
     for cells in display_rows(comparison.runs):
         table.add_row(*cells)
-    Console(width=max(console.width, TABLE_WIDTH)).print(table, highlight=False)
+    Console(width=max(console.width, TABLE_WIDTH), emoji=False).print(table, highlight=False)
     for name, reason in comparison.unavailable:
         console.print(f"{name}: {reason}")
     if not quiet:
@@ -133,6 +168,7 @@ def design_json(config: ControllerConfig, design: object) -> dict[str, object]:
 
 
 @app.command()
+@guarded
 def design(
     controller: Annotated[ControllerChoice, typer.Argument(help="controller id")],
     config: Annotated[Path | None, typer.Option(help="TOML file overriding the default weights")] = None,
@@ -143,6 +179,7 @@ def design(
     name = str(controller.value)
     try:
         settings = load_config(name, config)
+        prepare_output_dir(out)
         result = settings.design()
     except ImportError as exc:
         _fail(Exception(f"{name} is not available: {exc}"))
@@ -151,8 +188,7 @@ def design(
         _fail(exc)
         return
     payload = design_json(settings, result)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}.json").write_text(json.dumps(payload, indent=2) + "\n")
+    atomic_write_text(out / f"{name}.json", json.dumps(payload, indent=2) + "\n")
     write_meta(out, f"design {name}", settings.model_dump())
     if as_json:
         typer.echo(json.dumps(payload))
@@ -165,6 +201,9 @@ def design(
     if isinstance(result, MinimaxTracker):
         console.print(f"gamma = {result.gamma:.6g} (critical {result.gamma_critical:.6g}); game DARE residual "
                       f"{result.game_dare_residual:.2e}", highlight=False)
+    for output in getattr(result, "zero_dc_gain_outputs", ()):
+        console.print(f"{output} has zero DC gain from the inputs: its constant reference is not fed forward "
+                      "(zero column of K_r)", highlight=False, markup=False)
     with np.printoptions(precision=4, suppress=True, linewidth=120):
         gains = result.gains() if hasattr(result, "gains") else {"K_x": result.K_x, "K_S2": result.K_S2,
                                                                   "K_r": result.K_r}
@@ -173,6 +212,7 @@ def design(
 
 
 @app.command()
+@guarded
 def tune(
     controller: Annotated[ControllerChoice, typer.Argument(help="controller id")],
     config: Annotated[Path | None, typer.Option(help="TOML file with the starting point")] = None,
@@ -184,8 +224,12 @@ def tune(
     """Tune a controller by the thesis' rules (shortest Ts1 + Ts2, overshoot <= 5 %, commands <= 90 % of limits)."""
     name = str(controller.value)
     try:
+        if budget < 1:
+            raise InvalidValueError(f"--budget must be a whole number >= 1 (simulations); got {budget}")
         start = load_config(name, config)
+        start_point(start)  # every tunable start value can be searched (before any folder or simulation)
         resolve_plants(plant)
+        prepare_output_dir(out)
         with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
                       console=errors, transient=True, disable=quiet) as bar:
             task = bar.add_task(f"tuning {name}", total=budget)
@@ -197,8 +241,7 @@ def tune(
         return
     tuned = result.config.model_dump()
     toml_text = _to_toml(tuned)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}.toml").write_text(toml_text)
+    atomic_write_text(out / f"{name}.toml", toml_text)
     write_meta(out, f"tune {name}", {"start": start.model_dump(), "plant": plant, "budget": budget,
                                      "tuned": tuned, "evaluations": result.evaluations})
     e0, e1 = result.initial, result.evaluation
@@ -241,13 +284,14 @@ QuadrotorScenario = StrEnum(  # type: ignore[misc]
 
 
 @app.command()
+@guarded
 def quadrotor(
     scenario: Annotated[QuadrotorScenario, typer.Argument(help="scenario id, 'all' or 'list'")],
     plant: Annotated[QuadrotorPlant, typer.Option(help="plant(s) to run on")] = QuadrotorPlant.both,
     seed: Annotated[int, typer.Option(min=0, help="seed of the noise draws")] = 0,
     out: Annotated[Path, typer.Option(help="output directory (one folder per scenario)")] = Path("results/quadrotor"),
-    horizon: Annotated[float | None, typer.Option(min=0.1, help="horizon [s] (default 20 s for A-C, 30 s else)")
-                       ] = None,
+    horizon: Annotated[float | None, typer.Option(
+        min=0.1, help="horizon [s] (default 20 s for A-C, 30 s else; at most 3600 s)")] = None,
     amp: Annotated[float, typer.Option(min=0.0, help="sine amplitude [m]")] = 5.0,
     omega_max: Annotated[float, typer.Option(min=1.0, help="rotor speed limit [rad/s]")] = 1000.0,
     no_gyro: Annotated[bool, typer.Option("--no-gyro", help="drop the gyroscopic rotor term")] = False,
@@ -264,6 +308,7 @@ def quadrotor(
         return
     names = resolve_scenarios(name)
     try:
+        prepare_output_dir(out)
         base = QuadrotorConfig(scenario=names[0], plants=PLANT_CHOICES[plant.value], seed=seed, horizon=horizon,
                                amp=amp, omega_max=omega_max, gyro=not no_gyro, kf_inflate=kf_inflate, x0=x0.value)
         with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
@@ -311,6 +356,7 @@ class BackendChoice(StrEnum):
 
 
 @app.command()
+@guarded
 def estimate(
     log: Annotated[Path, typer.Argument(help="flight log (.mat Thor / InertialNav / Mission Planner, .ulg, or the "
                                              ".npz of uavtrack fly)")],
@@ -322,28 +368,39 @@ def estimate(
     compare: Annotated[str, typer.Option(help="comma-separated baselines to run too: ahrs,ref42")] = "",
     backend: Annotated[BackendChoice, typer.Option(help="numpy, numba, or auto (numba for logs over 400,000 steps)")
                        ] = BackendChoice.auto,
+    targets: Annotated[str, typer.Option(help="target table: auto (by the log's content), thor, swisslog1 or "
+                                         "generic")] = "auto",
+    fit_window: Annotated[str | None, typer.Option("--fit-window", help="hard-iron fit window of a Thor log, "
+                                                   "T0:T1 s (default 213:380)")] = None,
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/estimate"),
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no summary table")] = False,
 ) -> None:
     """Attitude and wind estimation on a flight log; exit code 0 only when every applicable target passes."""
-    from .estimation.attitude import AttitudeEKFConfig
-    from .experiments.estimate import parse_drop_gps, run_estimate, write_estimate
+    import warnings
+
+    from ._files import FolderLock
+    from .experiments.estimate.outputs import write_estimate
+    from .experiments.estimate.runner import estimate_config, parse_drop_gps, parse_window, run_estimate
 
     try:
-        config = AttitudeEKFConfig(variant=variant, preset=preset)  # type: ignore[arg-type]
-    except ValueError as exc:
-        _fail(exc)
-        return
-    try:
-        with errors.status(f"estimating {log.name}", spinner="dots") if not quiet else _nullcontext():
-            run = run_estimate(log, log_format=log_format.value, config=config,
-                               drop_gps=parse_drop_gps(drop_gps or []), compare=compare.split(","),
-                               backend=backend.value)
+        config = estimate_config(variant, preset)
+        window = None if fit_window is None else parse_window(fit_window, "--fit-window")
+        intervals = parse_drop_gps(drop_gps or [])
+        prepare_output_dir(out)
+        with FolderLock(out, "estimate"), (errors.status(f"estimating {log.name}", spinner="dots") if not quiet
+                                           else _nullcontext()):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # printed below, one line each, and kept in meta.json
+                run = run_estimate(log, log_format=log_format.value, config=config, drop_gps=intervals,
+                                   compare=compare.split(","), backend=backend.value, targets=targets,
+                                   fit_window=window)
             paths = write_estimate(run, out, figures=not no_figures)
     except (UavtrackError, ImportError) as exc:
         _fail(exc)
         return
+    for text in (*run.warnings, *run.notes):
+        errors.print(f"warning: {escape(' '.join(text.split()))}", highlight=False, soft_wrap=True)
     failed = [t for t in run.targets if not t.passed]
     if not quiet:
         table = Table(title=escape(f"estimate {log.name}"), title_justify="left",
@@ -354,7 +411,7 @@ def estimate(
             value = target.value
             shown = f"{value:.4g}" if isinstance(value, float) else str(value)
             table.add_row(escape(target.id), shown, escape(str(target.threshold)), "yes" if target.passed else "NO")
-        Console(width=TABLE_WIDTH).print(table)
+        Console(width=TABLE_WIDTH, emoji=False).print(table)
         for event in run.result.events:
             console.print(f"mode {event.from_mode} -> {event.to_mode} at {event.t:.2f} s ({event.reason})",
                           highlight=False, markup=False)
@@ -364,6 +421,7 @@ def estimate(
 
 
 @app.command()
+@guarded
 def fly(
     plan: Annotated[Path | None, typer.Option(help="flight-plan TOML (default: the packaged plan)")] = None,
     write_plan: Annotated[Path | None, typer.Option(help="write the default plan to this TOML file to edit, "
@@ -385,29 +443,33 @@ def fly(
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/fly"),
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress display")] = False,
+    force: Annotated[bool, typer.Option("--force", help="let --write-plan overwrite an existing file")] = False,
 ) -> None:
     """Fly the nonlinear 6-DOF Ultrastick (JSBSim) through the flight plan with sensors and wind (exit 1 when
     the flight does not complete, or with --campaign when a claim of attitude spec 8.2 fails)."""
+    from ._files import FolderLock
     from .experiments.estimate import parse_drop_gps
-    from .experiments.fly.plan_file import default_plan_text
-    from .experiments.fly.runner import FlyConfig, run_fly, run_fly_campaign
+    from .experiments.fly.plan_file import write_default_plan
+    from .experiments.fly.runner import fly_config, run_fly, run_fly_campaign
 
     if write_plan is not None:
         try:
-            write_plan.write_text(default_plan_text())
-        except OSError as exc:
+            write_default_plan(write_plan, force=force)
+        except UavtrackError as exc:
             _fail(exc)
             return
         console.print(f"wrote the default flight plan to {write_plan}", highlight=False, markup=False)
         return
     try:
         outages = tuple((t0, t1 - t0) for t0, t1 in parse_drop_gps(drop_gps or []))
-        config = FlyConfig(plan=None if plan is None else str(plan), cases=tuple(case or ("N/NB/W",)),
-                           controller=controller.value, seed=seed, seeds=seeds, wind_speed_mps=wind_speed,
-                           wind_from_deg=wind_from_deg, turbulence=turbulence,  # type: ignore[arg-type]
-                           pitot_scale=pitot_scale, gps_dropouts=outages)
+        config = fly_config(plan=None if plan is None else str(plan), cases=tuple(case or ("N/NB/W",)),
+                            controller=controller.value, seed=seed, seeds=seeds, wind_speed_mps=wind_speed,
+                            wind_from_deg=wind_from_deg, turbulence=turbulence, pitot_scale=pitot_scale,
+                            gps_dropouts=outages)
+        prepare_output_dir(out)
         runner_of = run_fly_campaign if campaign else run_fly
-        with errors.status("flying", spinner="dots") if not quiet else _nullcontext() as status:
+        with FolderLock(out, "fly"), (errors.status("flying", spinner="dots") if not quiet
+                                      else _nullcontext()) as status:
             def progress(text: str) -> None:
                 if status is not None:
                     status.update(escape(text))
@@ -424,16 +486,22 @@ def fly(
         s = record.summary
         table.add_row(name, str(s.lifted_off), str(s.landed), str(s.stopped), f"{s.max_sink_rate_mps:.2f}",
                       f"{s.waypoints_passed}/{s.waypoints_total}", f"{s.realtime_factor:.0f}")
-    Console(width=TABLE_WIDTH).print(table)
+    Console(width=TABLE_WIDTH, emoji=False).print(table)
     if run.campaign is not None:
         for claim in run.campaign.claims:
             console.print(f"{claim.name}: {'holds' if claim.holds else 'does NOT hold'}: {claim.detail}",
                           highlight=False, markup=False)
     else:
         for name, estimate in summary["cases"].items():
+            if not estimate["estimated"]:
+                console.print(f"{name}: not estimated ({estimate['log']}): {estimate['reason']}", highlight=False,
+                              markup=False)
+                continue
             rms = ", ".join(f"{v:.2f}" for v in estimate["airborne_rms_deg"])
             console.print(f"{name}: our EKF airborne RMS roll, pitch, yaw {rms} deg ({estimate['log']})",
                           highlight=False, markup=False)
+    for name, why in summary.get("not_completed", {}).items():
+        console.print(f"flight {name} did not complete: {why}", highlight=False, markup=False)
     console.print(f"wrote {len(run.files)} files to {out}/", highlight=False)
     completed = all(r.summary.completed for r in run.flights.values())
     claims_hold = run.campaign is None or all(c.holds for c in run.campaign.claims)
@@ -453,6 +521,7 @@ class RobustController(StrEnum):
 
 
 @robustness_app.command("run")
+@guarded
 def robustness_run(
     controller: Annotated[RobustController, typer.Option(help="tracker to campaign")] = RobustController.lq_tracker,
     levels: Annotated[str, typer.Option(help="levels in %: START:STOP:STEP or a comma list")] = "0:90:5",
@@ -460,6 +529,8 @@ def robustness_run(
                              ] = None,
     workers: Annotated[int | None, typer.Option(min=1, help="worker processes (default: one per CPU)")] = None,
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address tcp://HOST:PORT")] = None,
+    scheduler_timeout: Annotated[float, typer.Option(help="seconds to wait for the Dask scheduler to answer (> 0)")
+                                 ] = 10.0,
     resume: Annotated[bool, typer.Option("--resume", help="complete an interrupted campaign in --out")] = False,
     force_new: Annotated[bool, typer.Option("--force-new", help="move a campaign already in --out aside to "
                                             "<out>.old-K and start afresh")] = False,
@@ -478,17 +549,17 @@ def robustness_run(
 ) -> None:
     """Run a campaign: every corner of every level, stability, saturation, settling; ``summary.json``."""
     from .experiments.robustness import ProgressPrinter
-    from .experiments.robustness.campaign import RobustnessConfig
-    from .experiments.robustness.job import levels_from_text, run_robustness
+    from .experiments.robustness.job import levels_from_text, robustness_config, run_robustness
 
     try:
         grid = levels_from_text(levels, controller.value)
-        config = RobustnessConfig(controller=controller.value, levels_pct=grid, limit_corners=limit_corners,
-                                  seed=seed, chunk_size=chunk, mode=mode, samples=samples,  # type: ignore[arg-type]
-                                  distribution=dist, noise_mode=noise_mode, delay=delay)  # type: ignore[arg-type]
+        config = robustness_config(controller=controller.value, levels_pct=grid, limit_corners=limit_corners,
+                                   seed=seed, chunk_size=chunk, mode=mode, samples=samples, distribution=dist,
+                                   noise_mode=noise_mode, delay=delay)
         printer = ProgressPrinter("LQ" if controller is RobustController.lq_tracker else "MM", quiet=quiet)
         outcome, summary = run_robustness(config, out, resume=resume, force_new=force_new, workers=workers,
-                                          scheduler=scheduler, progress=printer)
+                                          scheduler=scheduler, scheduler_timeout=scheduler_timeout,
+                                          progress=printer)
     except (UavtrackError, ImportError, ValueError) as exc:
         _fail(exc)
         return
@@ -500,17 +571,19 @@ def robustness_run(
         for i, level in enumerate(summary["levels_pct"]):
             row = [summary[key][i] for key in ("n_valid", "PI", "PI_upper", "P_sat", "Ts1_max_s", "Ts2_max_s")]
             table.add_row(f"{level:g}", *("-" if v is None else f"{v:.4g}" for v in row))
-        Console(width=TABLE_WIDTH).print(table)
-        console.print(f"wrote {out}/summary.json, comparison.md and report/", highlight=False)
+        Console(width=TABLE_WIDTH, emoji=False).print(table)
+        console.print(f"wrote {out}/summary.json, comparison.md and report/", highlight=False, markup=False)
     if outcome.exit_code:
         raise typer.Exit(code=outcome.exit_code)
 
 
 @robustness_app.command("report")
+@guarded
 def robustness_report(
     out: Annotated[Path, typer.Argument(help="campaign folder")],
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the figures")] = False,
-    envelope_level: Annotated[float, typer.Option(help="level [%] of the envelope figure")] = 15.0,
+    envelope_level: Annotated[float | None, typer.Option(help="level [%] of the envelope figure, one of the "
+                                                         "campaign's (default 15 when it has it)")] = None,
 ) -> None:
     """Rebuild ``summary.json`` from the chunk files; write ``comparison.md`` and the figures."""
     from .experiments.robustness.job import report_campaign
@@ -524,6 +597,7 @@ def robustness_report(
 
 
 @robustness_app.command("replay")
+@guarded
 def robustness_replay(
     out: Annotated[Path, typer.Argument(help="campaign folder")],
     corner: Annotated[str, typer.Option(help="LEVEL_POSITION,CORNER (e.g. 7,1234: the L07 chunks, corner 1234)")],
@@ -548,6 +622,7 @@ def robustness_replay(
 
 
 @robustness_app.command("export")
+@guarded
 def robustness_export(
     out: Annotated[Path, typer.Argument(help="campaign folder")],
     csv_path: Annotated[Path | None, typer.Option("--csv", help="output CSV (default DIR/corners.csv)")] = None,

@@ -1,4 +1,7 @@
-"""Figures and ``comparison.md`` of a robustness campaign (robustness spec §3)."""
+"""Figures and ``comparison.md`` of a robustness campaign (robustness spec §3).
+
+Figures are written atomically (:func:`uavtrack.reporting.plots.save`): a failed write leaves no file.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..analysis.robustness.comparison import thesis_comparison
+from ..errors import OutputPathError
 from .plots import save
 
 __all__ = [
@@ -24,8 +28,18 @@ __all__ = [
 
 
 def _save(fig: Any, path: Path) -> Path:
-    """Write a figure as a cropped PNG, creating its folder."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write a figure as a cropped PNG atomically (a failed write leaves no file), creating its folder.
+
+    Raises
+    ------
+    OutputPathError
+        The folder cannot be created (a file in the way) or the write failed (disk full...).
+    """
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        plt.close(fig)
+        raise OutputPathError(f"{path.parent}: cannot create the figure folder ({exc.strerror or exc})") from exc
     return save(fig, path, tight=True)
 
 
@@ -67,7 +81,6 @@ def comparison_markdown(summary: dict[str, Any]) -> str:
 
 def write_robustness_figures(out: Path, summary: dict[str, Any]) -> list[Path]:
     """``probabilities.png`` (PI and P_sat with 95 % bands), ``settling.png`` and ``gains.png`` (spec §3)."""
-    out.mkdir(parents=True, exist_ok=True)
     levels = np.asarray(summary["levels_pct"], dtype=float)
     written = []
     fig, ax = plt.subplots(figsize=(7, 4))

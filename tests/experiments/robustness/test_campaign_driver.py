@@ -179,9 +179,12 @@ def test_resume_replaces_corrupt_files_and_repairs_the_index(tmp_path, tmp_path_
     victim.write_bytes(victim.read_bytes()[:100])  # a torn file (not via the driver)
     store.done_path.write_text(store.done_path.read_text() + store.done_path.read_text() + '{"chunk_id": "L0')
     (tmp_path / "manifest.json.tmp-123").write_text("{")
+    torn = victim.read_bytes()
     outcome = _run(config, tmp_path, resume=True)
     assert outcome.committed == ["L01_C000004-000008"] and len(outcome.resumed) == 7
-    assert _hashes(tmp_path) == _reference(config, tmp_path_factory)
+    aside = victim.with_name(f"{victim.name}.damaged-1")
+    assert outcome.set_aside == [aside] and aside.read_bytes() == torn  # moved aside, not destroyed
+    assert {k: v for k, v in _hashes(tmp_path).items() if k.endswith(".npz")} == _reference(config, tmp_path_factory)
     assert len(store.done_records()) == 8 and not list(tmp_path.glob("*.tmp-*"))
 
 

@@ -85,7 +85,7 @@ def test_delay_and_noise_options_run_from_the_cli(tmp_path: Path) -> None:
 def test_bad_delay_or_noise_mode_exits_2_naming_the_field(tmp_path: Path, option: str, value: str) -> None:
     result = runner.invoke(app, ["robustness", "run", "--levels", "0", option, value, "--out", str(tmp_path / "x")])
     assert result.exit_code == 2
-    assert option.removeprefix("--").replace("-", "_") in result.output and value in result.output
+    assert option in result.output and value in result.output
 
 
 def test_force_new_moves_the_old_campaign_aside(tmp_path: Path) -> None:

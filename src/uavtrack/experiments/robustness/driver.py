@@ -8,6 +8,12 @@ function of the campaign config and the chunk's corner range. Only the driver wr
 Exit codes of :class:`CampaignOutcome`: 0 complete; 3 some chunks failed (``failed.jsonl``);
 74 a write error stopped the run (disk full; resume later); 130 interrupted (Ctrl-C).
 
+The campaign folder is locked (:class:`uavtrack._files.FolderLock`, ``fcntl.flock`` on
+``<out>/.uavtrack.lock`` holding the owner's pid) before its manifest is checked or written, so a
+second run on the same folder is refused naming the holder; the kernel releases the lock when the
+owner exits or dies. A Dask scheduler is connected to before the folder is touched, so an
+unreachable one costs at most ``scheduler_timeout`` seconds and leaves no manifest behind.
+
 Test hook: with ``UAVTRACK_ROBUST_KILL_AFTER=n`` in the environment the driver calls
 ``os._exit(137)`` right after its n-th commit of the run, simulating a crash (§7 item 5).
 """
@@ -15,8 +21,8 @@ Test hook: with ``UAVTRACK_ROBUST_KILL_AFTER=n`` in the environment the driver c
 from __future__ import annotations
 
 import contextlib
+import math
 import os
-import shutil
 import sys
 import time
 from collections import deque
@@ -29,9 +35,17 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .executors import executor_slots, make_executor, pin_blas_threads
+from ..._files import LOCK_NAME, FolderLock, prepare_output_dir
+from ...errors import InvalidValueError
+from .executors import DEFAULT_SCHEDULER_TIMEOUT_S, executor_slots, make_executor, pin_blas_threads, scheduler_address
 from .plan import ChunkSpec, campaign_hash
-from .store import CampaignExistsError, CampaignStore, ConfigMismatchError, config_diff
+from .store import (
+    CampaignError,
+    CampaignExistsError,
+    CampaignStore,
+    ConfigMismatchError,
+    config_diff,
+)
 
 __all__ = [
     "EXIT_FAILED_CHUNKS",
@@ -146,6 +160,8 @@ class CampaignOutcome:
         The write error that stopped the run.
     archived : Path or None
         Where ``force_new`` moved an earlier campaign.
+    set_aside : list of Path
+        Damaged chunk files a resumed run moved aside (``*.npz.damaged-<k>``) before recomputing them.
     wall_s : float
     """
 
@@ -160,6 +176,7 @@ class CampaignOutcome:
     interrupted: bool = False
     error: str | None = None
     archived: Path | None = None
+    set_aside: list[Path] = field(default_factory=list)
     wall_s: float = 0.0
 
     @property
@@ -231,14 +248,14 @@ class ProgressPrinter:
             except ImportError:
                 self._console = None
             else:
-                self._console = Console(stderr=True, highlight=False)
+                self._console = Console(stderr=True, highlight=False, emoji=False)
 
     def _emit(self, line: str) -> None:
         if self.stream is not None:
             self.stream.write(line + "\n")
             self.stream.flush()
         elif self._console is not None:
-            self._console.print(line, markup=False)
+            self._console.print(line, markup=False, soft_wrap=True)
         else:
             sys.stderr.write(line + "\n")
 
@@ -260,20 +277,45 @@ class ProgressPrinter:
             f"{prefix}{done}/{outcome.total_chunks} chunks ({len(outcome.resumed)} resumed, "
             f"{len(outcome.failed)} failed, {outcome.retries} retries) in {outcome.wall_s:.1f} s → {outcome.out}"
         )
+        if outcome.set_aside:
+            names = ", ".join(path.name for path in outcome.set_aside)
+            text += f" — {len(outcome.set_aside)} damaged chunk file(s) moved aside and recomputed: {names}"
         if outcome.interrupted:
             text += " — interrupted; complete it with --resume"
         if outcome.error:
-            text += f" — stopped: {outcome.error}; complete it with --resume"
+            text += " — stopped by a write error; the chunks done are kept: complete it with --resume"
         self._emit(text + f" [exit {outcome.exit_code}]")
+        if outcome.error:
+            self._emit(f"error: {outcome.error}")
 
 
 def _archive(out: Path) -> Path:
-    """Move an existing campaign folder aside to ``<out>.old-<k>`` (``force_new``)."""
+    """Move the contents of an existing campaign folder aside to ``<out>.old-<k>`` (``force_new``).
+
+    The folder itself stays, with its lock file, so the lock this run holds keeps guarding it.
+    """
     k = 1
     while (target := out.with_name(f"{out.name}.old-{k}")).exists():
         k += 1
-    shutil.move(str(out), str(target))
+    target.mkdir()
+    for entry in sorted(out.iterdir()):
+        if entry.name != LOCK_NAME:
+            os.replace(entry, target / entry.name)
     return target
+
+
+def _foreign_entries(out: Path) -> list[str]:
+    """Names in ``out`` that no campaign run leaves before its manifest (lock, empty ``chunks/``, tmp files)."""
+    if not out.is_dir():
+        return []
+    names = []
+    for entry in sorted(out.iterdir()):
+        if entry.name == LOCK_NAME or ".tmp-" in entry.name:
+            continue
+        if entry.name == "chunks" and entry.is_dir() and not any(entry.iterdir()):
+            continue
+        names.append(entry.name)
+    return names
 
 
 def _stamp_plan(plan: Sequence[ChunkSpec], digest: str) -> list[ChunkSpec]:
@@ -309,6 +351,10 @@ def _open_store(
 ) -> tuple[CampaignStore, Path | None]:
     store = CampaignStore(out)
     archived = None
+    if resume and not store.has_manifest() and (foreign := _foreign_entries(out)):
+        shown = ", ".join(foreign[:4]) + (", ..." if len(foreign) > 4 else "")
+        raise CampaignError(f"cannot resume {out}: it holds no robustness campaign (no manifest.json; it holds "
+                            f"{shown}); choose the --out folder of the campaign, or a new folder without --resume")
     if store.has_manifest():
         if force_new:
             archived = _archive(out)
@@ -354,6 +400,8 @@ def run_campaign(
     progress: Callable[[Progress], None] | None = None,
     max_attempts: int = 3,
     executor_factory: Callable[[], Executor] | None = None,
+    scheduler_timeout: float = DEFAULT_SCHEDULER_TIMEOUT_S,
+    lock: bool = True,
 ) -> CampaignOutcome:
     """Run every missing chunk of ``plan`` through ``chunk_fn`` and commit the results (§4.4–§4.6).
 
@@ -383,6 +431,10 @@ def run_campaign(
     executor_factory : callable, optional
         Builds the executor instead of ``make_executor`` (benchmarks, tests); called again after a
         broken process pool.
+    scheduler_timeout : float
+        Seconds to wait for a Dask scheduler to answer (``--scheduler-timeout``).
+    lock : bool
+        Hold the folder lock while the run lasts; pass False when the caller already holds it.
 
     Returns
     -------
@@ -399,21 +451,74 @@ def run_campaign(
         A re-executed chunk does not reproduce its committed bytes.
     ClusterUnavailableError
         A scheduler is requested without ``distributed`` installed.
+    SchedulerUnreachableError
+        No scheduler answered within ``scheduler_timeout``.
+    FolderLockedError
+        Another process holds the folder's lock (the message names its pid).
+    OutputPathError
+        ``out`` is a file, lies under a file or cannot be written.
     """
     started = time.monotonic()
     if max_attempts < 1:
         raise ValueError(f"max_attempts must be at least 1; got {max_attempts!r}")
+    if resume and force_new:
+        raise InvalidValueError("--resume and --force-new exclude each other: --resume completes the campaign in "
+                                "the folder, --force-new moves it aside and starts afresh; give one of them")
+    check_scheduler_timeout(scheduler_timeout)
     digest = campaign_hash(config)
     specs = _stamp_plan(plan, digest)
-    out_path = Path(out)
+    out_path = prepare_output_dir(Path(out))
+    with FolderLock(out_path, "robustness run") if lock else contextlib.nullcontext():
+        early = None
+        if executor_factory is None and scheduler_address(scheduler) is not None:
+            early = make_executor(workers, scheduler, timeout=scheduler_timeout)  # before the folder is touched
+        try:
+            return _run_locked(config, specs, chunk_fn, out_path, digest, started, resume=resume, force_new=force_new,
+                               workers=workers, scheduler=scheduler, scheduler_timeout=scheduler_timeout,
+                               progress=progress, max_attempts=max_attempts, executor_factory=executor_factory,
+                               early=early)
+        finally:
+            if early is not None:
+                with contextlib.suppress(Exception):
+                    early.shutdown(wait=True, cancel_futures=True)
+
+
+def check_scheduler_timeout(seconds: float) -> float:
+    """``seconds`` when it is a valid ``--scheduler-timeout`` (finite and > 0), else :class:`InvalidValueError`."""
+    if isinstance(seconds, bool) or not isinstance(seconds, int | float) or not math.isfinite(seconds) \
+            or seconds <= 0:
+        raise InvalidValueError(f"--scheduler-timeout must be a finite number of seconds > 0; got {seconds!r}")
+    return float(seconds)
+
+
+def _run_locked(
+    config: dict[str, Any],
+    specs: list[ChunkSpec],
+    chunk_fn: ChunkFn,
+    out_path: Path,
+    digest: str,
+    started: float,
+    *,
+    resume: bool,
+    force_new: bool,
+    workers: int | None,
+    scheduler: str | None,
+    scheduler_timeout: float,
+    progress: Callable[[Progress], None] | None,
+    max_attempts: int,
+    executor_factory: Callable[[], Executor] | None,
+    early: Executor | None,
+) -> CampaignOutcome:
+    """:func:`run_campaign` once the folder is locked (and a scheduler connected: ``early``)."""
     store, archived = _open_store(config, specs, digest, out_path, resume, force_new)
     store.remove_stray_tmp()
-    planned = {spec.chunk_id for spec in specs}
-    completed = {k: v for k, v in store.completed_chunks(digest).items() if k in planned}
+    check = store.check_chunks(digest, [spec.chunk_id for spec in specs])
+    outcome = CampaignOutcome(EXIT_OK, out_path, digest, len(specs), archived=archived)
+    outcome.set_aside = [store.set_aside(chunk_id) for chunk_id in check.damaged]
+    completed = check.usable  # verified, and unindexed files adopted (the crash window; store docstring)
     store.repair_index(completed)
     store.reset_failed()
 
-    outcome = CampaignOutcome(EXIT_OK, out_path, digest, len(specs), archived=archived)
     outcome.resumed = [spec.chunk_id for spec in specs if spec.chunk_id in completed]
     todo = [spec for spec in specs if spec.chunk_id not in completed]
     corners_total = sum(spec.n_corners for spec in specs)
@@ -423,7 +528,9 @@ def run_campaign(
 
     if todo:
         small_job = workers is None and sum(spec.n_corners for spec in todo) < SMALL_JOB_CORNERS
-        factory = executor_factory or (lambda: make_executor(workers, scheduler, small_job))
+        factory = executor_factory or (
+            lambda: make_executor(workers, scheduler, small_job, timeout=scheduler_timeout)
+        )
         window: deque[tuple[float, int]] = deque([(time.monotonic(), 0)], maxlen=RATE_WINDOW + 1)
         queue: deque[ChunkSpec] = deque(todo)
         suspects: deque[ChunkSpec] = deque()  # chunks in flight when a pool broke: rerun one at a time
@@ -433,7 +540,7 @@ def run_campaign(
             try:
                 store.record_failure(spec, reason)
             except OSError as exc:
-                raise _WriteError(f"writing failed.jsonl: {type(exc).__name__}: {exc}") from exc
+                raise _WriteError(f"writing {store.failed_path}: {exc.strerror or exc}") from exc
             outcome.failed.append(spec.chunk_id)
 
         def retry(spec: ChunkSpec, reason: str, target: deque[ChunkSpec]) -> None:
@@ -448,7 +555,7 @@ def run_campaign(
             try:
                 store.commit_chunk(spec, result.arrays, result.meta, wall_s=result.wall_s)
             except OSError as exc:
-                raise _WriteError(f"writing chunk {spec.chunk_id}: {type(exc).__name__}: {exc}") from exc
+                raise _WriteError(f"writing {store.chunk_path(spec.chunk_id)}: {exc.strerror or exc}") from exc
             outcome.committed.append(spec.chunk_id)
             corners_done += spec.n_corners
             if kill_after and len(outcome.committed) >= kill_after:
@@ -475,7 +582,7 @@ def run_campaign(
                 return False
             return True
 
-        executor = factory()
+        executor = early if early is not None else factory()
         limit = 2 * executor_slots(executor)
         try:
             while queue or suspects or inflight:

@@ -2,7 +2,9 @@
 
 Everything is a :class:`concurrent.futures.Executor`. Selection: an explicit scheduler address wins
 over ``DASK_SCHEDULER_ADDRESS``, which wins over the worker count; one worker (or a small job)
-runs in-process. BLAS threads are pinned to 1 in every worker.
+runs in-process. BLAS threads are pinned to 1 in every worker. A scheduler that does not answer
+within the timeout (``--scheduler-timeout``, default 10 s) is a one-line
+:class:`SchedulerUnreachableError` naming the address and the timeout.
 """
 
 from __future__ import annotations
@@ -15,16 +17,19 @@ from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, TypeVar
 
-from ...errors import UavtrackError
+from ...errors import InvalidValueError, UavtrackError
 
 __all__ = [
     "BLAS_THREAD_VARIABLES",
+    "DEFAULT_SCHEDULER_TIMEOUT_S",
     "ClusterUnavailableError",
     "DaskExecutor",
     "InlineExecutor",
+    "SchedulerUnreachableError",
     "executor_slots",
     "make_executor",
     "pin_blas_threads",
+    "scheduler_address",
 ]
 
 T = TypeVar("T")
@@ -35,8 +40,22 @@ BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THR
 _threadpool_limiter: Any = None
 
 
+SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+DEFAULT_SCHEDULER_TIMEOUT_S = 10.0
+"""Seconds to wait for a Dask scheduler to answer (``--scheduler-timeout``)."""
+
+
 class ClusterUnavailableError(UavtrackError, ImportError):
     """A Dask scheduler was requested but ``distributed`` is not installed (§6)."""
+
+
+class SchedulerUnreachableError(UavtrackError, ConnectionError):
+    """No Dask scheduler answered at the requested address within the timeout."""
+
+
+def scheduler_address(scheduler: str | None = None) -> str | None:
+    """The Dask scheduler a run uses: ``scheduler``, else ``DASK_SCHEDULER_ADDRESS``, else ``None``."""
+    return scheduler or os.environ.get(SCHEDULER_ENV) or None
 
 
 ORPHAN_POLL_S = 1.0
@@ -145,7 +164,13 @@ def executor_slots(executor: Executor) -> int:
     return 1
 
 
-def make_executor(workers: int | None = None, scheduler: str | None = None, small_job: bool = False) -> Executor:
+def make_executor(
+    workers: int | None = None,
+    scheduler: str | None = None,
+    small_job: bool = False,
+    *,
+    timeout: float = DEFAULT_SCHEDULER_TIMEOUT_S,
+) -> Executor:
     """The executor of §4.4.
 
     Parameters
@@ -157,6 +182,8 @@ def make_executor(workers: int | None = None, scheduler: str | None = None, smal
         over ``workers``.
     small_job : bool
         Run in-process (below about 8k corners pickling and process start cost more than they save).
+    timeout : float
+        Seconds to wait for the scheduler to answer.
 
     Returns
     -------
@@ -168,12 +195,16 @@ def make_executor(workers: int | None = None, scheduler: str | None = None, smal
     ------
     ClusterUnavailableError
         A scheduler address is set but ``distributed`` is missing: install ``uavtrack[cluster]``.
+    SchedulerUnreachableError
+        No scheduler answered at the address within ``timeout`` seconds.
+    InvalidValueError
+        For an address ``distributed`` cannot parse (no port, unknown scheme).
     ValueError
         For a worker count below 1.
     """
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be a positive integer or None; got {workers!r}")
-    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    address = scheduler_address(scheduler)
     if address:
         try:
             from distributed import Client
@@ -182,7 +213,17 @@ def make_executor(workers: int | None = None, scheduler: str | None = None, smal
                 f"a Dask scheduler ({address}) was requested but the 'distributed' package is not installed; "
                 "install the cluster extra: pip install 'uavtrack[cluster]'"
             ) from exc
-        return DaskExecutor(Client(address))
+        source = "--scheduler" if scheduler else SCHEDULER_ENV
+        try:
+            client = Client(address, timeout=timeout)
+        except (OSError, TimeoutError) as exc:
+            raise SchedulerUnreachableError(
+                f"no Dask scheduler answered at {address} ({source}) within {timeout:g} s (--scheduler-timeout); "
+                "check the address and that the scheduler is running"
+            ) from exc
+        except (ValueError, TypeError) as exc:
+            raise InvalidValueError(f"{source} {address!r}: {exc}; expected tcp://HOST:PORT") from exc
+        return DaskExecutor(client)
     if workers == 1 or small_job:
         return InlineExecutor()
     os.environ.update(dict.fromkeys(BLAS_THREAD_VARIABLES, "1"))  # inherited by the spawned workers

@@ -1,21 +1,64 @@
-"""``uavtrack robustness run`` and ``report``: a whole campaign into a folder (robustness spec §3, §4.6)."""
+"""``uavtrack robustness run``, ``report``, ``replay`` and ``export``: a whole campaign in a folder (spec §3, §4.6).
+
+Faults these commands handle (issue 13): the output folder is checked before any work; the campaign
+folder is locked while a run or a report writes into it (``run`` and ``report`` refuse a folder
+another process holds, naming its pid); every chunk is checked on load (id, campaign hash, the
+sha256 of ``done.jsonl``), so a damaged, swapped or rewritten chunk is refused with the file named
+and ``--resume`` suggested; ``summary.json``, ``comparison.md``, ``corners.csv`` and the figures are
+written atomically. ``export`` and ``replay`` take no lock: they read a consistent snapshot, since a
+committed chunk never changes and every one they read is verified.
+"""
 
 from __future__ import annotations
 
 import json
+import math
+import shlex
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from pydantic import ValidationError
+
+from ..._files import FolderLock, atomic_open, atomic_write_text, prepare_output_dir
 from ...analysis.robustness.corners import parse_levels
-from ...errors import InvalidValueError
+from ...errors import InvalidValueError, OutputPathError
+from ..option_errors import option_error
 from ..outputs import write_meta
 from .campaign import RobustnessConfig, assemble_levels, campaign_setup, robustness_chunk, summary_from_levels
-from .driver import CampaignOutcome, Progress, run_campaign
+from .driver import CampaignOutcome, Progress, check_scheduler_timeout, run_campaign
+from .executors import DEFAULT_SCHEDULER_TIMEOUT_S
 from .plan import canonical_json, plan_chunks
-from .store import CampaignStore
+from .store import CampaignError, CampaignStore, NoCampaignError
 
-__all__ = ["export_corners", "levels_from_text", "replay_corner", "report_campaign", "run_robustness"]
+__all__ = [
+    "DEFAULT_ENVELOPE_LEVEL",
+    "OPTION_OF_FIELD",
+    "export_corners",
+    "levels_from_text",
+    "replay_corner",
+    "report_campaign",
+    "resume_command",
+    "robustness_config",
+    "run_robustness",
+]
+
+DEFAULT_ENVELOPE_LEVEL = 15.0
+"""Level [%] of the envelope figure when ``--envelope-level`` is not given (drawn only when in the grid)."""
+
+OPTION_OF_FIELD = {
+    "controller": "--controller",
+    "levels_pct": "--levels",
+    "limit_corners": "--limit-corners",
+    "seed": "--seed",
+    "chunk_size": "--chunk",
+    "mode": "--mode",
+    "samples": "--samples",
+    "distribution": "--dist",
+    "noise_mode": "--noise-mode",
+    "delay": "--delay",
+}
+"""Command-line option of each :class:`RobustnessConfig` field that ``uavtrack robustness run`` sets."""
 
 
 def levels_from_text(text: str, controller: str) -> tuple[float, ...]:
@@ -27,17 +70,169 @@ def levels_from_text(text: str, controller: str) -> tuple[float, ...]:
         raise InvalidValueError(f"--levels {text!r}: {exc}") from exc
 
 
-def report_campaign(out: Path, *, figures: bool = True, envelope_level: float = 15.0) -> dict[str, Any]:
-    """Rebuild ``summary.json`` from the chunk files and write ``comparison.md`` and the figures."""
-    store = CampaignStore(out)
-    manifest = store.load_manifest()
-    settings = {key: value for key, value in manifest["config"].items() if key != "engine_version"}
-    config = RobustnessConfig.model_validate(settings)
+def robustness_config(**fields: Any) -> RobustnessConfig:
+    """The :class:`RobustnessConfig` of ``uavtrack robustness run``'s options, with the options' own messages.
+
+    Parameters
+    ----------
+    **fields
+        Field values of :class:`RobustnessConfig` (``mode``, ``samples``, ``distribution``, ...).
+
+    Returns
+    -------
+    RobustnessConfig
+
+    Raises
+    ------
+    InvalidValueError
+        One line naming the option (``--mode``, ``--dist``, ``--noise-mode``, ``--delay``, ...), the
+        allowed values and the value given; ``--samples`` outside Monte Carlo mode.
+
+    Examples
+    --------
+    >>> robustness_config(mode="grid")
+    Traceback (most recent call last):
+    ...
+    uavtrack.errors.InvalidValueError: --mode: expected one of corners, mc, found 'grid'
+    """
+    try:
+        config = RobustnessConfig(**fields)
+    except ValidationError as exc:
+        raise option_error(exc, RobustnessConfig, OPTION_OF_FIELD) from exc
+    if config.mode != "mc" and config.samples is not None:
+        raise InvalidValueError(f"--samples {config.samples}: realisations are drawn in Monte Carlo mode only "
+                                "(--mode mc); corners mode runs every corner (limit them with --limit-corners)")
+    if config.mode != "mc" and "distribution" in fields and config.distribution != "uniform":
+        raise InvalidValueError(f"--dist {config.distribution}: a distribution is drawn from in Monte Carlo mode "
+                                "only (--mode mc)")
+    return config
+
+
+def resume_command(config: RobustnessConfig, out: Path) -> str | None:
+    """The ``uavtrack robustness run ... --resume`` command that completes the campaign of ``config`` in ``out``.
+
+    ``None`` when the campaign used a setting the command line cannot give.
+    """
+    defaults = RobustnessConfig()
+    for name in RobustnessConfig.model_fields:
+        if name not in OPTION_OF_FIELD and name != "kernel" and getattr(config, name) != getattr(defaults, name):
+            return None
+
+    def level_text(level: float) -> str:
+        short = f"{level:g}"
+        return short if float(short) == level else repr(level)
+
+    words = ["uavtrack", "robustness", "run", "--controller", config.controller,
+             "--levels", ",".join(level_text(level) for level in config.levels_pct)]
+    for name, option in OPTION_OF_FIELD.items():
+        if name in ("controller", "levels_pct"):
+            continue
+        value = getattr(config, name)
+        if value is not None and value != getattr(defaults, name):
+            words += [option, str(value)]
+    words += ["--out", str(out), "--resume"]
+    return " ".join(shlex.quote(word) for word in words)
+
+
+def _hint(config: RobustnessConfig, out: Path) -> str:
+    command = resume_command(config, out)
+    return f"run `{command}`" if command else "run the campaign's `uavtrack robustness run` command again with --resume"
+
+
+def _other_command(folder: Path) -> str | None:
+    """The command named by ``folder/meta.json`` when it is not ``robustness run``, else ``None``."""
+    try:
+        command = json.loads((folder / "meta.json").read_text(encoding="utf-8")).get("command")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return None if not isinstance(command, str) or command == "robustness run" else command
+
+
+def _campaign_store(out: Path) -> tuple[CampaignStore, RobustnessConfig]:
+    """The store and config of the campaign in ``out`` (it must exist); the messages advise the resume command."""
+    folder = Path(out)
+    if not folder.exists():
+        raise NoCampaignError(f"{folder}: no such folder; give the --out folder of a `uavtrack robustness run`")
+    if not folder.is_dir():
+        raise NoCampaignError(f"{folder}: is a file, not a campaign folder")
+    store = CampaignStore(folder)
+    if not store.has_manifest():
+        other = _other_command(folder)
+        where = f" (it holds the output of `uavtrack {other}`)" if other else ""
+        raise NoCampaignError(f"{folder} holds no robustness campaign: no manifest.json{where}")
+    config = _config_of(store)
+    store.resume_hint = _hint(config, folder)
+    return store, config
+
+
+def _config_of(store: CampaignStore) -> RobustnessConfig:
+    settings = {key: value for key, value in store.load_manifest()["config"].items() if key != "engine_version"}
+    try:
+        return RobustnessConfig.model_validate(settings)
+    except ValidationError as exc:
+        raise CampaignError(f"{store.manifest_path}: the campaign config is not one this version reads "
+                            f"({option_error(exc, RobustnessConfig, OPTION_OF_FIELD)})") from exc
+
+
+def _envelope_level(config: RobustnessConfig, requested: float | None) -> float | None:
+    """The grid level of the envelope figure: ``requested`` (which must be on the grid), else 15 % when present."""
+    if requested is None:
+        return DEFAULT_ENVELOPE_LEVEL if DEFAULT_ENVELOPE_LEVEL in config.levels_pct else None
+    for level in config.levels_pct:
+        if math.isclose(level, requested, rel_tol=0.0, abs_tol=1e-9):
+            return level
+    levels = ", ".join(f"{level:g}" for level in config.levels_pct)
+    raise InvalidValueError(f"--envelope-level {requested:g}: the campaign has no such level; its levels are "
+                            f"{levels} (%)")
+
+
+def report_campaign(out: Path, *, figures: bool = True, envelope_level: float | None = None) -> dict[str, Any]:
+    """Rebuild ``summary.json`` from the chunk files and write ``comparison.md`` and the figures.
+
+    Parameters
+    ----------
+    out : Path
+        The campaign folder.
+    figures : bool
+        Also write ``report/*.png``.
+    envelope_level : float, optional
+        Level [%] of ``report/envelopes.png``; it must be one of the campaign's levels. By default the
+        15 % level, drawn only when the grid has it.
+
+    Returns
+    -------
+    dict
+        The summary.
+
+    Raises
+    ------
+    NoCampaignError
+        ``out`` is missing, a file, or holds no campaign manifest.
+    InvalidValueError
+        ``envelope_level`` is off the campaign's grid (checked before anything is written).
+    DamagedFileError
+        A chunk file is damaged (truncated, changed, swapped); nothing is written.
+    CampaignError
+        The campaign is incomplete.
+    FolderLockedError
+        A run (or another report) holds the folder.
+    OutputPathError
+        A write failed (disk full...); every file written is complete or absent.
+    """
+    store, config = _campaign_store(out)
+    level = _envelope_level(config, envelope_level)
+    with FolderLock(store.out, "robustness report"):
+        return _write_report(store, config, figures=figures, envelope_level=level)
+
+
+def _write_report(store: CampaignStore, config: RobustnessConfig, *, figures: bool,
+                  envelope_level: float | None) -> dict[str, Any]:
+    """Check and load every chunk, then write ``summary.json``, ``comparison.md`` and the figures (atomically)."""
+    out = store.out
     plan = store.plan()
     loaded = store.load_chunks()
     levels = assemble_levels([(spec, loaded[spec.chunk_id]) for spec in plan])
     summary = summary_from_levels(config, levels)
-    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     from ...reporting.robustness_report import (
         comparison_markdown,
         write_envelope_figure,
@@ -45,15 +240,22 @@ def report_campaign(out: Path, *, figures: bool = True, envelope_level: float = 
         write_robustness_figures,
     )
 
-    (out / "comparison.md").write_text(comparison_markdown(summary))
+    markdown = comparison_markdown(summary)
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    atomic_write_text(out / "comparison.md", markdown)
     if figures:
         write_robustness_figures(out / "report", summary)
-        scenario_t = campaign_setup(canonical_json(settings)).scenario.t
-        envelopes = {config.levels_pct[i]: (arrays["envelope_min"], arrays["envelope_max"])
-                     for i, arrays in levels.items()}
-        write_envelope_figure(out / "report" / "envelopes.png", scenario_t, envelopes, envelope_level)
+        if envelope_level is not None:
+            scenario_t = campaign_setup(_setup_key(config)).scenario.t
+            envelopes = {config.levels_pct[i]: (arrays["envelope_min"], arrays["envelope_max"])
+                         for i, arrays in levels.items()}
+            write_envelope_figure(out / "report" / "envelopes.png", scenario_t, envelopes, envelope_level)
         write_model_runs_figure(out / "report" / "mod_runs.png", model_runs(config))
     return summary
+
+
+def _setup_key(config: RobustnessConfig) -> str:
+    return canonical_json({k: v for k, v in config.hashed().items() if k != "engine_version"})
 
 
 def model_runs(config: RobustnessConfig) -> dict[str, Any]:
@@ -65,7 +267,7 @@ def model_runs(config: RobustnessConfig) -> dict[str, Any]:
     from ...models.ultrastick import PARAMETER_SETS
     from ...sim.robust_engine import simulate_corners
 
-    setup = campaign_setup(canonical_json({k: v for k, v in config.hashed().items() if k != "engine_version"}))
+    setup = campaign_setup(_setup_key(config))
     names = [p.name for p in setup.parameters]
     nominal = dict(zip(names, nominal_vector(setup.parameters), strict=True))
     sets = list(PARAMETER_SETS)
@@ -87,47 +289,79 @@ def run_robustness(
     force_new: bool = False,
     workers: int | None = None,
     scheduler: str | None = None,
+    scheduler_timeout: float = DEFAULT_SCHEDULER_TIMEOUT_S,
     progress: Callable[[Progress], None] | None = None,
     figures: bool = True,
 ) -> tuple[CampaignOutcome, dict[str, Any] | None]:
     """Run (or resume) a campaign, then write the summary and the report when it is complete.
 
-    ``force_new`` moves a campaign already in ``out`` aside (``<out>.old-K``) and starts afresh (spec §6).
+    The options are checked and ``out`` is prepared before any work; the folder stays locked from
+    before its manifest is read or written until the report is written, so a second run on the same
+    folder is refused naming this one's pid. ``force_new`` moves a campaign already in ``out`` aside
+    (``<out>.old-K``) and starts afresh (spec §6).
+
+    Raises
+    ------
+    InvalidValueError
+        ``resume`` with ``force_new``, a bad ``scheduler_timeout``, a config without a corner count.
+    OutputPathError
+        ``out`` is a file, lies under a file, or cannot be written; or the report cannot be written.
+    FolderLockedError
+        Another process holds ``out``.
+    CampaignError
+        ``out`` holds the output of another command, or (with ``resume``) no campaign.
     """
+    if resume and force_new:
+        raise InvalidValueError("--resume and --force-new exclude each other: --resume completes the campaign in "
+                                "--out, --force-new moves it aside and starts afresh; give one of them")
+    check_scheduler_timeout(scheduler_timeout)
     plan = plan_chunks(config.levels_pct, config.corners_per_level(), config.chunk_size)
-    outcome = run_campaign(config.hashed(), plan, robustness_chunk, out, resume=resume, force_new=force_new,
-                           workers=workers, scheduler=scheduler, progress=progress)
-    if not outcome.complete:
-        return outcome, None
-    summary = report_campaign(out, figures=figures)
-    write_meta(out, "robustness run", config.model_dump(mode="json"), seed=config.seed)
+    folder = prepare_output_dir(out)
+    other = _other_command(folder)
+    if other is not None:
+        raise CampaignError(f"{folder} holds no robustness campaign but the output of `uavtrack {other}` "
+                            "(meta.json); choose another --out")
+    with FolderLock(folder, "robustness run"):
+        outcome = run_campaign(config.hashed(), plan, robustness_chunk, folder, resume=resume, force_new=force_new,
+                               workers=workers, scheduler=scheduler, scheduler_timeout=scheduler_timeout,
+                               progress=progress, lock=False)
+        if not outcome.complete:
+            return outcome, None
+        store = CampaignStore(folder)
+        store.resume_hint = _hint(config, folder)
+        try:
+            summary = _write_report(store, config, figures=figures, envelope_level=_envelope_level(config, None))
+            write_meta(folder, "robustness run", config.model_dump(mode="json"), seed=config.seed)
+        except OutputPathError as exc:
+            raise OutputPathError(f"{exc} (every chunk is stored: `uavtrack robustness report {folder}` writes the "
+                                  "report again)") from exc
     return outcome, summary
-
-
-def _config_of(store: CampaignStore) -> RobustnessConfig:
-    settings = {key: value for key, value in store.load_manifest()["config"].items() if key != "engine_version"}
-    return RobustnessConfig.model_validate(settings)
 
 
 def replay_corner(out: Path, level_position: int, corner: int) -> dict[str, Any]:
     """Re-simulate one corner of a campaign with its full trajectories (``uavtrack robustness replay``).
 
     ``level_position`` is the position of the level in the campaign's grid (the ``L..`` of the chunk ids).
-    Returns the level, the corner's parameter values, its per-corner results and the traces.
+    Returns the level, the corner's parameter values, its per-corner results and the traces. The chunk
+    holding the corner, when stored, is checked like every chunk a report reads (a damaged one is refused).
     """
     import numpy as np
 
     from ...sim.robust_engine import simulate_corners
 
-    store = CampaignStore(out)
-    config = _config_of(store)
+    store, config = _campaign_store(out)
     if not 0 <= level_position < len(config.levels_pct):
         raise InvalidValueError(f"--corner: level position must be in 0..{len(config.levels_pct) - 1}, "
                                 f"found {level_position}")
     if not 0 <= corner < config.corners_per_level():
         raise InvalidValueError(f"--corner: corner must be in 0..{config.corners_per_level() - 1}, found {corner}")
+    holder = [spec.chunk_id for spec in store.plan()
+              if spec.level_index == level_position and spec.start <= corner < spec.stop]
+    check = store.check_chunks(store.load_manifest()["campaign_hash"], holder)
+    if check.damaged:
+        raise store.damaged_error(*next(iter(check.damaged.items())))
     level = config.levels_pct[level_position]
-    setup = campaign_setup(canonical_json({k: v for k, v in config.hashed().items() if k != "engine_version"}))
+    setup = campaign_setup(_setup_key(config))
     ids = np.array([corner], dtype=np.int64)
     values = setup.values(level, ids)
     named = {p.name: values[:, j] for j, p in enumerate(setup.parameters)}
@@ -150,17 +384,43 @@ EXPORT_COLUMNS = ("level_pct", "corner", "valid", "stable", "marginal", "rho", "
                   "Ts2_s", "norm_e_phi", "norm_r", "norm_p", "norm_delta_a", "norm_delta_r", "Gr11", "Gr12")
 
 
+def check_csv_target(path: Path, argument: str = "--csv") -> Path:
+    """Check before any work that ``path`` can take a CSV written atomically; create its folder.
+
+    Raises
+    ------
+    OutputPathError
+        ``path`` is a folder, an existing file that is not a regular file (a device such as ``/dev/full``
+        or a pipe, which an atomic write would replace), or lies under a file.
+    """
+    target = Path(path)
+    if target.is_dir():
+        raise OutputPathError(f"{argument} {target}: is a folder; give a file name")
+    if target.exists() and not target.is_file():
+        raise OutputPathError(f"{argument} {target}: exists and is not a regular file (a device or a pipe); the "
+                              "CSV is written to a temporary file and renamed over it, so give a file path")
+    for parent in target.parents:
+        if parent.exists() and not parent.is_dir():
+            raise OutputPathError(f"{argument} {target}: {parent} is a file, not a folder")
+    prepare_output_dir(target.parent, argument=argument)
+    return target
+
+
 def export_corners(out: Path, path: Path) -> int:
-    """Every corner's results as one CSV table (``uavtrack robustness export``); returns the row count."""
+    """Every corner's results as one CSV table (``uavtrack robustness export``); returns the row count.
+
+    ``path`` is checked before the chunks are read, every chunk is checked on load (a damaged one is
+    refused), and the CSV is written atomically.
+    """
     import csv
 
     import numpy as np
 
-    store = CampaignStore(out)
-    config = _config_of(store)
+    store, config = _campaign_store(out)
+    target = check_csv_target(path)
     loaded = store.load_chunks()
     rows = 0
-    with path.open("w", newline="") as handle:
+    with atomic_open(target, "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(EXPORT_COLUMNS)
         for spec in store.plan():

@@ -9,9 +9,20 @@ Layout of a campaign folder::
 
 A chunk file is written to ``*.npz.tmp-<pid>``, fsynced, renamed onto its final name with
 ``os.replace`` and the directory fsynced; only then is its ``done.jsonl`` line appended (flush +
-fsync). The npz files are the truth: :meth:`CampaignStore.completed_chunks` accepts every file that
-loads and carries the right id and hash, and :meth:`CampaignStore.repair_index` rebuilds
-``done.jsonl`` from them. Chunk files have no timestamps, so equal content gives equal bytes.
+fsync). Chunk files have no timestamps, so equal content gives equal bytes.
+
+Every read checks every chunk (:meth:`CampaignStore.check_chunks`): the file must load, carry its
+own chunk id and the manifest's campaign hash (so swapped or renamed files are caught), and have the
+sha256 that its ``done.jsonl`` line recorded (so a rewritten or bit-flipped file is caught). A file
+that fails is *damaged*: ``report`` and ``export`` refuse it (:class:`~uavtrack.errors.DamagedFileError`,
+naming the file and suggesting ``--resume``), and a resumed run moves it aside to
+``chunks/<id>.npz.damaged-<k>`` and recomputes it.
+
+Crash window: a run killed after a chunk's rename but before its ``done.jsonl`` line leaves a chunk
+file with no line (*unindexed*). A resumed run **adopts** it after verifying it (it loads, carries
+its id and the campaign hash, and its ``corner`` array is the chunk's corner range) and writes the
+missing line; ``report`` and ``export`` refuse the campaign as incomplete until then, since there is
+no recorded checksum to verify the file against.
 """
 
 from __future__ import annotations
@@ -28,27 +39,38 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import UavtrackError
+from ...errors import DamagedFileError, UavtrackError
 from .plan import ChunkSpec, canonical_json
+from .plan import campaign_hash as hash_of_config
 
 __all__ = [
     "MANIFEST_FORMAT",
     "CampaignError",
     "CampaignExistsError",
     "CampaignStore",
+    "ChunkCheck",
     "ChunkRecord",
     "ConfigMismatchError",
     "DeterminismError",
+    "NoCampaignError",
     "config_diff",
 ]
 
 MANIFEST_FORMAT = "uavtrack.robustness.campaign/1"
 CHUNK_FORMAT = "uavtrack.robustness.chunk/1"
 META_KEY = "meta"
+DAMAGED_SUFFIX = ".damaged-"
+"""A damaged chunk file is moved aside to ``<id>.npz.damaged-<k>`` by a resumed run."""
+RESUME_HINT = "resume the campaign (its `uavtrack robustness run` command again with --resume)"
+"""Default advice in the messages about damaged or missing chunks."""
 
 
 class CampaignError(UavtrackError, RuntimeError):
     """A campaign folder cannot be used as asked."""
+
+
+class NoCampaignError(CampaignError, FileNotFoundError):
+    """The folder holds no campaign manifest (``manifest.json``)."""
 
 
 class CampaignExistsError(CampaignError, FileExistsError):
@@ -177,6 +199,23 @@ def _read_jsonl(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def _identity_problem(arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any], chunk_id: str,
+                      campaign_hash: str) -> str | None:
+    """Why a decoded chunk is not chunk ``chunk_id`` of campaign ``campaign_hash``, or ``None``."""
+    found_id, found_hash = meta.get("chunk_id"), meta.get("campaign_hash")
+    if found_hash != campaign_hash:
+        shown = found_hash[:12] if isinstance(found_hash, str) else repr(found_hash)
+        return f"it belongs to another campaign (hash {shown}…, not {campaign_hash[:12]}…)"
+    if found_id != chunk_id:
+        return f"it holds chunk {found_id} of this campaign, not {chunk_id} (a swapped or renamed file)"
+    start, stop = meta.get("start"), meta.get("stop")
+    if "corner" in arrays and isinstance(start, int) and isinstance(stop, int):
+        corner = np.asarray(arrays["corner"])
+        if corner.shape != (stop - start,) or not np.array_equal(corner, np.arange(start, stop)):
+            return f"its corner ids are not {start}..{stop - 1}"
+    return None
+
+
 def encode_chunk(spec: ChunkSpec, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> bytes:
     """The npz bytes of a chunk: arrays in sorted name order, then ``meta`` as a JSON string (§4.6).
 
@@ -198,13 +237,54 @@ def encode_chunk(spec: ChunkSpec, arrays: Mapping[str, np.ndarray], meta: Mappin
 
 
 def decode_chunk(data: bytes) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """Arrays and meta of chunk-file bytes; raises ``ValueError`` or ``OSError`` when unreadable."""
-    with np.load(io.BytesIO(data), allow_pickle=False) as npz:
-        meta = json.loads(str(npz[META_KEY][()]))
-        arrays = {name: npz[name] for name in npz.files if name != META_KEY}
+    """Arrays and meta of chunk-file bytes.
+
+    Raises
+    ------
+    ValueError
+        When the bytes are not a readable chunk (empty, truncated, not a zip, a bad CRC, no ``meta``);
+        the message says what failed, the original exception is chained.
+    """
+    if not data:
+        raise ValueError("empty file (0 bytes)")
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+            meta = json.loads(str(npz[META_KEY][()]))
+            arrays = {name: npz[name] for name in npz.files if name != META_KEY}
+    except Exception as exc:  # zipfile, zlib, numpy and json all raise their own types on damage
+        raise ValueError(f"unreadable ({type(exc).__name__}: {' '.join(str(exc).split())})") from exc
     if not isinstance(meta, dict):
-        raise ValueError("chunk meta is not a JSON object")
+        raise ValueError("unreadable (its meta is not a JSON object)")
     return arrays, meta
+
+
+@dataclass(frozen=True)
+class ChunkCheck:
+    """What :meth:`CampaignStore.check_chunks` found for the planned chunks, each dict in plan order.
+
+    Attributes
+    ----------
+    verified : dict of str to str
+        Chunk id to sha256 of the files that load, carry their id and the campaign hash, and match
+        the sha256 of their ``done.jsonl`` line.
+    unindexed : dict of str to str
+        The same for files that pass every check but have no ``done.jsonl`` line (a run killed
+        between the chunk's rename and its line); a resumed run adopts them.
+    damaged : dict of str to str
+        Chunk id to the reason its file is refused.
+    missing : tuple of str
+        Chunks without a file.
+    """
+
+    verified: dict[str, str]
+    unindexed: dict[str, str]
+    damaged: dict[str, str]
+    missing: tuple[str, ...]
+
+    @property
+    def usable(self) -> dict[str, str]:
+        """Verified and unindexed chunks (what a resumed run keeps), in plan order."""
+        return {**self.verified, **self.unindexed}
 
 
 class CampaignStore:
@@ -222,6 +302,8 @@ class CampaignStore:
         self.manifest_path = self.out / "manifest.json"
         self.done_path = self.out / "done.jsonl"
         self.failed_path = self.out / "failed.jsonl"
+        self.resume_hint = RESUME_HINT
+        """What the messages about damaged or missing chunks advise (the job layer puts the exact command)."""
 
     # -- manifest ---------------------------------------------------------------------------------
 
@@ -252,28 +334,57 @@ class CampaignStore:
     def load_manifest(self) -> dict[str, Any]:
         """The manifest as a dict (keys ``format``, ``campaign_hash``, ``config``, ``plan``).
 
+        The stored hash must be the hash of the stored config, so a damaged manifest is caught too.
+
         Raises
         ------
-        FileNotFoundError
-            When there is no manifest.
+        NoCampaignError
+            When there is no manifest (a ``FileNotFoundError`` too).
         CampaignError
-            When it is unreadable or of another format.
+            When the file is a manifest of another format.
+        DamagedFileError
+            When it is unreadable, not JSON, incomplete, or its config does not match its hash.
         """
+        path = self.manifest_path
         try:
-            manifest = json.loads(self.manifest_path.read_text(encoding="utf-8"))
+            text = path.read_bytes().decode("utf-8")
+        except FileNotFoundError as exc:
+            raise NoCampaignError(f"{self.out} holds no robustness campaign (no {path.name})") from exc
+        except OSError as exc:
+            raise CampaignError(f"{path}: cannot read the campaign manifest ({exc.strerror or exc})") from exc
+        except UnicodeDecodeError as exc:
+            raise DamagedFileError(f"{path} is damaged (not UTF-8 text); start afresh with --force-new") from exc
+        try:
+            manifest = json.loads(text)
         except ValueError as exc:
-            raise CampaignError(f"{self.manifest_path} is not valid JSON: {exc}") from exc
+            raise DamagedFileError(f"{path} is damaged (not valid JSON: {exc}); start afresh with --force-new") from exc
         if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
-            raise CampaignError(f"{self.manifest_path} is not a {MANIFEST_FORMAT} manifest")
+            raise CampaignError(f"{path} is not a {MANIFEST_FORMAT} manifest")
+        config, digest, plan = manifest.get("config"), manifest.get("campaign_hash"), manifest.get("plan")
+        if not isinstance(config, dict) or not isinstance(digest, str) or not isinstance(plan, list):
+            raise DamagedFileError(f"{path} is damaged (config, campaign_hash or plan missing); start afresh "
+                                   "with --force-new")
+        try:
+            recomputed = hash_of_config(config)
+        except UavtrackError as exc:
+            raise DamagedFileError(f"{path} is damaged ({exc}); start afresh with --force-new") from exc
+        if recomputed != digest:
+            raise DamagedFileError(f"{path} is damaged (its config hashes to {recomputed[:12]}…, not to the stored "
+                                   f"campaign hash {digest[:12]}…); start afresh with --force-new")
         return manifest
 
     def plan(self) -> list[ChunkSpec]:
         """The chunk plan stored in the manifest, in chunk order."""
         manifest = self.load_manifest()
-        return [
-            ChunkSpec(manifest["campaign_hash"], e["level_index"], float(e["level_pct"]), e["start"], e["stop"])
-            for e in manifest["plan"]
-        ]
+        try:
+            return [
+                ChunkSpec(manifest["campaign_hash"], int(e["level_index"]), float(e["level_pct"]), int(e["start"]),
+                          int(e["stop"]))
+                for e in manifest["plan"]
+            ]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DamagedFileError(f"{self.manifest_path} is damaged (a chunk plan entry is incomplete: "
+                                   f"{type(exc).__name__}: {exc}); start afresh with --force-new") from exc
 
     # -- chunks -----------------------------------------------------------------------------------
 
@@ -285,12 +396,86 @@ class CampaignStore:
         """sha256 of an existing chunk file that loads and carries this id and hash, else ``None``."""
         try:
             data = path.read_bytes()
-            _, meta = decode_chunk(data)
-        except Exception:
+            arrays, meta = decode_chunk(data)
+        except (OSError, ValueError):
             return None
-        if meta.get("chunk_id") != chunk_id or meta.get("campaign_hash") != campaign_hash:
-            return None
-        return hashlib.sha256(data).hexdigest()
+        return None if _identity_problem(arrays, meta, chunk_id, campaign_hash) else hashlib.sha256(data).hexdigest()
+
+    def _read_checked(
+        self, chunk_id: str, campaign_hash: str, recorded: set[str] | None
+    ) -> tuple[dict[str, np.ndarray], str]:
+        """Arrays and sha256 of a chunk file that passes every check (``recorded``: its done.jsonl sha256s).
+
+        Raises
+        ------
+        ValueError
+            With the reason when the file is damaged (``OSError`` when it cannot be read at all).
+        """
+        data = self.chunk_path(chunk_id).read_bytes()
+        digest = hashlib.sha256(data).hexdigest()
+        arrays, meta = decode_chunk(data)
+        problem = _identity_problem(arrays, meta, chunk_id, campaign_hash)
+        if problem:
+            raise ValueError(problem)
+        if recorded is not None and digest not in recorded:
+            raise ValueError(f"its sha256 {digest[:12]}… is not the {sorted(recorded)[0][:12]}… that done.jsonl "
+                             "recorded: the file changed after it was written")
+        return arrays, digest
+
+    def _recorded(self) -> dict[str, set[str]]:
+        """Chunk id → the sha256 values its ``done.jsonl`` lines record."""
+        recorded: dict[str, set[str]] = {}
+        for row in _read_jsonl(self.done_path):
+            if isinstance(row.get("sha256"), str):
+                recorded.setdefault(str(row.get("chunk_id")), set()).add(row["sha256"])
+        return recorded
+
+    def check_chunks(self, campaign_hash: str, chunk_ids: Iterable[str]) -> ChunkCheck:
+        """Check the files of ``chunk_ids`` against their id, the campaign hash and ``done.jsonl`` (§4.6).
+
+        Parameters
+        ----------
+        campaign_hash : str
+            Hash every chunk must carry (the manifest's).
+        chunk_ids : iterable of str
+            The planned chunks, in plan order.
+
+        Returns
+        -------
+        ChunkCheck
+            Verified, unindexed, damaged and missing chunks.
+        """
+        recorded = self._recorded()
+        verified: dict[str, str] = {}
+        unindexed: dict[str, str] = {}
+        damaged: dict[str, str] = {}
+        missing = []
+        for chunk_id in chunk_ids:
+            if not self.chunk_path(chunk_id).exists():
+                missing.append(chunk_id)
+                continue
+            try:
+                _, digest = self._read_checked(chunk_id, campaign_hash, recorded.get(chunk_id))
+            except (OSError, ValueError) as exc:
+                damaged[chunk_id] = str(exc)
+                continue
+            (verified if chunk_id in recorded else unindexed)[chunk_id] = digest
+        return ChunkCheck(verified, unindexed, damaged, tuple(missing))
+
+    def damaged_error(self, chunk_id: str, reason: str) -> DamagedFileError:
+        """The one-line error naming a damaged chunk file and what to do about it."""
+        return DamagedFileError(f"chunk file {self.chunk_path(chunk_id)} is damaged: {reason}; {self.resume_hint} "
+                                "to move it aside and recompute it")
+
+    def set_aside(self, chunk_id: str) -> Path:
+        """Move a damaged chunk file to ``<id>.npz.damaged-<k>`` (first free ``k``) and return the new path."""
+        path = self.chunk_path(chunk_id)
+        k = 1
+        while (target := path.with_name(f"{path.name}{DAMAGED_SUFFIX}{k}")).exists():
+            k += 1
+        os.replace(path, target)
+        _fsync_dir(self.chunks_dir)
+        return target
 
     def commit_chunk(
         self,
@@ -352,19 +537,16 @@ class CampaignStore:
         return {str(row.get("chunk_id")) for row in _read_jsonl(self.done_path)}
 
     def completed_chunks(self, campaign_hash: str) -> dict[str, str]:
-        """Chunk id → sha256 of every chunk file that loads and carries its id and this hash (§4.6).
+        """Chunk id → sha256 of every chunk file in the folder that a resumed run keeps (§4.6).
 
-        Files that fail these checks are ignored (and will be recomputed and replaced).
+        A file is kept when it loads, carries its id and this hash, and either matches the sha256 of
+        its ``done.jsonl`` line or has no line (the crash window; see the module docstring). Damaged
+        files are left out: see :meth:`check_chunks` for the reasons.
         """
-        found: dict[str, str] = {}
         if not self.chunks_dir.is_dir():
-            return found
-        for path in sorted(self.chunks_dir.glob("*.npz")):
-            chunk_id = path.name.removesuffix(".npz")
-            digest = self._valid_existing(path, chunk_id, campaign_hash)
-            if digest is not None:
-                found[chunk_id] = digest
-        return found
+            return {}
+        ids = [path.name.removesuffix(".npz") for path in sorted(self.chunks_dir.glob("*.npz"))]
+        return self.check_chunks(campaign_hash, ids).usable
 
     def repair_index(self, completed: Mapping[str, str]) -> None:
         """Rewrite ``done.jsonl`` to list exactly the ``completed`` chunks, once each (§4.6).
@@ -429,25 +611,44 @@ class CampaignStore:
     # -- reading results --------------------------------------------------------------------------
 
     def load_chunk(self, chunk_id: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        """Arrays and meta of one chunk file."""
+        """Arrays and meta of one chunk file, unchecked (use :meth:`load_chunks` for results)."""
         return decode_chunk(self.chunk_path(chunk_id).read_bytes())
 
     def load_chunks(self, chunk_ids: Iterable[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
         """Per-chunk arrays in chunk order (the manifest's plan order unless ``chunk_ids`` is given).
 
+        Every chunk is checked first: its file must load, carry its own id and the manifest's campaign
+        hash, and have the sha256 its ``done.jsonl`` line recorded.
+
         Raises
         ------
         CampaignError
-            When a planned chunk has no file (the campaign is incomplete).
+            When a chunk has no file or no ``done.jsonl`` line (the campaign is incomplete).
+        DamagedFileError
+            When a chunk file fails a check; the message names the file and suggests ``--resume``.
         """
+        digest = self.load_manifest()["campaign_hash"]
         ids = [spec.chunk_id for spec in self.plan()] if chunk_ids is None else list(chunk_ids)
         missing = [chunk_id for chunk_id in ids if not self.chunk_path(chunk_id).exists()]
         if missing:
             raise CampaignError(
                 f"{len(missing)} of {len(ids)} chunks have no file in {self.chunks_dir} (first: {missing[0]}); "
-                "resume the campaign to complete it"
+                f"{self.resume_hint} to complete it"
             )
-        return {chunk_id: self.load_chunk(chunk_id)[0] for chunk_id in ids}
+        recorded = self._recorded()
+        loaded = {}
+        for chunk_id in ids:
+            try:
+                loaded[chunk_id], _ = self._read_checked(chunk_id, digest, recorded.get(chunk_id))
+            except (OSError, ValueError) as exc:
+                raise self.damaged_error(chunk_id, str(exc)) from exc
+        unindexed = [chunk_id for chunk_id in ids if chunk_id not in recorded]
+        if unindexed:
+            raise CampaignError(
+                f"{len(unindexed)} of {len(ids)} chunk files have no line in {self.done_path} (first: "
+                f"{unindexed[0]}; the run stopped before indexing them); {self.resume_hint} to verify and index them"
+            )
+        return loaded
 
     def assemble(self, key: str, chunk_ids: Iterable[str] | None = None) -> np.ndarray:
         """Per-corner array ``key`` of every chunk concatenated along axis 0 in chunk order (§4.5)."""
