@@ -51,8 +51,12 @@ class SurfaceActuators:
         self._Ad_T: FloatArray = discrete[:2, :2].T.copy()
         self._Bd: FloatArray = discrete[:2, 2].copy()
         self._limits = np.asarray(self.limits, dtype=float)
+        self._low = -self._limits
         self._state = np.zeros((len(self.limits), 2))
+        self._next = np.zeros((len(self.limits), 2))
         self._command = np.zeros(len(self.limits))
+        # the held command's part of the next state, command[:, None] * Bd (changes only with the command)
+        self._drive = np.zeros((len(self.limits), 2))
 
     def reset(self, positions: FloatArray) -> None:
         """Hold every surface at rest at ``positions`` [rad] (clipped), commanded there."""
@@ -60,19 +64,27 @@ class SurfaceActuators:
         self._state[:, 0] = held
         self._state[:, 1] = 0.0
         self._command[:] = held
+        self._drive = self._command[:, None] * self._Bd
 
     def set_command(self, command: FloatArray) -> None:
         """Set the (held) commands [rad]; they are clipped to the limits."""
-        self._command[:] = np.clip(command, -self._limits, self._limits)
+        np.minimum(np.maximum(command, self._low), self._limits, out=self._command)
+        self._drive = np.multiply.outer(self._command, self._Bd)  # command[:, None] * Bd
 
     def advance(self) -> None:
-        """Advance the actuator states by one step ``dt`` under the held command."""
-        self._state = self._state @ self._Ad_T + self._command[:, None] * self._Bd
+        """Advance the actuator states by one step ``dt`` under the held command.
+
+        ``state A_d^T + command B_d``, into a second buffer that then becomes the state (no arrays are
+        allocated at the integration rate; the arithmetic is that of the plain expression).
+        """
+        np.matmul(self._state, self._Ad_T, out=self._next)
+        np.add(self._next, self._drive, out=self._next)
+        self._state, self._next = self._next, self._state
 
     @property
     def positions(self) -> FloatArray:
         """Actual surface positions [rad], inside the limits."""
-        return np.clip(self._state[:, 0], -self._limits, self._limits)
+        return np.minimum(np.maximum(self._state[:, 0], self._low), self._limits)
 
     @property
     def command(self) -> FloatArray:

@@ -13,6 +13,11 @@ and in the package's surface signs (``conventions.py``, fixed-wing-model.md §1)
 - Wind is the NED vector the air moves toward [m/s] (flight-simulation.md, "Sensors and
   environment"); JSBSim gets it in ft/s.
 
+The state is read through cached property nodes, one call per property (JSBSim has no call that
+reads several): :meth:`JSBSimAircraft.sample` returns the raw row, :meth:`JSBSimAircraft.state_of`
+converts one row and :meth:`JSBSimAircraft.stack_samples` many (the closed loop records rows at 200 Hz
+and converts them after the flight); :meth:`JSBSimAircraft.state` is ``state_of(sample())``.
+
 ``jsbsim`` is the optional ``[sim]`` extra: it is imported when an aircraft is built, so that
 ``import uavtrack.models.flight`` works without it.
 """
@@ -20,9 +25,10 @@ and in the package's surface signs (``conventions.py``, fixed-wing-model.md §1)
 from __future__ import annotations
 
 import math
+import operator
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -46,6 +52,27 @@ _SURFACE_PROPERTIES = ("fcs/aileron-cmd-norm", "fcs/elevator-cmd-norm", "fcs/rud
 _ACTUAL_PROPERTIES = ("fcs/da-rad", "fcs/de-rad", "fcs/dr-rad")
 _WHEELS = 3
 _STRUCTURE_CONTACTS = 5
+_SAMPLE_PROPERTIES = (
+    "simulation/sim-time-sec", "position/lat-geod-rad", "position/long-gc-rad", "position/h-sl-meters",
+    "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
+    "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+    "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+    "accelerations/a-pilot-x-ft_sec2", "accelerations/a-pilot-y-ft_sec2", "accelerations/a-pilot-z-ft_sec2",
+    "velocities/vt-fps", "aero/alpha-rad", "aero/beta-rad", "fcs/throttle-cmd-norm",
+    *_ACTUAL_PROPERTIES,
+    *(f"gear/unit[{i}]/WOW" for i in range(_WHEELS)),
+    *(f"contact/unit[{i}]/WOW" for i in range(_WHEELS, _WHEELS + _STRUCTURE_CONTACTS)),
+    "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps",
+)
+"""The JSBSim properties of one :meth:`JSBSimAircraft.sample`, in its order (JSBSim's units)."""
+(_T, _LAT, _LON, _H, _VN, _VE, _VD, _PHI, _THETA, _PSI, _P, _Q, _R, _AX, _AY, _AZ, _VT, _ALPHA, _BETA,
+ _THROTTLE) = range(20)
+_SURFACES = slice(20, 20 + len(_ACTUAL_PROPERTIES))
+_WOW = slice(_SURFACES.stop, _SURFACES.stop + _WHEELS)
+_CONTACT_START = _WOW.stop
+_CONTACT = slice(_CONTACT_START, _CONTACT_START + _STRUCTURE_CONTACTS)
+_WIND = slice(_CONTACT.stop, _CONTACT.stop + 3)
+assert _WIND.stop == len(_SAMPLE_PROPERTIES) and _SAMPLE_PROPERTIES[_THROTTLE] == "fcs/throttle-cmd-norm"
 _TURBULENCE_TYPES = {"milspec": 3, "tustin": 4}
 _STANDING_PITCH_GUESS_DEG = 9.4
 """Geometric nose-up attitude of the gear layout (mains and tail wheel on the ground), for the IC only."""
@@ -74,6 +101,19 @@ def _finite_in_range(name: str, value: object, low: float, high: float, unit: st
     if not math.isfinite(number) or not low <= number <= high:
         raise InvalidValueError(expected)
     return number
+
+
+def _quaternion(phi: float, theta: float, psi: float) -> FloatArray:
+    """:func:`~uavtrack.conventions.euler_to_quaternion` of one attitude: the same operations on scalars.
+
+    NumPy's cosine and sine of the half angles (not :mod:`math`'s, which may round differently),
+    then the products in the same order, so the quaternion is bitwise that of the array function.
+    """
+    halves = np.array([phi, theta, psi]) / 2
+    cr, cp, cy = np.cos(halves).tolist()
+    sr, sp, sy = np.sin(halves).tolist()
+    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
 
 
 @contextmanager
@@ -120,6 +160,10 @@ class Turbulence:
             raise InvalidValueError(f"turbulence severity must be a whole number in [1, 7]; got {self.severity}")
         speed = _finite_in_range("turbulence windspeed_at_20ft_mps", self.windspeed_at_20ft_mps, 0.0, 50.0, " m/s")
         object.__setattr__(self, "windspeed_at_20ft_mps", speed)
+
+
+Navigation = tuple[float, FloatArray, FloatArray, FloatArray, FloatArray, float, tuple[bool, bool, bool]]
+"""``(t, pos_ned, vel_ned, euler, omega_body, airspeed_mps, wheels_on_ground)`` of a state (:class:`AircraftState`)."""
 
 
 @dataclass(frozen=True)
@@ -252,8 +296,11 @@ class JSBSimAircraft:
         self._jsbsim = _import_jsbsim()
         self._jsbsim.FGJSBBase().debug_lvl = 0
         self._actuators = SurfaceActuators(dt=self.dt, limits=SURFACE_LIMITS_RAD)
+        self._surface_limits = np.asarray(SURFACE_LIMITS_RAD, dtype=float)
+        self._advance = self._actuators.advance
         self._t0 = 0.0
         lat0 = math.radians(self.origin_lat_deg)
+        self._lat0, self._lon0 = lat0, math.radians(self.origin_lon_deg)
         sin2 = math.sin(lat0) ** 2
         self._radius_north = _WGS84_A * (1.0 - _WGS84_E2) / (1.0 - _WGS84_E2 * sin2) ** 1.5
         self._radius_east = _WGS84_A / math.sqrt(1.0 - _WGS84_E2 * sin2) * math.cos(lat0)
@@ -271,26 +318,13 @@ class JSBSimAircraft:
             raise UavtrackError(f"JSBSim could not load the packaged aircraft {AIRCRAFT_NAME!r} from {root}")
         fdm.set_dt(self.dt)
         self._fdm = fdm
+        self._run = fdm.run
         manager = fdm.get_property_manager()
         self._node = lambda name: manager.get_node(name, False)
-        self._surface_nodes = [self._node(name) for name in _SURFACE_PROPERTIES]
-        self._actual_nodes = [self._node(name) for name in _ACTUAL_PROPERTIES]
-        self._read_nodes = {
-            name: self._node(name)
-            for name in (
-                "simulation/sim-time-sec", "position/lat-geod-rad", "position/long-gc-rad", "position/h-sl-meters",
-                "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
-                "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
-                "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
-                "accelerations/a-pilot-x-ft_sec2", "accelerations/a-pilot-y-ft_sec2",
-                "accelerations/a-pilot-z-ft_sec2", "velocities/vt-fps", "aero/alpha-rad", "aero/beta-rad",
-                "fcs/throttle-cmd-norm",
-            )
-        }
-        self._wow_nodes = [self._node(f"gear/unit[{i}]/WOW") for i in range(_WHEELS)]
-        self._structure_nodes = [
-            self._node(f"contact/unit[{i}]/WOW") for i in range(_WHEELS, _WHEELS + _STRUCTURE_CONTACTS)
-        ]
+        self._surface_setters = [self._node(name).set_double_value for name in _SURFACE_PROPERTIES]
+        # the state's read-out: one cached node per property, read in the order of _SAMPLE_PROPERTIES
+        self._sample_getters = [self._node(name).get_double_value for name in _SAMPLE_PROPERTIES]
+        self._time_node = self._node("simulation/sim-time-sec")
         self._throttle_node = self._node("fcs/throttle-cmd-norm")
         self._brake_node = self._node("fcs/wheel-brake-cmd-norm")
 
@@ -371,7 +405,7 @@ class JSBSimAircraft:
         self._t0 = 0.0
         self.step(max(1, round(_SETTLE_S / self.dt)))
         self._brake_node.set_double_value(0.0)
-        self._t0 = self._read_nodes["simulation/sim-time-sec"].get_double_value()
+        self._t0 = self._time_node.get_double_value()
 
     def reset_trimmed(
         self, airspeed_mps: float = 17.0, altitude_m: float = 100.0, heading_rad: float = 0.0
@@ -439,7 +473,7 @@ class JSBSimAircraft:
         self._start(surfaces, throttle)
         self._restart_in_wind(trimmed)
         self._apply_environment()
-        self._t0 = self._read_nodes["simulation/sim-time-sec"].get_double_value()
+        self._t0 = self._time_node.get_double_value()
         return TrimPoint(
             airspeed_mps=airspeed, altitude_m=altitude,
             alpha_rad=trimmed["aero/alpha-rad"], beta_rad=trimmed["aero/beta-rad"],
@@ -488,13 +522,21 @@ class JSBSimAircraft:
         brake : float
             Wheel brakes of the two mains in ``[0, 1]``.
         """
-        surfaces = np.array([
-            finite_number("aileron_rad", aileron_rad, "rad"),
-            finite_number("elevator_rad", elevator_rad, "rad"),
-            finite_number("rudder_rad", rudder_rad, "rad"),
-        ])
-        throttle_value = _finite_in_range("throttle", throttle, 0.0, 1.0)
-        brake_value = _finite_in_range("brake", brake, 0.0, 1.0)
+        if (type(aileron_rad) is float and type(elevator_rad) is float and type(rudder_rad) is float
+                and type(throttle) is float and type(brake) is float
+                and math.isfinite(aileron_rad + elevator_rad + rudder_rad) and 0.0 <= throttle <= 1.0
+                and 0.0 <= brake <= 1.0):
+            # the loop's case (finite floats in range), checked without the general conversions below
+            surfaces: Any = (aileron_rad, elevator_rad, rudder_rad)
+            throttle_value, brake_value = throttle, brake
+        else:
+            surfaces = np.array([
+                finite_number("aileron_rad", aileron_rad, "rad"),
+                finite_number("elevator_rad", elevator_rad, "rad"),
+                finite_number("rudder_rad", rudder_rad, "rad"),
+            ])
+            throttle_value = _finite_in_range("throttle", throttle, 0.0, 1.0)
+            brake_value = _finite_in_range("brake", brake, 0.0, 1.0)
         self._actuators.set_command(surfaces)
         self._throttle_node.set_double_value(throttle_value)
         self._brake_node.set_double_value(brake_value)
@@ -511,56 +553,136 @@ class JSBSimAircraft:
 
     # --- time ---------------------------------------------------------------------------------
     def _write_surfaces(self) -> None:
-        positions = self._actuators.positions
-        for node, position, limit in zip(self._surface_nodes, positions, SURFACE_LIMITS_RAD, strict=True):
-            node.set_double_value(position / limit)
+        normalized = (self._actuators.positions / self._surface_limits).tolist()
+        for setter, value in zip(self._surface_setters, normalized, strict=True):
+            setter(value)
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` steps of ``dt`` (actuators, then JSBSim, under the held commands)."""
-        count = whole_number("n", n, minimum=1)
-        run = self._fdm.run
+        count = n if type(n) is int and n >= 1 else whole_number("n", n, minimum=1)
+        write, run, advance = self._write_surfaces, self._run, self._advance
         for _ in range(count):
-            self._write_surfaces()
+            write()
             run()
-            self._actuators.advance()
+            advance()
+
+    def step_sample(self) -> list[float]:
+        """One :meth:`step`, then the :meth:`sample` of the new state (what a loop that records it calls)."""
+        self._write_surfaces()
+        self._run()
+        self._advance()
+        return list(map(operator.call, self._sample_getters))
 
     # --- outputs ------------------------------------------------------------------------------
     @property
     def time(self) -> float:
         """Time since the last reset [s]."""
-        return self._read_nodes["simulation/sim-time-sec"].get_double_value() - self._t0
+        return self._time_node.get_double_value() - self._t0
+
+    def sample(self) -> list[float]:
+        """The raw read-out of the state now: one value per property of the sample, JSBSim's units.
+
+        The closed loop records these rows at the integration rate and converts them once, after
+        the flight (:meth:`stack_samples`); :meth:`state_of` converts one row as :meth:`state` does.
+        """
+        return list(map(operator.call, self._sample_getters))
+
+    def sample_time(self, sample: Sequence[float]) -> float:
+        """:attr:`AircraftState.t` of a :meth:`sample` row [s]."""
+        return sample[_T] - self._t0
+
+    @staticmethod
+    def sample_airframe_contact(sample: Sequence[float]) -> bool:
+        """:attr:`AircraftState.airframe_contact` of a :meth:`sample` row."""
+        first = _CONTACT_START  # the five contact points, spelled out: this runs at every step
+        return (sample[first] > 0.5 or sample[first + 1] > 0.5 or sample[first + 2] > 0.5 or sample[first + 3] > 0.5
+                or sample[first + 4] > 0.5)
 
     def state(self) -> AircraftState:
         """The true state now (:class:`AircraftState`)."""
-        value = {name: node.get_double_value() for name, node in self._read_nodes.items()}
-        lat0 = math.radians(self.origin_lat_deg)
-        lon0 = math.radians(self.origin_lon_deg)
-        pos = np.array([
-            (value["position/lat-geod-rad"] - lat0) * self._radius_north,
-            (value["position/long-gc-rad"] - lon0) * self._radius_east,
-            -(value["position/h-sl-meters"] - self.runway_altitude_m),
-        ])
-        euler = np.array([value["attitude/phi-rad"], value["attitude/theta-rad"], value["attitude/psi-rad"]])
-        return AircraftState(
-            t=value["simulation/sim-time-sec"] - self._t0,
-            pos_ned=pos,
-            vel_ned=np.array([value["velocities/v-north-fps"], value["velocities/v-east-fps"],
-                              value["velocities/v-down-fps"]]) * FT,
-            q_wxyz=euler_to_quaternion(euler[0], euler[1], euler[2]),
-            euler=euler,
-            omega_body=np.array([value["velocities/p-rad_sec"], value["velocities/q-rad_sec"],
-                                 value["velocities/r-rad_sec"]]),
-            specific_force_body=np.array([value["accelerations/a-pilot-x-ft_sec2"],
-                                          value["accelerations/a-pilot-y-ft_sec2"],
-                                          value["accelerations/a-pilot-z-ft_sec2"]]) * FT,
-            airspeed_mps=value["velocities/vt-fps"] * FT,
-            alpha_rad=value["aero/alpha-rad"],
-            beta_rad=value["aero/beta-rad"],
-            wheels_on_ground=tuple(node.get_double_value() > 0.5 for node in self._wow_nodes),
-            airframe_contact=any(node.get_double_value() > 0.5 for node in self._structure_nodes),
-            surfaces_rad=np.array([node.get_double_value() for node in self._actual_nodes]),
-            throttle=value["fcs/throttle-cmd-norm"],
+        return self.state_of(self.sample())
+
+    def sample_navigation(self, sample: Sequence[float]) -> Navigation:
+        """The navigation fields of a :meth:`sample` row, as its :class:`AircraftState` has them.
+
+        Returns
+        -------
+        tuple
+            ``(t, pos_ned, vel_ned, euler, omega_body, airspeed_mps, wheels_on_ground)``
+            (:meth:`state_of` builds the state from it, so the values are the same).
+        """
+        v = sample
+        wheel = _WOW.start
+        return (
+            v[_T] - self._t0,
+            np.array([(v[_LAT] - self._lat0) * self._radius_north, (v[_LON] - self._lon0) * self._radius_east,
+                      -(v[_H] - self.runway_altitude_m)]),
+            np.array([v[_VN] * FT, v[_VE] * FT, v[_VD] * FT]),
+            np.array([v[_PHI], v[_THETA], v[_PSI]]),
+            np.array([v[_P], v[_Q], v[_R]]),
+            v[_VT] * FT,
+            (v[wheel] > 0.5, v[wheel + 1] > 0.5, v[wheel + 2] > 0.5),
         )
+
+    def state_of(self, sample: Sequence[float]) -> AircraftState:
+        """The :class:`AircraftState` of a :meth:`sample` row (taken since the last reset)."""
+        v = sample
+        t, pos, vel, euler, omega, airspeed, wheels = self.sample_navigation(v)
+        return AircraftState(
+            t=t,
+            pos_ned=pos,
+            vel_ned=vel,
+            q_wxyz=_quaternion(v[_PHI], v[_THETA], v[_PSI]),
+            euler=euler,
+            omega_body=omega,
+            specific_force_body=np.array([v[_AX] * FT, v[_AY] * FT, v[_AZ] * FT]),
+            airspeed_mps=airspeed,
+            alpha_rad=v[_ALPHA],
+            beta_rad=v[_BETA],
+            wheels_on_ground=wheels,
+            airframe_contact=self.sample_airframe_contact(v),
+            surfaces_rad=np.array(v[_SURFACES]),
+            throttle=v[_THROTTLE],
+        )
+
+    def stack_samples(self, samples: Sequence[Sequence[float]]) -> dict[str, FloatArray]:
+        """Every :class:`AircraftState` field of :meth:`sample` rows ``(T, n)``, stacked along the first axis.
+
+        The same conversions as :meth:`state_of`, row by row (element-wise, so the values are those
+        of the states one by one), plus ``wind_ned`` ``(T, 3)``: JSBSim's total wind at the aircraft
+        (steady wind and turbulence, the NED vector the air moves toward) [m/s].
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``t`` ``(T,)``, ``pos_ned``, ``vel_ned``, ``euler``, ``omega_body``, ``specific_force_body``,
+            ``surfaces_rad``, ``wind_ned`` ``(T, 3)``, ``q_wxyz`` ``(T, 4)``, ``airspeed_mps``,
+            ``alpha_rad``, ``beta_rad``, ``throttle`` ``(T,)``, ``wheels_on_ground`` ``(T, 3)`` bool and
+            ``airframe_contact`` ``(T,)`` bool.
+        """
+        v = np.array(samples, dtype=float).reshape(-1, len(_SAMPLE_PROPERTIES))
+        pos = np.empty((v.shape[0], 3))
+        pos[:, 0] = (v[:, _LAT] - self._lat0) * self._radius_north
+        pos[:, 1] = (v[:, _LON] - self._lon0) * self._radius_east
+        pos[:, 2] = -(v[:, _H] - self.runway_altitude_m)
+        phi, theta, psi = (np.ascontiguousarray(v[:, index]) for index in (_PHI, _THETA, _PSI))
+        return {
+            "t": v[:, _T] - self._t0,
+            "pos_ned": pos,
+            "vel_ned": v[:, _VN:_VD + 1] * FT,
+            "q_wxyz": euler_to_quaternion(phi, theta, psi),
+            "euler": v[:, _PHI:_PSI + 1].copy(),
+            "omega_body": v[:, _P:_R + 1].copy(),
+            "specific_force_body": v[:, _AX:_AZ + 1] * FT,
+            "airspeed_mps": v[:, _VT] * FT,
+            "alpha_rad": v[:, _ALPHA].copy(),
+            "beta_rad": v[:, _BETA].copy(),
+            "wheels_on_ground": v[:, _WOW] > 0.5,
+            "airframe_contact": np.any(v[:, _CONTACT] > 0.5, axis=1),
+            "surfaces_rad": v[:, _SURFACES].copy(),
+            "throttle": v[:, _THROTTLE].copy(),
+            "wind_ned": v[:, _WIND] * FT,
+        }
 
     def get_property(self, name: str) -> float:
         """Read one JSBSim property by name (diagnostics; units are JSBSim's)."""

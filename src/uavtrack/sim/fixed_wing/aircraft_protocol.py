@@ -7,11 +7,12 @@ the loop logic on a stand-in aircraft.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 from ..._types import FloatArray
 
-__all__ = ["FlightAircraft", "FlightState", "airspeed_of"]
+__all__ = ["FlightAircraft", "FlightState", "SampledAircraft", "airspeed_of"]
 
 
 @runtime_checkable
@@ -58,6 +59,44 @@ class FlightAircraft(Protocol):
 
     def state(self) -> Any:
         """The current :class:`FlightState`."""
+        ...
+
+
+@runtime_checkable
+class SampledAircraft(Protocol):
+    """An aircraft whose state can be read as a flat row and converted later (the JSBSim wrapper).
+
+    The loop then records the raw rows at the integration rate and converts them once after the
+    flight; it builds a full state only at the control samples. The records are those of the loop
+    on :meth:`FlightAircraft.state` (the conversions are element-wise, the same as the state's).
+    """
+
+    def sample(self) -> Sequence[float]:
+        """The raw read-out of the state now, one flat row."""
+        ...
+
+    def step_sample(self) -> Sequence[float]:
+        """One integration step (as ``step()``), then the :meth:`sample` of the new state."""
+        ...
+
+    def sample_time(self, sample: Sequence[float]) -> float:
+        """The state's ``t`` of a row [s]."""
+        ...
+
+    def sample_airframe_contact(self, sample: Sequence[float]) -> bool:
+        """The state's ``airframe_contact`` of a row."""
+        ...
+
+    def state_of(self, sample: Sequence[float]) -> Any:
+        """The :class:`FlightState` of a row."""
+        ...
+
+    def sample_navigation(self, sample: Sequence[float]) -> tuple[Any, ...]:
+        """``(t, pos_ned, vel_ned, euler, omega_body, airspeed, wheels_on_ground)`` of a row, as its state has them."""
+        ...
+
+    def stack_samples(self, samples: Sequence[Sequence[float]]) -> Mapping[str, FloatArray]:
+        """Every state field of the rows stacked along a first axis (``t`` included), and ``wind_ned`` ``(T, 3)``."""
         ...
 
 

@@ -47,7 +47,7 @@ The phases of the plan, in order:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,6 +56,7 @@ from ..._types import FloatArray
 from ...conventions import DEG
 from ...design.controller import Controller
 from ...models.ultrastick import INPUT_LIMITS, RUDDER_LIMIT, SAMPLE_TIME
+from ._scalar import clip as _clip
 from .guidance import l1_roll_command, leg_geometry, wrap_angle
 from .lateral import LateralChannel, LateralMemory
 from .loops import LongitudinalGains, LongitudinalMemory, LongitudinalTrim, longitudinal_step
@@ -287,6 +288,22 @@ class AutopilotCommand:
     lateral_saturated: NDArray[np.bool_]
 
 
+_MEMORY_FIELDS = frozenset(AutopilotMemory.__dataclass_fields__)
+
+
+def _evolve(memory: AutopilotMemory, **changes: object) -> AutopilotMemory:
+    """``dataclasses.replace(memory, **changes)`` without its per-field bookkeeping (it runs at 25 Hz).
+
+    :class:`AutopilotMemory` is frozen and has no ``__post_init__``, so a copy of its fields with
+    the changes applied is the same object ``replace`` would build.
+    """
+    if not _MEMORY_FIELDS.issuperset(changes):
+        raise TypeError(f"AutopilotMemory has no field(s) {sorted(set(changes) - _MEMORY_FIELDS)}")
+    evolved = object.__new__(AutopilotMemory)
+    evolved.__dict__.update(memory.__dict__, **changes)
+    return evolved
+
+
 def doublet_reference(time_on_leg: float, plan: FlightPlan) -> float | None:
     """Roll reference of the doublet schedule ``time_on_leg`` seconds into a doublet leg [rad].
 
@@ -367,13 +384,15 @@ class Autopilot:
     # ------------------------------------------------------------------ phase logic
     def _track_contact(self, memory: AutopilotMemory, nav: NavInput) -> AutopilotMemory:
         if nav.on_ground:
-            return replace(memory, airborne_since=math.nan) if not math.isnan(memory.airborne_since) else memory
+            return _evolve(memory, airborne_since=math.nan) if not math.isnan(memory.airborne_since) else memory
         since = nav.t if math.isnan(memory.airborne_since) else memory.airborne_since
         lifted = memory.lifted_off or (nav.t - since >= LIFTOFF_CONFIRM_S - 1e-9)
-        return replace(memory, airborne_since=since, lifted_off=lifted)
+        if since is memory.airborne_since and lifted is memory.lifted_off:
+            return memory  # nothing changed (the usual case in the air)
+        return _evolve(memory, airborne_since=since, lifted_off=lifted)
 
     def _enter(self, memory: AutopilotMemory, phase: int, t: float, **changes: object) -> AutopilotMemory:
-        return replace(memory, phase=phase, phase_since=t, **changes)  # type: ignore[arg-type]
+        return _evolve(memory, phase=phase, phase_since=t, **changes)
 
     def _transition(self, memory: AutopilotMemory, nav: NavInput) -> AutopilotMemory:
         plan, t, phase = self.plan, nav.t, memory.phase
@@ -382,7 +401,7 @@ class Autopilot:
                 return self._enter(memory, TAKEOFF, t, leg_start=(float(nav.position[0]), float(nav.position[1])),
                                    leg_since=t)
             # the height reference follows the aircraft while it settles on its gear
-            return replace(memory, ground_altitude=-float(nav.position[2]))
+            return _evolve(memory, ground_altitude=-float(nav.position[2]))
         if phase == TAKEOFF:
             if nav.airspeed >= plan.rotation_speed_mps or not nav.on_ground:
                 lateral = self.lateral.initial_memory(memory.applied)
@@ -401,7 +420,7 @@ class Autopilot:
                         return self._enter(memory, CRUISE, t)
                     return memory
                 if target.doublets and math.isnan(memory.established_since) and self._established(memory, nav):
-                    memory = replace(memory, established_since=t)
+                    memory = _evolve(memory, established_since=t)
                 wanted = DOUBLET if (target.doublets and doublet_reference(t - memory.established_since, plan)
                                      is not None) else CRUISE
                 return memory if wanted == phase else self._enter(memory, wanted, t)
@@ -431,7 +450,7 @@ class Autopilot:
             return memory
         passed = list(memory.passed)
         passed[memory.waypoint] = reached
-        return replace(memory, waypoint=memory.waypoint + 1, passed=tuple(passed), leg_start=target.position,
+        return _evolve(memory, waypoint=memory.waypoint + 1, passed=tuple(passed), leg_start=target.position,
                        leg_since=nav.t, established_since=math.nan)
 
     def _established(self, memory: AutopilotMemory, nav: NavInput) -> bool:
@@ -454,24 +473,26 @@ class Autopilot:
         leg = leg_geometry((float(nav.position[0]), float(nav.position[1])), start,
                            (direction[0] * 1000.0, direction[1] * 1000.0))
         g = self.gains
-        correction = float(np.clip(g.k_cross_ground * leg.cross_m, -g.max_cross_correction, g.max_cross_correction))
+        correction = _clip(g.k_cross_ground * leg.cross_m, -g.max_cross_correction, g.max_cross_correction)
         target = heading - correction
         # the rudder's yaw authority grows with the dynamic pressure: the gains fall as 1 / V^2 above v_ground_gain
         schedule = min(1.0, (g.v_ground_gain / max(nav.airspeed, 1e-3)) ** 2)
         # delta_r > 0 (trailing edge left) yaws the nose left: positive for a heading right of the target
         error = wrap_angle(float(nav.euler[2]) - target)
         rudder = schedule * (g.k_psi_ground * error + g.k_r_ground * float(nav.omega[2]))
-        return float(np.clip(rudder, -RUDDER_LIMIT, RUDDER_LIMIT))
+        return _clip(rudder, -RUDDER_LIMIT, RUDDER_LIMIT)
 
     def _command(self, memory: AutopilotMemory, *, aileron: float, elevator: float, rudder: float, throttle: float,
                  brake: float, phi_ref: float = math.nan, lateral_command: FloatArray | None = None,
-                 lateral_saturated: NDArray[np.bool_] | None = None) -> tuple[AutopilotCommand, AutopilotMemory]:
+                 lateral_saturated: NDArray[np.bool_] | None = None,
+                 changes: dict[str, object] | None = None) -> tuple[AutopilotCommand, AutopilotMemory]:
+        """The command of this sample and the memory with ``applied`` (and ``changes``) set."""
         command = AutopilotCommand(
             aileron=float(aileron), elevator=float(elevator), rudder=float(rudder), throttle=float(throttle),
             brake=float(brake), phi_ref=float(phi_ref),
             lateral_command=np.zeros(2) if lateral_command is None else lateral_command,
             lateral_saturated=np.zeros(2, dtype=bool) if lateral_saturated is None else lateral_saturated)
-        return command, replace(memory, applied=(float(aileron), float(rudder)))
+        return command, _evolve(memory, **(changes or {}), applied=(float(aileron), float(rudder)))
 
     def _standing(self, memory: AutopilotMemory, nav: NavInput) -> tuple[AutopilotCommand, AutopilotMemory]:
         return self._command(memory, aileron=0.0, elevator=0.0, rudder=0.0,
@@ -496,8 +517,8 @@ class Autopilot:
             # the roll channel keeps the wings level (phi_ref = 0) while the rudder steers on the runway
             out, lateral = self.lateral.step(memory.lateral, float(nav.omega[0]), float(nav.omega[2]),
                                              self._phi_measured(nav), 0.0, 0.0)
-            aileron = float(out.applied[0])
-            memory = replace(memory, lateral=lateral)
+            aileron = out.applied.tolist()[0]
+            memory = _evolve(memory, lateral=lateral)
         return self._command(memory, aileron=aileron, elevator=elevator, rudder=rudder, throttle=0.0, brake=brake)
 
     def _phi_measured(self, nav: NavInput) -> float:
@@ -532,8 +553,8 @@ class Autopilot:
         wanted = l1_roll_command(position, velocity, heading, start, end, l1_distance=self.gains.l1_distance,
                                  max_bank=limit)
         step = self.gains.roll_ref_rate * self.dt
-        value = float(np.clip(wanted, memory.phi_ref - step, memory.phi_ref + step))
-        value = float(np.clip(value, -limit, limit))
+        value = _clip(wanted, memory.phi_ref - step, memory.phi_ref + step)
+        value = _clip(value, -limit, limit)
         return value, value
 
     def _airborne(self, memory: AutopilotMemory, nav: NavInput) -> tuple[AutopilotCommand, AutopilotMemory]:
@@ -580,8 +601,9 @@ class Autopilot:
             speed_ref=speed_ref, max_climb=plan.max_climb_rate_mps, max_sink=max_sink, climb_rate_ff=climb_ff,
             theta_max=theta_max, throttle_override=throttle_override, climb_rate_ref=climb_rate_ref,
             flare=phase == FLARE, theta_bias=theta_bias)
-        memory = replace(memory, lateral=lateral, longitudinal=longitudinal, phi_ref=phi_ref)
-        return self._command(memory, aileron=float(out.applied[0]), elevator=command.elevator,
-                             rudder=float(out.applied[1]), throttle=command.throttle, brake=0.0, phi_ref=phi_ref,
-                             lateral_command=out.command, lateral_saturated=out.saturated)
+        aileron, rudder = out.applied.tolist()
+        return self._command(memory, aileron=aileron, elevator=command.elevator,
+                             rudder=rudder, throttle=command.throttle, brake=0.0, phi_ref=phi_ref,
+                             lateral_command=out.command, lateral_saturated=out.saturated,
+                             changes={"lateral": lateral, "longitudinal": longitudinal, "phi_ref": phi_ref})
 

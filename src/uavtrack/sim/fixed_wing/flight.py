@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import math
 import time
+from array import array
 from collections.abc import Callable
-from dataclasses import fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass
 from typing import Any
 
 import numpy as np
@@ -26,7 +27,7 @@ from ..._types import FloatArray
 from ...design.controller import Controller
 from ...errors import InvalidValueError
 from ...models.ultrastick import SAMPLE_TIME
-from .aircraft_protocol import FlightAircraft, airspeed_of
+from .aircraft_protocol import FlightAircraft, SampledAircraft, airspeed_of
 from .autopilot import DONE, PHASES, Autopilot, AutopilotGains, AutopilotMemory, NavInput
 from .loops import LongitudinalTrim
 from .plan import FlightPlan
@@ -48,11 +49,12 @@ _ALIASES = {"airspeed_mps": "airspeed", "alpha_rad": "alpha", "beta_rad": "beta"
 
 def nav_input(state: Any, phi_feedback: float | None = None) -> NavInput:
     """The autopilot's :class:`NavInput` from a wrapper state (the truth)."""
+    wheels = state.wheels_on_ground
+    contacts = wheels if type(wheels) is tuple else np.atleast_1d(wheels)
     return NavInput(t=float(state.t), position=np.asarray(state.pos_ned, dtype=float),
                     velocity=np.asarray(state.vel_ned, dtype=float), euler=np.asarray(state.euler, dtype=float),
                     omega=np.asarray(state.omega_body, dtype=float), airspeed=airspeed_of(state),
-                    wheels_on_ground=tuple(bool(w) for w in np.atleast_1d(state.wheels_on_ground)),
-                    phi_feedback=phi_feedback)
+                    wheels_on_ground=tuple(bool(w) for w in contacts), phi_feedback=phi_feedback)
 
 
 _TOTAL_WIND = ("atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps")
@@ -131,29 +133,73 @@ def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
         trim = (trim_of(point, float(point.theta_rad)), lateral_trim_of(point))
     autopilot = Autopilot(plan, controller, gains=gains, trim=trim[0], lateral_trim=trim[1])
     aircraft.reset_on_runway(plan.runway_heading_deg * math.pi / 180.0)
+    loop = _loop_on_samples if isinstance(aircraft, SampledAircraft) else _loop_on_states
+    result = loop(aircraft, autopilot, plan, decimation, feedback, progress)
+    return _record(result.times, result.rows, result.commands, result.controls, result.memory, plan, controller,
+                   aircraft, result.wall_s, result.status, result.reason)
+
+
+Control = tuple[int, int, float, float, float, bool, bool]
+"""What a record keeps of a control sample: phase, waypoint, ``phi_ref``, lateral command (2), saturated (2)."""
+
+
+@dataclass(frozen=True, eq=False)
+class _LoopResult:
+    """What the 200 Hz loop collected, before it is stacked into a :class:`FlightRecord`."""
+
+    times: Any
+    rows: dict[str, Any]
+    commands: Any
+    """``(T, 5)`` held commands (rows or an array)."""
+    controls: Any
+    """``(T, 7)`` control records (rows or an array)."""
+    memory: AutopilotMemory
+    wall_s: float
+    status: str
+    reason: str
+
+
+def _control_sample(autopilot: Autopilot, memory: AutopilotMemory, nav: NavInput
+                    ) -> tuple[tuple[float, ...], Control, AutopilotMemory]:
+    """One 25 Hz autopilot sample: the held commands, what the record keeps of it, the next memory."""
+    command, memory = autopilot.step(memory, nav)
+    held = (command.aileron, command.elevator, command.rudder, command.throttle, command.brake)
+    (aileron, rudder), (aileron_saturated, rudder_saturated) = (command.lateral_command.tolist(),
+                                                                command.lateral_saturated.tolist())
+    control = (memory.phase, memory.waypoint, command.phi_ref, float(aileron), float(rudder),
+               bool(aileron_saturated), bool(rudder_saturated))
+    return held, control, memory
+
+
+def _timeout_reason(plan: FlightPlan, memory: AutopilotMemory) -> str:
+    return f"the plan did not finish within max_duration_s = {plan.max_duration_s:g} s (phase {PHASES[memory.phase]})"
+
+
+_STANDING: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 1.0)
+_NO_CONTROL: Control = (0, 0, math.nan, 0.0, 0.0, False, False)
+
+
+def _loop_on_states(aircraft: FlightAircraft, autopilot: Autopilot, plan: FlightPlan, decimation: int,
+                    feedback: PhiFeedback | None, progress: ProgressCallback | None) -> _LoopResult:
+    """The loop on any aircraft of the protocol: its full state read and recorded at every step."""
     state = aircraft.state()
     names = _state_names(state)
     rows: dict[str, list[Any]] = {name: [] for name in names if name != "t"}
     times: list[float] = []
     command_rows: list[tuple[float, ...]] = []
-    control_rows: list[tuple[int, int, float, float, float, bool, bool]] = []
+    control_rows: list[Control] = []
     read_wind = _wind_reader(aircraft)
     winds: list[tuple[float, float, float]] = []
     memory: AutopilotMemory = autopilot.initial_memory(nav_input(state))
     status, reason = STATUS_COMPLETED, ""
-    held: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 1.0)
-    control: tuple[int, int, float, float, float, bool, bool] = (0, 0, math.nan, 0.0, 0.0, False, False)
+    held, control = _STANDING, _NO_CONTROL
     next_progress = 0.0
     wall_start = time.perf_counter()
     k = 0
     while True:
         if k % decimation == 0:
             phi = None if feedback is None else float(feedback(state))
-            command, memory = autopilot.step(memory, nav_input(state, phi))
-            held = (command.aileron, command.elevator, command.rudder, command.throttle, command.brake)
-            control = (memory.phase, memory.waypoint, command.phi_ref, float(command.lateral_command[0]),
-                       float(command.lateral_command[1]), bool(command.lateral_saturated[0]),
-                       bool(command.lateral_saturated[1]))
+            held, control, memory = _control_sample(autopilot, memory, nav_input(state, phi))
             aircraft.command(*held)
         times.append(float(state.t))
         for name in rows:
@@ -168,8 +214,7 @@ def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
             status, reason = STATUS_CRASHED, f"an airframe part touched the ground at t = {state.t:.2f} s"
             break
         if state.t >= plan.max_duration_s:
-            status, reason = STATUS_TIMEOUT, (f"the plan did not finish within max_duration_s = "
-                                              f"{plan.max_duration_s:g} s (phase {PHASES[memory.phase]})")
+            status, reason = STATUS_TIMEOUT, _timeout_reason(plan, memory)
             break
         if progress is not None and state.t >= next_progress:
             progress(float(state.t), plan.max_duration_s)
@@ -178,9 +223,73 @@ def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
         state = aircraft.state()
         k += 1
     wall = time.perf_counter() - wall_start
+    recorded: dict[str, Any] = dict(rows)
     if winds:
-        rows["wind_ned"] = winds
-    return _record(times, rows, command_rows, control_rows, memory, plan, controller, aircraft, wall, status, reason)
+        recorded["wind_ned"] = winds
+    return _LoopResult(times, recorded, command_rows, control_rows, memory, wall, status, reason)
+
+
+def _loop_on_samples(aircraft: Any, autopilot: Autopilot, plan: FlightPlan, decimation: int,
+                     feedback: PhiFeedback | None, progress: ProgressCallback | None) -> _LoopResult:
+    """The same loop on a :class:`SampledAircraft`: raw rows recorded; at the control samples the
+    navigation fields of the row, and the full state only for a ``phi_feedback`` hook.
+
+    The rows are converted once after the flight (inside the timed loop: the real-time factor counts
+    it), and the commands and control records, which change only at the control samples, are kept
+    once per sample and repeated over its steps; the record equals that of :func:`_loop_on_states`
+    value for value.
+    """
+    sample, sample_time, contact = aircraft.sample, aircraft.sample_time, aircraft.sample_airframe_contact
+    state_of, navigation, command = aircraft.state_of, aircraft.sample_navigation, aircraft.command
+    step_sample = aircraft.step_sample
+    row = sample()
+    state = state_of(row)
+    width = len(row)
+    samples = array("d")  # the rows end to end: no object per step is kept (nor tracked by the collector)
+    command_rows: list[tuple[float, ...]] = []
+    control_rows: list[Control] = []
+    extend = samples.extend
+    memory: AutopilotMemory = autopilot.initial_memory(nav_input(state))
+    status, reason = STATUS_COMPLETED, ""
+    held, control = _STANDING, _NO_CONTROL
+    max_duration = plan.max_duration_s
+    next_progress = 0.0
+    wall_start = time.perf_counter()
+    k = 0
+    while True:
+        if k % decimation == 0:
+            if feedback is None:  # what nav_input(state_of(row)) holds, without the rest of the state
+                t, position, velocity, euler, omega, airspeed, wheels = navigation(row)
+                nav = NavInput(t, position, velocity, euler, omega, airspeed, wheels)
+            else:
+                state = state_of(row)
+                nav = nav_input(state, float(feedback(state)))
+            held, control, memory = _control_sample(autopilot, memory, nav)
+            command(*held)
+            command_rows.append(held)
+            control_rows.append(control)
+        extend(row)
+        if memory.phase == DONE:
+            break
+        t = sample_time(row)
+        if contact(row):
+            status, reason = STATUS_CRASHED, f"an airframe part touched the ground at t = {t:.2f} s"
+            break
+        if t >= max_duration:
+            status, reason = STATUS_TIMEOUT, _timeout_reason(plan, memory)
+            break
+        if progress is not None and t >= next_progress:
+            progress(float(t), max_duration)
+            next_progress += 1.0
+        row = step_sample()
+        k += 1
+    count = len(samples) // width
+    rows = dict(aircraft.stack_samples(np.frombuffer(samples, dtype=float).reshape(count, width)))
+    commands = np.repeat(np.asarray(command_rows, dtype=float), decimation, axis=0)[:count]
+    controls = np.repeat(np.asarray(control_rows, dtype=float), decimation, axis=0)[:count]
+    wall = time.perf_counter() - wall_start
+    times = rows.pop("t")
+    return _LoopResult(times, rows, commands, controls, memory, wall, status, reason)
 
 
 def _stack(values: Any, dtype: Any = float) -> FloatArray:
@@ -189,8 +298,7 @@ def _stack(values: Any, dtype: Any = float) -> FloatArray:
     return array
 
 
-def _record(times: list[float], rows: dict[str, list[Any]], command_rows: list[tuple[float, ...]],
-            control_rows: list[tuple[int, int, float, float, float, bool, bool]], memory: AutopilotMemory,
+def _record(times: Any, rows: dict[str, Any], command_rows: Any, control_rows: Any, memory: AutopilotMemory,
             plan: FlightPlan, controller: Controller, aircraft: Any, wall: float, status: str,
             reason: str) -> FlightRecord:
     t = _stack(times)

@@ -20,6 +20,7 @@ from ..._types import FloatArray
 from ...design.controller import Controller
 from ...errors import InvalidValueError
 from ...models.ultrastick import INPUT_DELAY_STEPS, INPUT_LIMITS
+from ._scalar import clip
 
 __all__ = ["LateralChannel", "LateralMemory", "LateralOutput"]
 
@@ -84,6 +85,8 @@ class LateralChannel:
         self.limits = np.asarray(limits, dtype=float)
         self.delay = int(delay)
         self.trim = np.asarray(trim, dtype=float)
+        self._low = -self.limits
+        self._pair = tuple(self.limits.tolist()) if self.limits.shape == (2,) else None
 
     def initial_memory(self, applied: tuple[float, float] | None = None) -> LateralMemory:
         """Fresh controller memory and a buffer holding ``applied`` (the surfaces' current commands;
@@ -99,11 +102,18 @@ class LateralChannel:
         demand, controller_memory = self.controller.step(
             memory.controller, measurement, np.array([phi_ref, 0.0]), np.array([phi_ref_next, 0.0]))
         demand = np.asarray(demand, dtype=float)
-        command = np.clip(demand, -self.limits, self.limits)
-        saturated = np.abs(demand) >= self.limits
+        if self._pair is not None and demand.shape == (2,):
+            # one sample of (delta_a, delta_r): clip and test on floats, the values of the array forms below
+            (aileron, rudder), (aileron_limit, rudder_limit) = demand.tolist(), self._pair
+            command = np.array([clip(aileron, -aileron_limit, aileron_limit),
+                                clip(rudder, -rudder_limit, rudder_limit)])
+            saturated = np.array([abs(aileron) >= aileron_limit, abs(rudder) >= rudder_limit])
+        else:
+            command = np.minimum(np.maximum(demand, self._low), self.limits)  # np.clip without its wrapper
+            saturated = np.abs(demand) >= self.limits
         if self.delay:
             applied = self.trim + memory.buffer[0]
-            buffer = np.vstack([memory.buffer[1:], command[None, :]])
+            buffer = np.concatenate((memory.buffer[1:], command[None, :]))
         else:
             applied, buffer = self.trim + command, memory.buffer
         return LateralOutput(applied, command, saturated), LateralMemory(controller_memory, buffer)
