@@ -35,7 +35,7 @@ from .reporting.tables import DISPLAY_COLUMNS, TABLE_LEGEND, display_rows
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Optimal tracking control and state estimation of small UAVs.")
-console = Console(emoji=False)
+console = Console(emoji=False, soft_wrap=True)  # a line of user text (paths) stays one line
 errors = Console(stderr=True, emoji=False)
 TABLE_WIDTH = 180
 """Width the comparison table is laid out for (wider than most terminals' default of 80)."""
