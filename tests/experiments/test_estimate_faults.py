@@ -11,9 +11,6 @@ import dataclasses
 import json
 import os
 import shutil
-import subprocess
-import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +18,7 @@ import pytest
 import scipy.io
 from typer.testing import CliRunner
 
+from faults.harness import invoke_with_file_size_limit
 from uavtrack._files import FolderLock
 from uavtrack.cli import app
 from uavtrack.errors import InvalidValueError, LogFormatError
@@ -245,26 +243,13 @@ def test_a_second_run_on_the_same_out_is_refused_naming_the_pid(tmp_path: Path) 
     assert again.exit_code in (0, 1), again.output  # the lock went with its holder
 
 
-FULL_DISK = textwrap.dedent("""
-    import resource, signal, sys
-    from uavtrack.cli import app
-    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-    limit = int(sys.argv[1])
-    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-    sys.argv = ["uavtrack", *sys.argv[2:]]
-    app()
-""")
-
-
 def test_a_full_disk_leaves_no_attitude_csv_cut_mid_row(tmp_path: Path) -> None:
     """A file-size limit (EFBIG, as a full disk gives ENOSPC) while attitude.csv is written: one line, exit 2."""
     path = _still_npz(tmp_path, duration=30.0)
     out = tmp_path / "o"
-    command = [sys.executable, "-c", FULL_DISK, "40000", "estimate", str(path), "--no-figures", "--quiet",
-               "--backend", "numpy", "--out", str(out)]
-    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1", "COLUMNS": "200"}
-    done = subprocess.run(command, capture_output=True, text=True, timeout=300, env=env, check=False)
-    assert done.returncode == 2, done.stdout + done.stderr
+    done = invoke_with_file_size_limit(["estimate", str(path), "--no-figures", "--quiet", "--backend", "numpy",
+                                        "--out", str(out)], 40_000, tmp_path)
+    assert done.exit_code == 2, done.stdout + done.stderr
     line = _error_line(done.stderr)
     assert "attitude.csv" in line and "File too large" in line
     assert not (out / "attitude.csv").exists()

@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
+from faults.harness import invoke_with_file_size_limit
 from uavtrack._files import FolderLock
 from uavtrack.cli import app
 
@@ -135,25 +134,12 @@ def test_a_second_run_on_the_same_out_is_refused_naming_the_pid(plan: Path, tmp_
     assert not (out / "flight.json").exists()
 
 
-FULL_DISK = textwrap.dedent("""
-    import resource, signal, sys
-    from uavtrack.cli import app
-    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-    limit = int(sys.argv[1])
-    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-    sys.argv = ["uavtrack", *sys.argv[2:]]
-    app()
-""")
-
-
 def test_a_full_disk_leaves_no_truncated_truth_file(plan: Path, tmp_path: Path) -> None:
     """A file-size limit below the truth archive's size (EFBIG): one line naming the file, exit 2, no partial file."""
     out = tmp_path / "o"
-    command = [sys.executable, "-c", FULL_DISK, "60000", "fly", "--plan", str(plan), *STORM, "--no-figures",
-               "--quiet", "--out", str(out)]
-    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
-    done = subprocess.run(command, capture_output=True, text=True, timeout=300, env=env, check=False)
-    assert done.returncode == 2, done.stdout + done.stderr
+    done = invoke_with_file_size_limit(["fly", "--plan", str(plan), *STORM, "--no-figures", "--quiet", "--out",
+                                        str(out)], 60_000, tmp_path)
+    assert done.exit_code == 2, done.stdout + done.stderr
     line = _error_line(done.stderr)
     assert "truth_W.npz" in line and "File too large" in line
     assert sorted(p.name for p in out.iterdir() if p.name != ".uavtrack.lock") == []
