@@ -190,8 +190,8 @@ def run_case(name: str, wind: np.ndarray, repeats: int, plan: FlightPlan | None 
     out["closed_loop_over_fdm_run_only"] = round(best_wall["closed_loop"] / best_wall["fdm_run_only"], 2)
     out["cpu_realtime_factor"] = {key: round(simulated / best_cpu[key], 1) for key in VARIANTS}
     out["replay_matches_flight"] = matches
-    out["wall_s"] = {key: [round(value, 3) for value in values] for key, values in wall.items()}
-    out["cpu_s"] = {key: [round(value, 3) for value in values] for key, values in cpu.items()}
+    out["wall_s"] = {key: [round(value, 6) for value in values] for key, values in wall.items()}
+    out["cpu_s"] = {key: [round(value, 6) for value in values] for key, values in cpu.items()}
     return out
 
 
