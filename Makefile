@@ -50,7 +50,7 @@ test-latest:
 	$(LATEST)/bin/python -m pip install --quiet --upgrade -e ".[$(EXTRAS)]"
 	$(LATEST)/bin/ruff check src tests benchmarks
 	$(LATEST)/bin/mypy
-	$(LATEST)/bin/python -m pytest -q -p no:cacheprovider
+	UAVTRACK_UNLOCKED=1 $(LATEST)/bin/python -m pytest -q -p no:cacheprovider
 
 clean:
 	rm -rf $(VENV) $(LATEST) results .pytest_cache .ruff_cache .mypy_cache

@@ -9,6 +9,7 @@ was not installed from the lock.
 
 from __future__ import annotations
 
+import os
 import re
 import tomllib
 from importlib import metadata
@@ -85,6 +86,8 @@ def test_every_pin_has_hashes_and_no_direct_pin_is_stale():
     assert stale == [], f"locked as direct dependencies but not in pyproject.toml: {stale}"
 
 
+@pytest.mark.skipif(os.environ.get("UAVTRACK_UNLOCKED") == "1",
+                    reason="`make test-latest` runs the suite on the newest versions, not the lock's")
 @pytest.mark.parametrize("name", ["numpy", "scipy", "control", "mypy", "ruff", "pytest"])
 def test_environment_was_installed_from_the_lock(name):
     assert metadata.version(name) == _lock_entries()[canonicalize_name(name)][0], (
