@@ -109,22 +109,18 @@ def compare(
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress display")] = False,
 ) -> None:
     """Thesis Chapter 2 and 3 comparisons: design, fly the roll doublet, print and save the tables and figures."""
-    try:
-        plants = resolve_plants(plant)
-        prepare_output_dir(out)
-        configs = default_configs()
-        with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
-                      console=errors, transient=True, disable=quiet) as bar:
-            total = len(plants) * (2 if disturbances else 1) * len(configs)
-            task = bar.add_task("designing", total=total)
-            comparison = run_comparison(
-                plants, disturbances=disturbances, configs=configs,
-                progress=lambda text: bar.update(task, advance=1, description=text),
-            )
-        written = write_comparison(comparison, out, _design_notes(configs))
-    except (UavtrackError, ImportError) as exc:
-        _fail(exc)
-        return
+    plants = resolve_plants(plant)
+    prepare_output_dir(out)
+    configs = default_configs()
+    with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
+                  console=errors, transient=True, disable=quiet) as bar:
+        total = len(plants) * (2 if disturbances else 1) * len(configs)
+        task = bar.add_task("designing", total=total)
+        comparison = run_comparison(
+            plants, disturbances=disturbances, configs=configs,
+            progress=lambda text: bar.update(task, advance=1, description=text),
+        )
+    written = write_comparison(comparison, out, _design_notes(configs))
     table = Table(title="Roll-doublet comparison", caption=escape(TABLE_LEGEND))
     for _, heading in DISPLAY_COLUMNS:
         table.add_column(escape(heading), justify="right", no_wrap=True)
@@ -183,10 +179,6 @@ def design(
         result = settings.design()
     except ImportError as exc:
         _fail(Exception(f"{name} is not available: {exc}"))
-        return
-    except UavtrackError as exc:
-        _fail(exc)
-        return
     payload = design_json(settings, result)
     atomic_write_text(out / f"{name}.json", json.dumps(payload, indent=2) + "\n")
     write_meta(out, f"design {name}", settings.model_dump())
@@ -223,22 +215,18 @@ def tune(
 ) -> None:
     """Tune a controller by the thesis' rules (shortest Ts1 + Ts2, overshoot <= 5 %, commands <= 90 % of limits)."""
     name = str(controller.value)
-    try:
-        if budget < 1:
-            raise InvalidValueError(f"--budget must be a whole number >= 1 (simulations); got {budget}")
-        start = load_config(name, config)
-        start_point(start)  # every tunable start value can be searched (before any folder or simulation)
-        resolve_plants(plant)
-        prepare_output_dir(out)
-        with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
-                      console=errors, transient=True, disable=quiet) as bar:
-            task = bar.add_task(f"tuning {name}", total=budget)
-            result = tune_config(start, plant_id=plant, budget=budget,
-                                 progress=lambda count, cost: bar.update(task, completed=count,
-                                                                         description=f"tuning {name}: {cost:.3f}"))
-    except UavtrackError as exc:
-        _fail(exc)
-        return
+    if budget < 1:
+        raise InvalidValueError(f"--budget must be a whole number >= 1 (simulations); got {budget}")
+    start = load_config(name, config)
+    start_point(start)  # every tunable start value can be searched (before any folder or simulation)
+    resolve_plants(plant)
+    prepare_output_dir(out)
+    with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
+                  console=errors, transient=True, disable=quiet) as bar:
+        task = bar.add_task(f"tuning {name}", total=budget)
+        result = tune_config(start, plant_id=plant, budget=budget,
+                             progress=lambda count, cost: bar.update(task, completed=count,
+                                                                     description=f"tuning {name}: {cost:.3f}"))
     tuned = result.config.model_dump()
     toml_text = _to_toml(tuned)
     atomic_write_text(out / f"{name}.toml", toml_text)
@@ -307,18 +295,14 @@ def quadrotor(
             typer.echo(scenario_id)
         return
     names = resolve_scenarios(name)
-    try:
-        prepare_output_dir(out)
-        base = QuadrotorConfig(scenario=names[0], plants=PLANT_CHOICES[plant.value], seed=seed, horizon=horizon,
-                               amp=amp, omega_max=omega_max, gyro=not no_gyro, kf_inflate=kf_inflate, x0=x0.value)
-        with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
-                      console=errors, transient=True, disable=quiet) as bar:
-            task = bar.add_task(f"quadrotor {names[0]}", total=len(names))
-            results = run_and_write(names, base, out,
-                                    progress=lambda done: bar.update(task, advance=1, description=f"done {done}"))
-    except UavtrackError as exc:
-        _fail(exc)
-        return
+    prepare_output_dir(out)
+    base = QuadrotorConfig(scenario=names[0], plants=PLANT_CHOICES[plant.value], seed=seed, horizon=horizon,
+                           amp=amp, omega_max=omega_max, gyro=not no_gyro, kf_inflate=kf_inflate, x0=x0.value)
+    with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
+                  console=errors, transient=True, disable=quiet) as bar:
+        task = bar.add_task(f"quadrotor {names[0]}", total=len(names))
+        results = run_and_write(names, base, out,
+                                progress=lambda done: bar.update(task, advance=1, description=f"done {done}"))
     failed = [(result.config.scenario, c) for result, _ in results for c in result.checks if not c.passed]
     if not quiet:
         table = Table(title="quadrotor checks")
@@ -383,22 +367,18 @@ def estimate(
     from .experiments.estimate.outputs import write_estimate
     from .experiments.estimate.runner import estimate_config, parse_drop_gps, parse_window, run_estimate
 
-    try:
-        config = estimate_config(variant, preset)
-        window = None if fit_window is None else parse_window(fit_window, "--fit-window")
-        intervals = parse_drop_gps(drop_gps or [])
-        prepare_output_dir(out)
-        with FolderLock(out, "estimate"), (errors.status(f"estimating {log.name}", spinner="dots") if not quiet
-                                           else _nullcontext()):
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # printed below, one line each, and kept in meta.json
-                run = run_estimate(log, log_format=log_format.value, config=config, drop_gps=intervals,
-                                   compare=compare.split(","), backend=backend.value, targets=targets,
-                                   fit_window=window)
-            paths = write_estimate(run, out, figures=not no_figures)
-    except (UavtrackError, ImportError) as exc:
-        _fail(exc)
-        return
+    config = estimate_config(variant, preset)
+    window = None if fit_window is None else parse_window(fit_window, "--fit-window")
+    intervals = parse_drop_gps(drop_gps or [])
+    prepare_output_dir(out)
+    with FolderLock(out, "estimate"), (errors.status(f"estimating {log.name}", spinner="dots") if not quiet
+                                       else _nullcontext()):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # printed below, one line each, and kept in meta.json
+            run = run_estimate(log, log_format=log_format.value, config=config, drop_gps=intervals,
+                               compare=compare.split(","), backend=backend.value, targets=targets,
+                               fit_window=window)
+        paths = write_estimate(run, out, figures=not no_figures)
     for text in (*run.warnings, *run.notes):
         errors.print(f"warning: {escape(' '.join(text.split()))}", highlight=False, soft_wrap=True)
     failed = [t for t in run.targets if not t.passed]
@@ -453,11 +433,7 @@ def fly(
     from .experiments.fly.runner import fly_config, run_fly, run_fly_campaign
 
     if write_plan is not None:
-        try:
-            write_default_plan(write_plan, force=force)
-        except UavtrackError as exc:
-            _fail(exc)
-            return
+        write_default_plan(write_plan, force=force)
         console.print(f"wrote the default flight plan to {write_plan}", highlight=False, markup=False)
         return
     try:
@@ -477,7 +453,6 @@ def fly(
             run = runner_of(config, out, progress=progress, figures=not no_figures)
     except (UavtrackError, ImportError, ValueError) as exc:
         _fail(exc)
-        return
     summary = run.summary
     table = Table(title="uavtrack fly", title_justify="left")
     for heading in ("flight", "lifted off", "landed", "stopped", "sink m/s", "waypoints", "realtime x"):
@@ -562,7 +537,6 @@ def robustness_run(
                                           progress=printer)
     except (UavtrackError, ImportError, ValueError) as exc:
         _fail(exc)
-        return
     printer.summary(outcome)
     if summary is not None and not quiet:
         table = Table(title=escape(f"robustness {controller.value}"), title_justify="left")
@@ -592,7 +566,6 @@ def robustness_report(
         report_campaign(out, figures=not no_figures, envelope_level=envelope_level)
     except (UavtrackError, OSError, ValueError) as exc:
         _fail(exc)
-        return
     typer.echo((out / "comparison.md").read_text(), nl=False)
 
 
@@ -610,12 +583,10 @@ def robustness_replay(
         position, corner_id = (int(part) for part in corner.split(","))
     except ValueError:
         _fail(InvalidValueError(f"--corner: expected LEVEL_POSITION,CORNER such as 7,1234, found {corner!r}"))
-        return
     try:
         replay = replay_corner(out, position, corner_id)
     except (UavtrackError, OSError, ValueError) as exc:
         _fail(exc)
-        return
     path = write_replay_figure(out / "replay" / f"L{position:02d}_C{corner_id:06d}.png", replay)
     console.print(f"level {replay['level_pct']:g} %, corner {corner_id}: Ts = {replay['settling_s']} s, "
                   f"saturated {replay['saturated']}; wrote {path}", highlight=False, markup=False)
@@ -635,7 +606,6 @@ def robustness_export(
         rows = export_corners(out, target)
     except (UavtrackError, OSError, ValueError) as exc:
         _fail(exc)
-        return
     console.print(f"wrote {rows} corners to {target}", highlight=False, markup=False)
 
 
