@@ -59,7 +59,7 @@ CASES = {
     "calm": np.zeros(3),
     "wind": steady_wind_ned(THESIS_WIND_SPEED_MPS, THESIS_WIND_FROM_DEG),
 }
-"""The NW and W wind settings of ``uavtrack fly`` (attitude spec §8.2)."""
+"""The NW and W wind settings of ``uavtrack fly`` (the thesis' HIL cases, Tables 4.3-4.5)."""
 TARGET_REALTIME_FACTOR = 50.0
 TARGET_COST_RATIO = 2.0
 

@@ -98,7 +98,7 @@ def check_imu_time(t: FloatArray, *, init_s: float, channel: str = "imu.t") -> N
     """Raise unless the IMU time stamps give the filter at least the ``init_s`` seconds mode 1 averages over.
 
     A reversed or constant time vector leaves the filter one usable step, so it would estimate
-    nothing (attitude spec §5.2, §10).
+    nothing: mode 1 (standing before take-off, thesis Chapter 4) never ends.
 
     Parameters
     ----------

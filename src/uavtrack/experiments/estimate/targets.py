@@ -250,7 +250,7 @@ def _matches(found: Any, expected: dict[str, float], tolerance: float = 0.01) ->
 
 
 def is_swisslog1(log: FlightLog) -> bool:
-    """Whether ``log`` is the SwissLog1 flight, by content rather than file name (spec §8.4).
+    """Whether ``log`` is the SwissLog1 flight, by content rather than file name (its targets S1-S4 are in the README).
 
     True when the file's SHA-256 is the published one, or when an InertialNav log carries SwissLog1's harness
     settings and sensor delays and its first GPS fix lies at its site (a copy whose bytes changed).
