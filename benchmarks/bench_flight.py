@@ -1,4 +1,4 @@
-"""Speed of the nonlinear 6-DOF flight (flight-simulation spec "Checks": at least 50x real time on one core).
+"""Speed of the nonlinear 6-DOF flight (at least 50x real time on one core; the closed loop at most 2x JSBSim).
 
 The whole default plan (stand, take-off, the waypoint legs with their doublets, approach, landing,
 roll-out and final stand), flown in calm air and in the wind case of ``uavtrack fly`` (W: 6 m/s from
@@ -7,21 +7,27 @@ roll-out and final stand), flown in calm air and in the wind case of ``uavtrack 
 - ``closed_loop``: :func:`~uavtrack.sim.fixed_wing.flight.fly` as ``uavtrack fly`` runs it (JSBSim and
   the actuators at 200 Hz, the autopilot at 25 Hz, the state recorded at 200 Hz), timed from the start
   of its loop (after the trim and the reset onto the runway) to the finished :class:`FlightRecord`;
-  ``realtime_factor_reported_by_fly`` is the flight's own figure (its loop alone, as ``uavtrack fly``
-  prints it);
+  ``realtime_factor_reported_by_fly`` is the first flight's own figure (its loop alone, as ``uavtrack
+  fly`` prints it; the paired runs' own figures count the replay's time inside their loop);
 - ``jsbsim_alone``: the same flight without the loop: the wrapper's ``step()`` (actuators and JSBSim)
-  for the same number of steps, the closed loop's commands replayed at its control samples. JSBSim
-  is deterministic, so the replay flies the very same trajectory (``replay_matches_flight``);
+  for the same number of steps on a second aircraft, the closed loop's commands replayed at its
+  control samples. JSBSim is deterministic, so the replay flies the very same trajectory
+  (``replay_matches_flight``);
 - ``jsbsim_with_readout``: that replay with the raw state read every step (``sample()``, what the
   loop reads), and ``jsbsim_with_state``: with the full :class:`AircraftState` built every step;
 - ``fdm_run_only``: ``FGFDMExec.run()`` alone for the same number of steps (no actuators, no commands):
   the floor of any Python loop around JSBSim.
 
-The headline is ``closed_loop_over_jsbsim_alone``, the closed loop's cost relative to stepping JSBSim
-alone over the same flight. Each variant is timed ``--repeats`` times, interleaved, and the fastest
-run counts (the machine's other load only slows a run down). Wall time gives the real-time factors;
-the same ratios in CPU time of the benchmark's thread (``*_cpu``, ``cpu_realtime_factor``) are
-less disturbed by other processes on a shared machine.
+The headline ``closed_loop_over_jsbsim_alone`` is the closed loop's cost relative to stepping JSBSim
+alone over the same flight, measured *paired*: the closed loop and its replay run interleaved, the
+replay stepping the same simulated second as soon as the closed loop has flown it (from the flight's
+once-a-second progress call), each timed on its own. Both see the machine in the same state, so a
+shared machine's slow spells (which change a run's speed by 2x here) cancel out of the ratio; the
+median over the repeats is reported, with each repeat's ratio. A first, untimed flight gives the
+commands to replay. The other variants run on their own after it, ``--repeats`` times interleaved,
+and the fastest run counts (load only slows a run down). Wall time gives the real-time factors; the
+same figures in CPU time of the benchmark's thread (``*_cpu``, ``cpu_realtime_factor``) are less
+disturbed by other processes.
 
     python benchmarks/bench_flight.py [--quick] [--repeats N]
 
@@ -94,7 +100,7 @@ def _since(start: tuple[float, float]) -> tuple[float, float]:
 
 
 def time_replay(wind: np.ndarray, replay: Replay, readout: str) -> tuple[tuple[float, float], JSBSimAircraft]:
-    """Wall and CPU time of the replayed flight; ``readout`` is ``"none"``, ``"sample"``, ``"state"`` or ``"run"``."""
+    """Wall and CPU time of the replayed flight; ``readout`` is ``"sample"``, ``"state"`` or ``"run"``."""
     aircraft = JSBSimAircraft(wind_ned=wind)
     aircraft.reset_on_runway(replay.heading_rad)
     steps, decimation, commands = replay.steps, replay.decimation, replay.commands
@@ -106,12 +112,7 @@ def time_replay(wind: np.ndarray, replay: Replay, readout: str) -> tuple[tuple[f
             run()
         return _since(start), aircraft
     start = _clocks()
-    if readout == "none":
-        for k in range(steps):
-            if k % decimation == 0:
-                command(*commands[k // decimation])
-            step()
-    elif readout == "sample":
+    if readout == "sample":
         for k in range(steps):
             if k % decimation == 0:
                 command(*commands[k // decimation])
@@ -127,52 +128,103 @@ def time_replay(wind: np.ndarray, replay: Replay, readout: str) -> tuple[tuple[f
 
 
 VARIANTS = ("closed_loop", "jsbsim_alone", "jsbsim_with_readout", "jsbsim_with_state", "fdm_run_only")
-_READOUT = {"jsbsim_alone": "none", "jsbsim_with_readout": "sample", "jsbsim_with_state": "state",
-            "fdm_run_only": "run"}
+_READOUT = {"jsbsim_with_readout": "sample", "jsbsim_with_state": "state", "fdm_run_only": "run"}
+"""The variants timed on their own (the first two are timed paired, :func:`time_paired`)."""
+
+
+@dataclass(frozen=True)
+class Paired:
+    """One paired run: the closed loop and JSBSim alone, interleaved second by second."""
+
+    closed_loop: tuple[float, float]
+    """Wall and CPU seconds of the closed loop (its loop, without the replay's time spent inside it)."""
+    jsbsim_alone: tuple[float, float]
+    """Wall and CPU seconds of the replay."""
+    record: FlightRecord
+    replay_matches_flight: bool
+
+
+def time_paired(wind: np.ndarray, plan: FlightPlan, controller: Any, replay: Replay) -> Paired:
+    """Fly ``plan`` with the replay of its commands interleaved (module docstring).
+
+    At each of the flight's progress calls (about once per simulated second, the first when its loop
+    starts) the replay aircraft steps up to the closed loop's time; what the replay takes is timed and
+    taken out of the closed loop's time. The replay's last steps (after the flight's last call) are
+    timed after it.
+    """
+    replayed = JSBSimAircraft(wind_ned=wind)
+    replayed.reset_on_runway(replay.heading_rad)
+    command, step, commands, decimation = replayed.command, replayed.step, replay.commands, replay.decimation
+    done = [0]
+    alone = [0.0, 0.0]
+    marks: list[tuple[float, float]] = []
+
+    def advance(upto: int) -> None:
+        start = _clocks()
+        for k in range(done[0], upto):
+            if k % decimation == 0:
+                command(*commands[k // decimation])
+            step()
+        done[0] = max(done[0], upto)
+        wall, cpu = _since(start)
+        alone[0] += wall
+        alone[1] += cpu
+
+    def progress(t: float, total: float) -> None:
+        if not marks:
+            marks.append(_clocks())
+        advance(min(int(round(t / replay.dt)), replay.steps))
+
+    aircraft = JSBSimAircraft(wind_ned=wind)
+    flown = fly(aircraft, plan, controller, progress=progress)
+    wall, cpu = _since(marks[0])
+    inside = (alone[0], alone[1])
+    advance(replay.steps)
+    matches = bool(np.array_equal(replayed.state().pos_ned, flown.pos_ned[-1]) and flown.t.size - 1 == replay.steps)
+    return Paired((wall - inside[0], cpu - inside[1]), (alone[0], alone[1]), flown, matches)
+
+
+def _median(values: list[float]) -> float:
+    ordered = sorted(values)
+    middle = len(ordered) // 2
+    return ordered[middle] if len(ordered) % 2 else 0.5 * (ordered[middle - 1] + ordered[middle])
 
 
 def run_case(name: str, wind: np.ndarray, repeats: int, plan: FlightPlan | None = None) -> dict[str, Any]:
-    """Every variant of one wind case, ``repeats`` times interleaved; the fastest run of each counts.
+    """Every variant of one wind case, ``repeats`` times interleaved (module docstring).
 
     ``plan`` defaults to the whole default plan (the benchmark); a test passes a short one.
     """
     plan_name = "the whole default plan" if plan is None else "the given plan"
     plan = default_plan() if plan is None else plan
     controller = CONFIGS["lq-tracker"]().controller()
+    log(f"{name}: first flight of {plan_name} (untimed: the commands to replay)")
+    first_aircraft = JSBSimAircraft(wind_ned=wind)
+    record = fly(first_aircraft, plan, controller)
+    replay = replay_of(record, plan, first_aircraft.dt)
     wall: dict[str, list[float]] = {key: [] for key in VARIANTS}
     cpu: dict[str, list[float]] = {key: [] for key in VARIANTS}
-    record: FlightRecord | None = None
-    replay: Replay | None = None
-    reported: list[float] = []
+    paired_ratios: list[float] = []
+    paired_ratios_cpu: list[float] = []
     matches = True
     for repeat in range(repeats):
-        log(f"{name}: closed loop, {plan_name} (repeat {repeat + 1}/{repeats})")
-        aircraft = JSBSimAircraft(wind_ned=wind)
-        marks: list[tuple[float, float]] = []
-
-        def progress(t: float, total: float, marks: list[tuple[float, float]] = marks) -> None:
-            if not marks:  # the first call comes at t = 0, when the loop starts (after the trim and the reset)
-                marks.append(_clocks())
-
-        flown = fly(aircraft, plan, controller, progress=progress)
-        elapsed = _since(marks[0])
-        wall["closed_loop"].append(elapsed[0])
-        cpu["closed_loop"].append(elapsed[1])
-        reported.append(flown.summary.realtime_factor)
-        if record is None:
-            record = flown
-            replay = replay_of(record, plan, aircraft.dt)
-        else:
-            matches = matches and bool(np.array_equal(flown.pos_ned, record.pos_ned))
-        assert replay is not None
-        log(f"{name}: JSBSim alone over the same {replay.steps} steps (commands replayed), with and without read-out")
+        log(f"{name}: closed loop and JSBSim alone, paired (repeat {repeat + 1}/{repeats})")
+        paired = time_paired(wind, plan, controller, replay)
+        for variant, (seconds, cpu_seconds) in (("closed_loop", paired.closed_loop),
+                                                ("jsbsim_alone", paired.jsbsim_alone)):
+            wall[variant].append(seconds)
+            cpu[variant].append(cpu_seconds)
+        paired_ratios.append(paired.closed_loop[0] / paired.jsbsim_alone[0])
+        paired_ratios_cpu.append(paired.closed_loop[1] / paired.jsbsim_alone[1])
+        matches = (matches and paired.replay_matches_flight
+                   and bool(np.array_equal(paired.record.pos_ned, record.pos_ned)))
+        log(f"{name}: JSBSim with the read-out, with the state, and FDM run() alone over the same {replay.steps} steps")
         for variant, readout in _READOUT.items():
             elapsed, replayed = time_replay(wind, replay, readout)
             wall[variant].append(elapsed[0])
             cpu[variant].append(elapsed[1])
             if readout != "run":
                 matches = matches and bool(np.array_equal(replayed.state().pos_ned, record.pos_ned[-1]))
-    assert record is not None and replay is not None
     simulated = float(replay.steps) * float(replay.dt)
     best_wall = {key: min(values) for key, values in wall.items()}
     best_cpu = {key: min(values) for key, values in cpu.items()}
@@ -184,9 +236,10 @@ def run_case(name: str, wind: np.ndarray, repeats: int, plan: FlightPlan | None 
         "completed": summary.completed,
     }
     out.update({f"realtime_factor_{key}": round(simulated / best_wall[key], 1) for key in VARIANTS})
-    out["realtime_factor_reported_by_fly"] = round(max(reported), 1)
-    out["closed_loop_over_jsbsim_alone"] = round(best_wall["closed_loop"] / best_wall["jsbsim_alone"], 2)
-    out["closed_loop_over_jsbsim_alone_cpu"] = round(best_cpu["closed_loop"] / best_cpu["jsbsim_alone"], 2)
+    out["realtime_factor_reported_by_fly"] = round(summary.realtime_factor, 1)
+    out["closed_loop_over_jsbsim_alone"] = round(_median(paired_ratios), 2)
+    out["closed_loop_over_jsbsim_alone_cpu"] = round(_median(paired_ratios_cpu), 2)
+    out["closed_loop_over_jsbsim_alone_each_repeat"] = [round(ratio, 3) for ratio in paired_ratios]
     out["closed_loop_over_fdm_run_only"] = round(best_wall["closed_loop"] / best_wall["fdm_run_only"], 2)
     out["cpu_realtime_factor"] = {key: round(simulated / best_cpu[key], 1) for key in VARIANTS}
     out["replay_matches_flight"] = matches

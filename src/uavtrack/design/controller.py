@@ -20,6 +20,7 @@ import numpy as np
 
 from .._types import FloatArray
 from ..errors import DimensionError
+from .affine_step import AffineStep
 
 
 @runtime_checkable
@@ -67,6 +68,11 @@ class StateReconstruction:
     def internal_dim(self) -> int:
         """Number of reconstructed states."""
         return int(self.internal.size)
+
+    @property
+    def internal_rows(self) -> tuple[FloatArray, FloatArray]:
+        """The design model's rows ``(A[int, :], B[int, :])`` that propagate the reconstructed states."""
+        return self._A_int, self._B_int
 
     def full_state(self, measurement: FloatArray, internal: FloatArray) -> FloatArray:
         """Design state ``x^`` from the measurement ``(*b, len(measured))`` and internal states."""
@@ -149,6 +155,24 @@ class ModelBasedController(ABC):
     def disturbance_estimate(self, extra: FloatArray) -> FloatArray | None:
         """The disturbance estimate the model update of the reconstructed states uses (default none)."""
         return None
+
+    def affine_law(self) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+        """``(L_x, L_now, L_next)`` with ``law = L_x x^ + L_now r[k] + L_next r[k+1]`` where the law is
+        affine and ignores the extra memory; ``None`` (the default) otherwise."""
+        return None
+
+    def affine_step(self) -> AffineStep | None:
+        """This controller's sample on floats (:class:`~uavtrack.design.affine_step.AffineStep`), for a
+        loop that steps one system; ``None`` unless the law is affine (:meth:`affine_law`) and the
+        reconstructed states are the whole memory."""
+        gains = self.affine_law()
+        if gains is None or self.extra_dim:
+            return None
+        reconstruction = self.reconstruction
+        return AffineStep.from_matrices(
+            measured=tuple(reconstruction.measured.tolist()), internal=tuple(reconstruction.internal.tolist()),
+            L_x=gains[0], L_now=gains[1], L_next=gains[2], A_internal=reconstruction.internal_rows[0],
+            B_internal=reconstruction.internal_rows[1], limits=self.input_limits)
 
     def step(self, memory: FloatArray, measurement: FloatArray, ref_now: FloatArray,
              ref_next: FloatArray) -> tuple[FloatArray, FloatArray]:

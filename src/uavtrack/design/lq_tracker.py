@@ -109,6 +109,11 @@ class LQTrackerController(ModelBasedController):
         """Eq. 2.47 on the reconstructed state."""
         return self.design.control(x_hat, ref_now, ref_next)
 
+    def affine_law(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Eq. 2.47 as ``L_x x^ + L_now r[k] + L_next r[k+1]``: ``(-K_x, K_S2, K_r - K_S2)``."""
+        design = self.design
+        return -design.K_x, np.array(design.K_S2), design.K_r - design.K_S2
+
 
 def design_lq_tracker(
     system: LinearSystem,

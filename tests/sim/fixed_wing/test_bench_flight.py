@@ -53,8 +53,22 @@ def test_case_replays_the_same_flight_and_reports_every_figure(bench: ModuleType
         assert out[f"realtime_factor_{variant}"] > 0.0
         assert out["cpu_realtime_factor"][variant] > 0.0
         assert len(out["wall_s"][variant]) == len(out["cpu_s"][variant]) == 2
-    wall = {key: min(values) for key, values in out["wall_s"].items()}
-    assert out["closed_loop_over_jsbsim_alone"] == pytest.approx(wall["closed_loop"] / wall["jsbsim_alone"], abs=0.01)
+    paired = [closed / alone for closed, alone in zip(out["wall_s"]["closed_loop"], out["wall_s"]["jsbsim_alone"],
+                                                      strict=True)]
+    assert out["closed_loop_over_jsbsim_alone_each_repeat"] == pytest.approx(paired, abs=1e-3)
+    assert out["closed_loop_over_jsbsim_alone"] == pytest.approx(sum(paired) / 2, abs=0.01)  # the median of two
+
+
+def test_paired_run_replays_the_flight_it_times(bench: ModuleType) -> None:
+    """The replay interleaved with the closed loop steps exactly the flight's steps and ends where it ends."""
+    plan = replace(default_plan(), max_duration_s=12.0)
+    controller = bench.CONFIGS["lq-tracker"]().controller()
+    aircraft = bench.JSBSimAircraft(wind_ned=np.zeros(3))
+    record = bench.fly(aircraft, plan, controller)
+    paired = bench.time_paired(np.zeros(3), plan, controller, bench.replay_of(record, plan, aircraft.dt))
+    assert paired.replay_matches_flight is True
+    assert np.array_equal(paired.record.pos_ned, record.pos_ned)
+    assert min(*paired.closed_loop, *paired.jsbsim_alone) > 0.0
 
 
 def test_default_mode_flies_the_whole_default_plan(bench: ModuleType, monkeypatch: pytest.MonkeyPatch,

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
 from uavtrack.conventions import DEG, STANDARD_GRAVITY
 from uavtrack.errors import InvalidValueError
+from uavtrack.experiments.config import CONFIGS
 from uavtrack.models.ultrastick import INPUT_LIMITS
 from uavtrack.sim.fixed_wing.autopilot import doublet_reference
 from uavtrack.sim.fixed_wing.guidance import l1_roll_command, leg_geometry, wrap_angle
@@ -168,3 +170,54 @@ def test_lateral_channel_delays_and_saturates() -> None:
     assert np.array(flags)[6, 1] and not np.array(flags)[4, 1]  # rudder demand -12 deg > 10 deg limit at k = 6
     with pytest.raises(InvalidValueError, match="Controller protocol"):
         LateralChannel(object())  # type: ignore[arg-type]
+
+
+class _ArrayOnly:
+    """The LQ tracker seen only through the array protocol (no ``affine_step``)."""
+
+    def __init__(self, controller: Any) -> None:
+        self._controller = controller
+        self.name = controller.name
+        self.state_dim = controller.state_dim
+
+    def initial_memory(self, batch_shape=()):  # type: ignore[no-untyped-def]
+        return self._controller.initial_memory(batch_shape)
+
+    def step(self, memory, measurement, ref_now, ref_next):  # type: ignore[no-untyped-def]
+        return self._controller.step(memory, measurement, ref_now, ref_next)
+
+
+def test_lateral_channel_float_path_flies_as_the_array_path() -> None:
+    """The LQ tracker stepped on floats (``affine_step``) and through its array ``step``: the same samples."""
+    controller = CONFIGS["lq-tracker"]().controller()
+    fast, reference = LateralChannel(controller, trim=(0.01, -0.02)), LateralChannel(_ArrayOnly(controller),
+                                                                                      trim=(0.01, -0.02))
+    assert fast._affine is not None and reference._affine is None
+    rng = np.random.default_rng(5)
+    memory_fast = memory_reference = fast.initial_memory((0.03, 0.0))
+    saturated = False
+    for k in range(300):
+        phi_ref = 30.0 * DEG if (k // 50) % 2 == 0 else -30.0 * DEG  # doublets that saturate the surfaces
+        p, r, phi = rng.normal(scale=(0.3, 0.2, 0.3)).tolist()
+        out_fast, memory_fast = fast.step(memory_reference, p, r, phi, phi_ref, phi_ref)
+        out_reference, memory_reference = reference.step(memory_reference, p, r, phi, phi_ref, phi_ref)
+        assert np.allclose(out_fast.applied, out_reference.applied, rtol=0.0, atol=1e-12)
+        assert np.allclose(out_fast.command, out_reference.command, rtol=0.0, atol=1e-12)
+        assert out_fast.saturated == out_reference.saturated
+        assert np.allclose(memory_fast.controller, memory_reference.controller, rtol=0.0, atol=1e-11)
+        assert memory_fast.buffer[:-1] == memory_reference.buffer[:-1]
+        saturated = saturated or any(out_fast.saturated)
+    assert saturated
+
+
+def test_lateral_channel_refuses_bad_limits_and_commands() -> None:
+    with pytest.raises(InvalidValueError, match=r"limits must be two positive bounds .* got \[0.1, 0.0\]"):
+        LateralChannel(_Ramp(), limits=[0.1, 0.0])  # type: ignore[arg-type]
+
+    class _Three(_Ramp):
+        def step(self, memory, measurement, ref_now, ref_next):  # type: ignore[no-untyped-def]
+            return np.zeros(3), memory
+
+    channel = LateralChannel(_Three())
+    with pytest.raises(InvalidValueError, match=r"must return 2 commands .* got 3"):
+        channel.step(channel.initial_memory(), 0.0, 0.0, 0.0, 0.0, 0.0)

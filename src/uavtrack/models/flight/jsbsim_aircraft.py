@@ -162,8 +162,10 @@ class Turbulence:
         object.__setattr__(self, "windspeed_at_20ft_mps", speed)
 
 
-Navigation = tuple[float, FloatArray, FloatArray, FloatArray, FloatArray, float, tuple[bool, bool, bool]]
-"""``(t, pos_ned, vel_ned, euler, omega_body, airspeed_mps, wheels_on_ground)`` of a state (:class:`AircraftState`)."""
+Vector3 = tuple[float, float, float]
+Navigation = tuple[float, Vector3, Vector3, Vector3, Vector3, float, tuple[bool, bool, bool]]
+"""``(t, pos_ned, vel_ned, euler, omega_body, airspeed_mps, wheels_on_ground)`` of a state (:class:`AircraftState`),
+the vectors as tuples of floats."""
 
 
 @dataclass(frozen=True)
@@ -608,18 +610,18 @@ class JSBSimAircraft:
         Returns
         -------
         tuple
-            ``(t, pos_ned, vel_ned, euler, omega_body, airspeed_mps, wheels_on_ground)``
-            (:meth:`state_of` builds the state from it, so the values are the same).
+            ``(t, pos_ned, vel_ned, euler, omega_body, airspeed_mps, wheels_on_ground)``, the vectors as
+            tuples of floats (:meth:`state_of` builds the state's arrays from them, so the values are the same).
         """
         v = sample
         wheel = _WOW.start
         return (
             v[_T] - self._t0,
-            np.array([(v[_LAT] - self._lat0) * self._radius_north, (v[_LON] - self._lon0) * self._radius_east,
-                      -(v[_H] - self.runway_altitude_m)]),
-            np.array([v[_VN] * FT, v[_VE] * FT, v[_VD] * FT]),
-            np.array([v[_PHI], v[_THETA], v[_PSI]]),
-            np.array([v[_P], v[_Q], v[_R]]),
+            ((v[_LAT] - self._lat0) * self._radius_north, (v[_LON] - self._lon0) * self._radius_east,
+             -(v[_H] - self.runway_altitude_m)),
+            (v[_VN] * FT, v[_VE] * FT, v[_VD] * FT),
+            (v[_PHI], v[_THETA], v[_PSI]),
+            (v[_P], v[_Q], v[_R]),
             v[_VT] * FT,
             (v[wheel] > 0.5, v[wheel + 1] > 0.5, v[wheel + 2] > 0.5),
         )
@@ -630,11 +632,11 @@ class JSBSimAircraft:
         t, pos, vel, euler, omega, airspeed, wheels = self.sample_navigation(v)
         return AircraftState(
             t=t,
-            pos_ned=pos,
-            vel_ned=vel,
+            pos_ned=np.array(pos),
+            vel_ned=np.array(vel),
             q_wxyz=_quaternion(v[_PHI], v[_THETA], v[_PSI]),
-            euler=euler,
-            omega_body=omega,
+            euler=np.array(euler),
+            omega_body=np.array(omega),
             specific_force_body=np.array([v[_AX] * FT, v[_AY] * FT, v[_AZ] * FT]),
             airspeed_mps=airspeed,
             alpha_rad=v[_ALPHA],

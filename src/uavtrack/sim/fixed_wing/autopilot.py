@@ -48,11 +48,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
-import numpy as np
-from numpy.typing import NDArray
-
-from ..._types import FloatArray
 from ...conventions import DEG
 from ...design.controller import Controller
 from ...models.ultrastick import INPUT_LIMITS, RUDDER_LIMIT, SAMPLE_TIME
@@ -79,23 +76,25 @@ STAND, TAKEOFF, CLIMB, CRUISE, DOUBLET, APPROACH, FLARE, ROLLOUT, FINAL_STAND, D
 
 UMN_TRIM = LongitudinalTrim(theta=0.05506, elevator=-0.0972, throttle=0.569)
 """UMN's 17 m/s level trim (``provenance.md`` §2.3), the default operating point of the loops."""
+Vector3 = tuple[float, float, float]
 LIFTOFF_CONFIRM_S = 1.0
 """All wheels off the ground this long counts as lifted off (``flight-simulation.md``, "Output")."""
 
 
-@dataclass(frozen=True)
-class NavInput:
+class NavInput(NamedTuple):
     """What the autopilot measures at a control sample (truth by default; see ``feedback``).
+
+    A named tuple of floats: it is built at every control sample.
 
     Attributes
     ----------
     t : float
         Time [s].
-    position, velocity : (3,)
+    position, velocity : (float, float, float)
         NED position about the runway origin [m] and velocity [m/s].
-    euler : (3,)
+    euler : (float, float, float)
         Roll, pitch, yaw [rad].
-    omega : (3,)
+    omega : (float, float, float)
         Body rates ``p, q, r`` [rad/s].
     airspeed : float
         True airspeed [m/s].
@@ -106,10 +105,10 @@ class NavInput:
     """
 
     t: float
-    position: FloatArray
-    velocity: FloatArray
-    euler: FloatArray
-    omega: FloatArray
+    position: Vector3
+    velocity: Vector3
+    euler: Vector3
+    omega: Vector3
     airspeed: float
     wheels_on_ground: tuple[bool, ...]
     phi_feedback: float | None = None
@@ -272,9 +271,9 @@ class AutopilotCommand:
         Normalized commands (0..1).
     phi_ref : float
         Roll reference given to the roll controller [rad] (``nan`` on the ground).
-    lateral_command : (2,)
+    lateral_command : (float, float)
         The roll controller's saturated command of this sample (before the delay) [rad]; zero on the ground.
-    lateral_saturated : (2,) bool
+    lateral_saturated : (bool, bool)
         Where its demand reached the limits.
     """
 
@@ -284,8 +283,8 @@ class AutopilotCommand:
     throttle: float
     brake: float
     phi_ref: float
-    lateral_command: FloatArray
-    lateral_saturated: NDArray[np.bool_]
+    lateral_command: tuple[float, float]
+    lateral_saturated: tuple[bool, bool]
 
 
 _MEMORY_FIELDS = frozenset(AutopilotMemory.__dataclass_fields__)
@@ -483,15 +482,14 @@ class Autopilot:
         return _clip(rudder, -RUDDER_LIMIT, RUDDER_LIMIT)
 
     def _command(self, memory: AutopilotMemory, *, aileron: float, elevator: float, rudder: float, throttle: float,
-                 brake: float, phi_ref: float = math.nan, lateral_command: FloatArray | None = None,
-                 lateral_saturated: NDArray[np.bool_] | None = None,
+                 brake: float, phi_ref: float = math.nan, lateral_command: tuple[float, float] = (0.0, 0.0),
+                 lateral_saturated: tuple[bool, bool] = (False, False),
                  changes: dict[str, object] | None = None) -> tuple[AutopilotCommand, AutopilotMemory]:
         """The command of this sample and the memory with ``applied`` (and ``changes``) set."""
         command = AutopilotCommand(
             aileron=float(aileron), elevator=float(elevator), rudder=float(rudder), throttle=float(throttle),
             brake=float(brake), phi_ref=float(phi_ref),
-            lateral_command=np.zeros(2) if lateral_command is None else lateral_command,
-            lateral_saturated=np.zeros(2, dtype=bool) if lateral_saturated is None else lateral_saturated)
+            lateral_command=lateral_command, lateral_saturated=lateral_saturated)
         return command, _evolve(memory, **(changes or {}), applied=(float(aileron), float(rudder)))
 
     def _standing(self, memory: AutopilotMemory, nav: NavInput) -> tuple[AutopilotCommand, AutopilotMemory]:
@@ -517,7 +515,7 @@ class Autopilot:
             # the roll channel keeps the wings level (phi_ref = 0) while the rudder steers on the runway
             out, lateral = self.lateral.step(memory.lateral, float(nav.omega[0]), float(nav.omega[2]),
                                              self._phi_measured(nav), 0.0, 0.0)
-            aileron = out.applied.tolist()[0]
+            aileron = out.applied[0]
             memory = _evolve(memory, lateral=lateral)
         return self._command(memory, aileron=aileron, elevator=elevator, rudder=rudder, throttle=0.0, brake=brake)
 
@@ -601,7 +599,7 @@ class Autopilot:
             speed_ref=speed_ref, max_climb=plan.max_climb_rate_mps, max_sink=max_sink, climb_rate_ff=climb_ff,
             theta_max=theta_max, throttle_override=throttle_override, climb_rate_ref=climb_rate_ref,
             flare=phase == FLARE, theta_bias=theta_bias)
-        aileron, rudder = out.applied.tolist()
+        aileron, rudder = out.applied
         return self._command(memory, aileron=aileron, elevator=command.elevator,
                              rudder=rudder, throttle=command.throttle, brake=0.0, phi_ref=phi_ref,
                              lateral_command=out.command, lateral_saturated=out.saturated,

@@ -47,13 +47,17 @@ _ALIASES = {"airspeed_mps": "airspeed", "alpha_rad": "alpha", "beta_rad": "beta"
 """The wrapper's state names (with units) -> the record's names."""
 
 
+def _floats3(vector: Any) -> tuple[float, float, float]:
+    x, y, z = np.asarray(vector, dtype=float).reshape(3).tolist()
+    return (x, y, z)
+
+
 def nav_input(state: Any, phi_feedback: float | None = None) -> NavInput:
     """The autopilot's :class:`NavInput` from a wrapper state (the truth)."""
     wheels = state.wheels_on_ground
     contacts = wheels if type(wheels) is tuple else np.atleast_1d(wheels)
-    return NavInput(t=float(state.t), position=np.asarray(state.pos_ned, dtype=float),
-                    velocity=np.asarray(state.vel_ned, dtype=float), euler=np.asarray(state.euler, dtype=float),
-                    omega=np.asarray(state.omega_body, dtype=float), airspeed=airspeed_of(state),
+    return NavInput(t=float(state.t), position=_floats3(state.pos_ned), velocity=_floats3(state.vel_ned),
+                    euler=_floats3(state.euler), omega=_floats3(state.omega_body), airspeed=airspeed_of(state),
                     wheels_on_ground=tuple(bool(w) for w in contacts), phi_feedback=phi_feedback)
 
 
@@ -164,10 +168,8 @@ def _control_sample(autopilot: Autopilot, memory: AutopilotMemory, nav: NavInput
     """One 25 Hz autopilot sample: the held commands, what the record keeps of it, the next memory."""
     command, memory = autopilot.step(memory, nav)
     held = (command.aileron, command.elevator, command.rudder, command.throttle, command.brake)
-    (aileron, rudder), (aileron_saturated, rudder_saturated) = (command.lateral_command.tolist(),
-                                                                command.lateral_saturated.tolist())
-    control = (memory.phase, memory.waypoint, command.phi_ref, float(aileron), float(rudder),
-               bool(aileron_saturated), bool(rudder_saturated))
+    (aileron, rudder), (aileron_saturated, rudder_saturated) = command.lateral_command, command.lateral_saturated
+    control = (memory.phase, memory.waypoint, command.phi_ref, aileron, rudder, aileron_saturated, rudder_saturated)
     return held, control, memory
 
 

@@ -14,9 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ..._types import FloatArray
+from ...design.affine_step import AffineStep
 from ...design.controller import Controller
 from ...errors import InvalidValueError
 from ...models.ultrastick import INPUT_DELAY_STEPS, INPUT_LIMITS
@@ -27,10 +27,18 @@ __all__ = ["LateralChannel", "LateralMemory", "LateralOutput"]
 
 @dataclass(frozen=True, eq=False)
 class LateralMemory:
-    """Controller memory and the command buffer ``(delay, 2)`` of deviations from the trim, oldest first."""
+    """Controller memory and the command buffer of deviations from the trim, oldest first.
 
-    controller: FloatArray
-    buffer: FloatArray
+    Attributes
+    ----------
+    controller : tuple of float
+        The controller's memory (its ``initial_memory(())`` and what its steps return), as floats.
+    buffer : tuple of (float, float)
+        ``delay`` saturated commands ``(delta_a, delta_r)`` not yet sent, oldest first [rad].
+    """
+
+    controller: tuple[float, ...]
+    buffer: tuple[tuple[float, float], ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,19 +47,19 @@ class LateralOutput:
 
     Attributes
     ----------
-    applied : (2,)
+    applied : (float, float)
         ``(delta_a, delta_r)`` sent to the actuators now: the trim plus the command of ``delay``
         samples ago [rad].
-    command : (2,)
+    command : (float, float)
         The controller's saturated command of this sample, a deviation from the trim (what a linear
         run records as ``u``) [rad].
-    saturated : (2,) bool
+    saturated : (bool, bool)
         Where the controller's demand reached the limits.
     """
 
-    applied: FloatArray
-    command: FloatArray
-    saturated: NDArray[np.bool_]
+    applied: tuple[float, float]
+    command: tuple[float, float]
+    saturated: tuple[bool, bool]
 
 
 class LateralChannel:
@@ -61,7 +69,9 @@ class LateralChannel:
     ----------
     controller
         Any controller on the protocol with measurement ``(p, r, phi)`` and reference
-        ``(phi_ref, r_bar_ref)``.
+        ``(phi_ref, r_bar_ref)``. One that offers ``affine_step()`` (the LQ tracker,
+        :meth:`~uavtrack.design.controller.ModelBasedController.affine_step`) is stepped on floats,
+        the others through their array ``step``.
     limits
         Surface bounds ``(aileron, rudder)`` [rad] (default ``fixed-wing-model.md`` §2).
     delay
@@ -81,39 +91,46 @@ class LateralChannel:
                 f"got {type(controller).__name__}")
         if int(delay) != delay or delay < 0:
             raise InvalidValueError(f"delay must be a whole number of samples >= 0; got {delay!r}")
+        bounds = np.asarray(limits, dtype=float)
+        if bounds.shape != (2,) or not np.all(bounds > 0.0):
+            raise InvalidValueError(f"limits must be two positive bounds (aileron, rudder) in rad; got {limits!r}")
         self.controller = controller
-        self.limits = np.asarray(limits, dtype=float)
+        self.limits = bounds
         self.delay = int(delay)
         self.trim = np.asarray(trim, dtype=float)
-        self._low = -self.limits
-        self._pair = tuple(self.limits.tolist()) if self.limits.shape == (2,) else None
+        self._bounds: tuple[float, float] = (float(bounds[0]), float(bounds[1]))
+        self._trim: tuple[float, float] = (float(self.trim[0]), float(self.trim[1]))
+        make_affine = getattr(controller, "affine_step", None)
+        self._affine: AffineStep | None = make_affine() if callable(make_affine) else None
 
     def initial_memory(self, applied: tuple[float, float] | None = None) -> LateralMemory:
         """Fresh controller memory and a buffer holding ``applied`` (the surfaces' current commands;
         default the trim, i.e. zero deviation)."""
-        held = self.trim if applied is None else np.asarray(applied, dtype=float)
-        buffer = np.tile(held - self.trim, (self.delay, 1))
-        return LateralMemory(self.controller.initial_memory(()), buffer)
+        aileron, rudder = self._trim if applied is None else (float(applied[0]), float(applied[1]))
+        held = (aileron - self._trim[0], rudder - self._trim[1])
+        memory = np.asarray(self.controller.initial_memory(()), dtype=float)
+        return LateralMemory(tuple(memory.ravel().tolist()), (held,) * self.delay)
+
+    def _demand(self, memory: tuple[float, ...], p: float, r: float, phi: float, phi_ref: float,
+                phi_ref_next: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The controller's demand ``(delta_a, delta_r)`` and its next memory, as floats."""
+        if self._affine is not None:
+            return self._affine.step(memory, (p, r, phi), (phi_ref, 0.0), (phi_ref_next, 0.0))
+        demand, memory_next = self.controller.step(np.array(memory), np.array([p, r, phi]),
+                                                   np.array([phi_ref, 0.0]), np.array([phi_ref_next, 0.0]))
+        return tuple(np.asarray(demand, dtype=float).ravel().tolist()), tuple(np.asarray(memory_next).ravel().tolist())
 
     def step(self, memory: LateralMemory, p: float, r: float, phi: float, phi_ref: float,
              phi_ref_next: float) -> tuple[LateralOutput, LateralMemory]:
         """One control sample: controller, saturation, buffer (module docstring)."""
-        measurement = np.array([p, r, phi])
-        demand, controller_memory = self.controller.step(
-            memory.controller, measurement, np.array([phi_ref, 0.0]), np.array([phi_ref_next, 0.0]))
-        demand = np.asarray(demand, dtype=float)
-        if self._pair is not None and demand.shape == (2,):
-            # one sample of (delta_a, delta_r): clip and test on floats, the values of the array forms below
-            (aileron, rudder), (aileron_limit, rudder_limit) = demand.tolist(), self._pair
-            command = np.array([clip(aileron, -aileron_limit, aileron_limit),
-                                clip(rudder, -rudder_limit, rudder_limit)])
-            saturated = np.array([abs(aileron) >= aileron_limit, abs(rudder) >= rudder_limit])
-        else:
-            command = np.minimum(np.maximum(demand, self._low), self.limits)  # np.clip without its wrapper
-            saturated = np.abs(demand) >= self.limits
-        if self.delay:
-            applied = self.trim + memory.buffer[0]
-            buffer = np.concatenate((memory.buffer[1:], command[None, :]))
-        else:
-            applied, buffer = self.trim + command, memory.buffer
+        demand, controller_memory = self._demand(memory.controller, p, r, phi, phi_ref, phi_ref_next)
+        if len(demand) != 2:
+            raise InvalidValueError(
+                f"the lateral controller must return 2 commands (delta_a, delta_r); got {len(demand)}")
+        (aileron, rudder), (aileron_limit, rudder_limit) = demand, self._bounds
+        command = (clip(aileron, -aileron_limit, aileron_limit), clip(rudder, -rudder_limit, rudder_limit))
+        saturated = (abs(aileron) >= aileron_limit, abs(rudder) >= rudder_limit)
+        sent = memory.buffer[0] if self.delay else command
+        applied = (self._trim[0] + sent[0], self._trim[1] + sent[1])
+        buffer = (*memory.buffer[1:], command) if self.delay else memory.buffer
         return LateralOutput(applied, command, saturated), LateralMemory(controller_memory, buffer)
