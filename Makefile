@@ -1,18 +1,19 @@
 # Two commands for a new user: `make demo` (the main job) and `make test` (the test suite).
 # Each creates .venv when it is missing and installs, from requirements.lock (exact versions and
 # hashes for CPython 3.11 on Linux x86-64), every dependency of the extras below; the package itself
-# goes in editable with --no-deps. `make lock` refreshes the lock, `make test-latest` runs the suite
-# on the newest versions pyproject.toml allows (an early warning; CI tests the lock).
+# goes in editable with --no-deps. `make docs` builds the documentation site into site/, `make lock`
+# refreshes the lock, `make test-latest` runs the suite on the newest versions pyproject.toml allows
+# (an early warning; CI tests the lock).
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 LOCK   := requirements.lock
-EXTRAS := test,robust,compare,fast,logs,cluster,sim
+EXTRAS := test,robust,compare,fast,logs,cluster,sim,docs
 UV_VERSION := 0.13.15
 LATEST := .venv-latest
 
-.PHONY: demo test lint bench lock test-latest clean
+.PHONY: demo test lint docs bench lock test-latest clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -30,7 +31,12 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/mypy
 
-test: lint
+# The documentation site (mkdocs.yml; API pages from the docstrings). --strict: a warning fails the build.
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict --site-dir site
+
+# The suite: lint, the docs build, the tests and the doctests of src/uavtrack (pyproject.toml testpaths).
+test: lint docs
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
@@ -53,6 +59,6 @@ test-latest:
 	UAVTRACK_UNLOCKED=1 $(LATEST)/bin/python -m pytest -q -p no:cacheprovider
 
 clean:
-	rm -rf $(VENV) $(LATEST) results .pytest_cache .ruff_cache .mypy_cache
+	rm -rf $(VENV) $(LATEST) results site .pytest_cache .ruff_cache .mypy_cache
 
 comma := ,

@@ -1,10 +1,11 @@
-"""Attitude EKF speed on the real logs: ours (NumPy, numba) against the ``ahrs`` EKF (attitude spec §9).
+"""Attitude EKF speed on the real logs: ours (NumPy, numba) against the ``ahrs`` EKF
+(docs/theory/attitude-filters.md, performance).
 
 Each log is read and prepared once (``prepare_samples`` + ``parameter_vector``); then the filter alone is
 timed: ``run_prepared(..., backend="numpy")``, ``run_prepared(..., backend="numba")`` warm (its first
 call, which compiles, is reported separately) and the ``ahrs`` EKF batch API with magnetometer on the
-same prepared data (started at the end of our mode 1, as in §7.2), in the same process. Per-sample µs,
-ratios ``ahrs_us / ours_us`` (> 1 means ours is faster), real-time factors (the span of the log each
+same prepared data (started at the end of our mode 1, as in the ``ahrs`` comparison), in the same process.
+Per-sample µs, ratios ``ahrs_us / ours_us`` (> 1 means ours is faster), real-time factors (the span of the log each
 filter ran over / its wall time) and the numba-NumPy agreement (max |Δ Euler| in rad; target 1e-9) go
 into one JSON line, one entry per log. A backend whose extra is missing is null, with the reason.
 
@@ -39,7 +40,8 @@ LOGS = {
     "px4_swisslog1": ("flightlogs/px4_fixedwing_swisslog1", "SwissLog1.mat"),
 }
 AHRS_NOISES = (0.005, 0.5, 0.1)
-"""The §7.2 tuned point; the cost of the ``ahrs`` EKF does not depend on it."""
+"""The tuned point of the ``ahrs`` comparison (docs/theory/attitude-filters.md); the cost of the ``ahrs`` EKF
+does not depend on it."""
 
 
 def data_dir() -> Path | None:

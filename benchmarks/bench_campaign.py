@@ -1,7 +1,8 @@
 """End-to-end mini robustness campaign: storage, a forced kill plus resume, the report, and full-campaign estimates.
 
 LQ tracker, levels 0 and 35 %, the first 512 corners of each, chunk 128 (quick: the same), in
-temporary folders (robustness spec §4.6, §4.7, §5). Cases:
+temporary folders (docs/theory/robustness-campaign.md: result storage, measured numbers,
+benchmarks). Cases:
 (a) ``uninterrupted``: ``run_robustness`` with 2 workers into folder A (wall time, figures included);
 (b) ``kill_resume``: ``uavtrack robustness run`` in a subprocess with ``UAVTRACK_ROBUST_KILL_AFTER=3``
 into folder B (the driver exits with 137 after its third commit), then ``run_robustness(resume=True)``
@@ -21,7 +22,7 @@ from __future__ import annotations
 
 import os
 
-# BLAS pinned to 1 thread in the driver too (spec §4.4), before NumPy loads OpenBLAS; spawned workers
+# BLAS pinned to 1 thread in the driver too (as in the executors), before NumPy loads OpenBLAS; spawned workers
 # and the CLI subprocess inherit the variables.
 os.environ.update(dict.fromkeys(("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"), "1"))
 

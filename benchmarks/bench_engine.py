@@ -1,6 +1,7 @@
 """The robustness engine against what a user would write instead, on the same corners, in one run.
 
-Corners: the LQ campaign's level 35 %, the first stable ones in corner-id order. Cases (robustness spec §5):
+Corners: the LQ campaign's level 35 %, the first stable ones in corner-id order. Cases
+(docs/theory/robustness-campaign.md, benchmarks):
 (a) the batched saturating NumPy engine (``simulate_corners`` with the controller's linear form), (b) a loop
 of single-plant runs of the package's simulator (``uavtrack.sim.simulate``, the per-corner oracle), (c) a
 loop of python-control ``forced_response`` on each corner's linear closed loop, (d) the same linear loops

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import os
 
-# one core (flight-simulation spec "Checks"): BLAS pinned to 1 thread before NumPy loads OpenBLAS, as in the
+# one core (docs/theory/nonlinear-flight.md, checks): BLAS pinned to 1 thread before NumPy loads OpenBLAS, as in the
 # other benchmarks (idle OpenBLAS threads spin on the second core of a small machine)
 os.environ.update(dict.fromkeys(("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"), "1"))
 

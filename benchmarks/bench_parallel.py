@@ -7,7 +7,8 @@ through the campaign driver (``run_campaign``) three times, each into its own te
 case measures the spawn start-up cost alone: a pool running a trivial task, and a pool running a
 one-corner chunk (worker start + ``import uavtrack`` + the per-process campaign setup). The headline
 is ``parallel_speedup`` (inline wall time over parallel wall time, start-up included); the check is
-that all executors write byte-identical chunk files (SHA-256 of every ``chunks/*.npz``, spec §4.5).
+that all executors write byte-identical chunk files (SHA-256 of every ``chunks/*.npz``;
+docs/theory/robustness-campaign.md, determinism).
 One JSON line per case on stdout, logs on stderr; the exit status is non-zero when a check fails.
 
     python benchmarks/bench_parallel.py [--quick]
@@ -17,7 +18,7 @@ from __future__ import annotations
 
 import os
 
-# BLAS pinned to 1 thread in the driver too (spec §4.4), before NumPy loads OpenBLAS, so that the
+# BLAS pinned to 1 thread in the driver too (as in the executors), before NumPy loads OpenBLAS, so that the
 # inline case is not helped or hurt by threaded BLAS; spawned workers inherit the variables.
 os.environ.update(dict.fromkeys(("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"), "1"))
 

@@ -1,4 +1,5 @@
-"""The batched engine's rate against the machine's DGEMM, DRAM-copy and L2-copy limits (robustness spec §4.7, §5).
+"""The batched engine's rate against the machine's DGEMM, DRAM-copy and L2-copy limits
+(docs/theory/robustness-campaign.md: measured numbers and physical limit, benchmarks).
 
 Cases: ``dgemm`` (one BLAS thread, 3000³; quick 1500³), ``copy_large`` (``np.copyto`` of 320 MB, also
 with ``--quick``: on a 2-core AVX-512 VM a 160 MB copy ran at 14 GB/s against 24 GB/s for 320 and 640 MB, a
@@ -17,7 +18,7 @@ from __future__ import annotations
 
 import os
 
-# one BLAS thread for the DGEMM figure (spec §4.7): must be set before numpy is imported
+# one BLAS thread for the DGEMM figure (as in the reference setup): must be set before numpy is imported
 os.environ.update(dict.fromkeys(("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                                  "VECLIB_MAXIMUM_THREADS"), "1"))
 
@@ -53,7 +54,7 @@ FLOAT = 8  # bytes per float64
 
 
 def _stable_corners(count: int, form: LinearForm) -> PlantBatch:
-    """The first ``count`` stable corners of the LQ campaign's 35 % level, in corner-id order (spec §5)."""
+    """The first ``count`` stable corners of the LQ campaign's 35 % level, in corner-id order."""
     values = corner_values(LQ_PARAMETERS, LEVEL, np.arange(min(4096, 2 * count + 64)))
     plants = corner_plants({p.name: values[:, j] for j, p in enumerate(LQ_PARAMETERS)})
     rho, _ = spectral_radii(closed_loop_from_form(plants.A, plants.B, plants.C, form)[0])
@@ -101,7 +102,8 @@ def _copy(nbytes: int, inner: int, repeats: int) -> dict[str, object]:
 
 
 def _byte_model(n_x: int, m: int, p: int, n_c: int) -> dict[str, object]:
-    """Bytes moved by one corner-step if the per-corner arrays come from memory every step (spec §4.7)."""
+    """Bytes moved by one corner-step if the per-corner arrays come from memory every step (the byte model of
+    docs/theory/robustness-campaign.md)."""
     components = {
         "step_matrix": FLOAT * n_x * (n_x + m),  # M = [A | B], read
         "measurement_row": FLOAT * n_x,  # last row of C (φ̂), read

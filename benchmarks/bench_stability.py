@@ -1,4 +1,5 @@
-"""Per-corner cost of the stability stage: ZOH, A_cl build, eigenvalues and steady state (robustness spec §4.2, §5).
+"""Per-corner cost of the stability stage: ZOH, A_cl build, eigenvalues and steady state
+(docs/theory/robustness-campaign.md: batched engine, benchmarks).
 
 Corners: the LQ campaign's level 35 %, the first 1024 stable ones in corner-id order (quick: 256); the corner
 selection is not timed. Cases, all in µs per corner: ``zoh`` (``corner_plants``: the stacked matrix
@@ -16,8 +17,8 @@ from __future__ import annotations
 
 import os
 
-# one BLAS thread, as in the campaign's workers (executors.py) and the reference setup (spec §4.7):
-# must be set before numpy is imported
+# one BLAS thread, as in the campaign's workers (executors.py) and the reference setup
+# (docs/theory/robustness-campaign.md): must be set before numpy is imported
 os.environ.update(dict.fromkeys(("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"), "1"))
 
 import argparse

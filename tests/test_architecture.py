@@ -41,7 +41,7 @@ def test_imports_flow_one_way():
             level = _level(target)
             if level > own and target != package:
                 violations.append(f"{path.relative_to(SOURCE)} imports {target}")
-    # the result object's plot() convenience forwards to reporting lazily (allowed by architecture.md)
+    # the result object's plot() convenience forwards to reporting lazily (allowed by docs/architecture.md)
     violations = [v for v in violations if v != "sim/result.py imports reporting"]
     assert violations == []
 

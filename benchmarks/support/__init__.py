@@ -1,4 +1,5 @@
-"""What the robustness benchmarks share: logging to stderr and the environment block of each JSON line (spec §5)."""
+"""What the robustness benchmarks share: logging to stderr and the environment block of each JSON line
+(docs/theory/robustness-campaign.md, benchmarks)."""
 
 from __future__ import annotations
 

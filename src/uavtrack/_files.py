@@ -138,8 +138,8 @@ def atomic_open(path: Path | str, mode: str = "w", **kwargs: Any) -> Iterator[IO
     >>> with atomic_open(target, newline="") as handle:
     ...     csv.writer(handle).writerow([1, 2])
     5
-    >>> target.read_text()
-    '1,2\\r\\n'
+    >>> target.read_bytes()
+    b'1,2\\r\\n'
     """
     with atomic_path(path) as tmp, open(tmp, mode, **kwargs) as handle:
         yield handle

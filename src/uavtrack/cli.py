@@ -410,8 +410,9 @@ def fly(
                                                    "(repeatable)")] = None,
     controller: Annotated[ControllerChoice, typer.Option(help="roll-channel controller")] = ControllerChoice.lq_tracker,  # type: ignore[attr-defined]
     seed: Annotated[int, typer.Option(min=0, help="seed of JSBSim and of the sensor noise")] = 0,
-    campaign: Annotated[bool, typer.Option("--campaign", help="the six cases of attitude spec 8.2 with every "
-                                           "estimator: campaign.csv and campaign.md")] = False,
+    campaign: Annotated[bool, typer.Option("--campaign", help="the six cases of the thesis' HIL campaign "
+                                           "(Sec. 4.5, Tables 4.3-4.5) with every estimator: campaign.csv and "
+                                           "campaign.md")] = False,
     seeds: Annotated[int, typer.Option(min=1, help="seeds per noisy case with --campaign")] = 5,
     wind_speed: Annotated[float, typer.Option(help="steady wind of the W cases, m/s")] = 6.0,
     wind_from_deg: Annotated[float, typer.Option(help="direction the wind blows from, deg")] = 277.0,
@@ -426,7 +427,8 @@ def fly(
     force: Annotated[bool, typer.Option("--force", help="let --write-plan overwrite an existing file")] = False,
 ) -> None:
     """Fly the nonlinear 6-DOF Ultrastick (JSBSim) through the flight plan with sensors and wind (exit 1 when
-    the flight does not complete, or with --campaign when a claim of attitude spec 8.2 fails)."""
+    the flight does not complete, or with --campaign when a claim of the thesis' HIL campaign, Sec. 4.5, fails;
+    docs/theory/attitude-filters.md)."""
     from ._files import FolderLock
     from .experiments.estimate import parse_drop_gps
     from .experiments.fly.plan_file import write_default_plan

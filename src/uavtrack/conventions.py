@@ -52,14 +52,14 @@ STANDARD_GRAVITY = 9.80665
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
-    """Wrap angles to ``[-pi, pi)``: ``wrap(a) = (a + pi) mod 2 pi - pi`` (attitude spec §2)."""
+    """Wrap angles to ``[-pi, pi)``: ``wrap(a) = (a + pi) mod 2 pi - pi`` (docs/conventions.md)."""
     return np.mod(np.asarray(angle, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
 
 
 def rotation_body_to_ned(q_wxyz: np.ndarray) -> np.ndarray:
     """Rotation matrix ``R_nb(q)`` (body FRD to NED) of unit quaternions ``(..., 4)`` -> ``(..., 3, 3)``.
 
-    Hamilton convention, scalar first: ``v_n = q ⊗ (0, v_b) ⊗ q*`` (attitude spec §2). ``R_bn = R_nbᵀ`` is
+    Hamilton convention, scalar first: ``v_n = q ⊗ (0, v_b) ⊗ q*`` (docs/conventions.md). ``R_bn = R_nbᵀ`` is
     the thesis' ``T_BE(q)``, "earth to body".
     """
     q = np.asarray(q_wxyz, dtype=float)
@@ -89,7 +89,7 @@ def euler_to_quaternion(phi: np.ndarray | float, theta: np.ndarray | float, psi:
 
 
 def quaternion_to_euler(q_wxyz: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles ``(..., 3)`` = ``(phi, theta, psi)`` of quaternions ``(..., 4)`` (attitude spec §2).
+    """ZYX Euler angles ``(..., 3)`` = ``(phi, theta, psi)`` of quaternions ``(..., 4)`` (docs/conventions.md).
 
     ``psi`` lies in ``(-pi, pi]``; ``theta = asin(clip(2 (q0 q2 - q1 q3)))``. At ``theta = ±90°`` (gimbal
     lock) ``phi`` is reported as 0 and the rotation about the vertical goes into ``psi``.

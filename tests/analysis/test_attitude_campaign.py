@@ -1,4 +1,4 @@
-"""The error tables of the synthetic estimator campaign (attitude spec §8.2, thesis Tables 4.3-4.5)."""
+"""The error tables of the synthetic estimator campaign (thesis Tables 4.3-4.5; docs/theory/attitude-filters.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The lag and saw of the roll estimate (attitude spec §8.2 "Estimator effects", robustness spec §1.6)."""
+"""The lag and saw of the roll estimate (docs/theory/attitude-filters.md; docs/theory/robustness-campaign.md)."""
 
 from __future__ import annotations
 

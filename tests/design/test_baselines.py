@@ -1,4 +1,4 @@
-"""FF, integral FF, Simple LQ, LQ servo and PID baselines (``baselines.md`` items 1-5)."""
+"""FF, integral FF, Simple LQ, LQ servo and PID baselines (thesis Section 2.5; docs/theory/baseline-controllers.md)."""
 
 from __future__ import annotations
 

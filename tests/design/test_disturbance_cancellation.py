@@ -1,4 +1,4 @@
-"""UDEB disturbance cancellation of the baselines (``baselines.md``, last paragraph; ``trackers.md`` section 5)."""
+"""UDEB disturbance cancellation of the baselines (thesis eqs. 3.35-3.36; docs/theory/baseline-controllers.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Discrete H-infinity baseline (baselines.md item 7): norm bound, stability, bisection, reduction, errors."""
+"""Discrete H-infinity baseline (thesis Section 2.5): norm bound, stability, bisection, reduction, errors."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Disturbance variant of the H-infinity baseline (baselines.md item 7, last sentence).
+"""Disturbance variant of the H-infinity baseline (thesis Section 3.4; docs/theory/baseline-controllers.md).
 
 Norm bound against an independent frequency sweep, Schur stability of the loop with the UDE, the
 disturbed roll doublet on the "thesis" truth plant, the controller protocol and the errors.

@@ -1,4 +1,4 @@
-"""Properties of the causal infinite-horizon LQ tracker (trackers.md sections 2 and 6)."""
+"""Properties of the causal infinite-horizon LQ tracker (thesis Section 2.2; docs/theory/lq-tracker.md)."""
 
 from __future__ import annotations
 

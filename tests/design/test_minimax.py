@@ -1,4 +1,4 @@
-"""The LQ minimax tracker (thesis Chapter 3, ``trackers.md`` sections 4 and 6)."""
+"""The LQ minimax tracker (thesis Chapter 3; docs/theory/minimax-tracker.md)."""
 
 from __future__ import annotations
 
@@ -154,7 +154,7 @@ def test_system_without_disturbance_input_is_rejected():
 
 
 def test_control_gain_equals_the_closed_form(model, lq_config):
-    # K_x2 = R_u^-1 B^T P (I + B_bar R_bar^-1 B_bar^T P)^-1 Phi (trackers.md section 4) and the game DARE holds
+    # K_x2 = R_u^-1 B^T P (I + B_bar R_bar^-1 B_bar^T P)^-1 Phi (docs/theory/minimax-tracker.md) and the game DARE holds
     design = design_minimax_tracker(model, **_weights(lq_config), R_d=np.eye(4))
     B, P, R_u = model.B, design.P, design.weights.R
     B_bar = np.hstack([B, design.B_d])

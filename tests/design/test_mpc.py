@@ -1,4 +1,4 @@
-"""Static-gain MPC baseline (baselines.md item 6): gains against a direct QP solve, stability, tracking, errors."""
+"""Static-gain MPC baseline (thesis Section 2.5): gains against a direct QP solve, stability, tracking, errors."""
 
 from __future__ import annotations
 
@@ -88,7 +88,7 @@ def test_gains_equal_a_direct_solve_of_the_qp(model, rng, Hp, Hu):
 
 
 def test_literal_delta_u_gains_equal_the_qp_on_a_stable_model(rng):
-    # S = 0 (the baselines.md cost) on a system where that loop is stable: the textbook formula.
+    # S = 0 (the thesis' cost) on a system where that loop is stable: the textbook formula.
     A = rng.normal(size=(4, 4))
     A *= 0.5 / np.max(np.abs(np.linalg.eigvals(A)))
     system = LinearSystem(A=A, B=rng.normal(size=(4, 2)), C=rng.normal(size=(2, 4)), dt=0.1)
@@ -99,7 +99,7 @@ def test_literal_delta_u_gains_equal_the_qp_on_a_stable_model(rng):
     r_now, r_next = rng.normal(size=2), rng.normal(size=2)
     expected = _direct_qp_command(system, Q, R, np.zeros((2, 2)), 5, 3, x, u_prev, r_now, r_next)
     np.testing.assert_allclose(design.control(x, u_prev, r_now, r_next), expected, rtol=1e-9, atol=1e-12)
-    # and the stacked formula of baselines.md: u = u_prev + M1 eps
+    # and the stacked formula of docs/theory/baseline-controllers.md: u = u_prev + M1 eps
     Q_bar, R_bar = np.kron(np.eye(5), Q), np.kron(np.eye(3), R)
     Theta = design.Theta
     M1 = np.linalg.solve(Theta.T @ Q_bar @ Theta + R_bar, Theta.T @ Q_bar)[:2]

@@ -1,4 +1,4 @@
-"""Disturbance variant of the static-gain MPC (baselines.md item 6, last sentence).
+"""Disturbance variant of the static-gain MPC (thesis Section 3.4; docs/theory/baseline-controllers.md).
 
 Gains against a direct QP solve with an independent forward prediction (exact delay line, washout,
 Omega d^, levels relative to u_ss(d^)); stability; zero steady roll error under a constant torque with

@@ -1,4 +1,4 @@
-"""The output-form finite-horizon tracker (quadrotor.md section 5.3)."""
+"""The output-form finite-horizon tracker (quadrotor paper eqs. 8-9; docs/theory/quadrotor-experiments.md)."""
 
 from __future__ import annotations
 
@@ -65,7 +65,7 @@ def test_equals_the_batch_qp_and_its_cost(system, rng):
 
 
 def test_matches_the_state_form_when_the_terminal_weights_agree(system, rng):
-    # trackers.md section 1 with Q1 = 0 is the output form with Q_f = Q_y (and Q_aux = 0)
+    # the finite-horizon tracker of thesis eqs. 2.2-2.5 with Q1 = 0 is the output form with Q_f = Q_y (and Q_aux = 0)
     reference = rng.normal(size=(11, 2))
     state_form = finite_horizon_lq_tracker(system, Q1=np.zeros((4, 4)), Q2=np.eye(2), R=np.eye(2), reference=reference)
     output_form = finite_horizon_output_tracker(system, Q_y=np.eye(2), R=np.eye(2), Q_f=np.eye(2), reference=reference)

@@ -1,4 +1,7 @@
-"""Gillijns-De Moor filter, UDEB and the estimate's low-pass (``trackers.md`` section 5)."""
+"""Gillijns-De Moor filter, UDEB and the estimate's low-pass (thesis eqs. 3.3, 3.35-3.36).
+
+See docs/theory/minimax-tracker.md.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """`uavtrack compare --plant nonlinear`: the roll doublet on the JSBSim 6-DOF aircraft next to the linear plants
-(fixed-wing-model.md §3 plant `nonlinear`, flight-simulation spec)."""
+(plant `nonlinear`; docs/theory/nonlinear-flight.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""`uavtrack estimate` end to end on the real logs: the targets of spec §8.3-§8.4, the output files, the CLI."""
+"""`uavtrack estimate` end to end on the real logs: the real-flight targets of docs/theory/attitude-filters.md, the
+output files, the CLI."""
 
 from __future__ import annotations
 
@@ -48,13 +49,13 @@ def test_thor_t10_is_reported_for_each_compared_estimator(thor_run) -> None:
         assert target.value == pytest.approx(target.info["ours_rms_deg"] - target.info["theirs_rms_deg"])
 
 
-def test_thor_mode_timeline_is_the_spec_one(thor_run) -> None:
+def test_thor_mode_timeline_is_the_documented_one(thor_run) -> None:
     events = [(e.from_mode, e.to_mode) for e in thor_run.result.events]
     assert events == [(1, 2), (2, 3), (3, 5)]
     assert 207.0 <= thor_run.result.events[1].t <= 213.0
 
 
-def test_thor_files_have_the_spec_columns(thor_run, tmp_path: Path) -> None:
+def test_thor_files_have_the_documented_columns(thor_run, tmp_path: Path) -> None:
     written = write_estimate(thor_run, tmp_path, figures=False)
     names = {p.name for p in written}
     assert {"attitude.csv", "wind.csv", "innovations.csv", "targets.json", "meta.json", "attitude_ref42.csv"} <= names
@@ -86,7 +87,7 @@ def test_thor_gps_drop_meets_t8(data_dir: Path) -> None:
     assert len(lost) == 1 and 3.0 < lost[0].t - last_epoch <= 3.05
 
 
-def test_swisslog1_behaviour_of_spec_8_4(data_dir: Path) -> None:
+def test_swisslog1_behaviour_and_targets(data_dir: Path) -> None:
     with pytest.warns(UserWarning, match="radians"):
         run = run_estimate(data_dir / SWISS, backend="numpy")
     targets = _by_id(run)

@@ -1,6 +1,6 @@
 """`uavtrack fly` end to end on the JSBSim aircraft: flight.json, logs that `uavtrack estimate` reads like a real
 one, the EKF's mode sequence on the default plan, the campaign tables, and the bad-input paths
-(flight-simulation spec "Output" and "Checks"; attitude spec §8.2)."""
+(docs/theory/nonlinear-flight.md, outputs and checks; thesis Section 4.5 for the campaign)."""
 
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def flown(tmp_path_factory) -> Path:
     return out
 
 
-def test_flight_json_has_the_spec_keys_and_the_plan_completes(flown: Path) -> None:
+def test_flight_json_has_the_summary_keys_and_the_plan_completes(flown: Path) -> None:
     summary = json.loads((flown / "flight.json").read_text())
     assert set(summary) >= FLIGHT_KEYS
     assert summary["lifted_off"] and summary["landed"] and summary["stopped"]
@@ -48,8 +48,8 @@ def test_flight_json_has_the_spec_keys_and_the_plan_completes(flown: Path) -> No
         assert (flown / name).is_file(), name
 
 
-def test_our_ekf_switches_modes_as_the_spec_expects_on_the_default_flight(flown: Path) -> None:
-    """flight-simulation spec "Checks": 1 -> 2 after the init window, 2 -> 3 in the take-off roll, 3 -> 5 after
+def test_our_ekf_switches_modes_as_documented_on_the_default_flight(flown: Path) -> None:
+    """docs/theory/nonlinear-flight.md (checks): 1 -> 2 after the init window, 2 -> 3 in the take-off roll, 3 -> 5 after
     the landing, no other switch."""
     summary = json.loads((flown / "flight.json").read_text())
     flight = summary["flights"]["NW"]

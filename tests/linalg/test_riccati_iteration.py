@@ -1,4 +1,4 @@
-"""Riccati iteration to the steady state (quadrotor.md section 5.2) on the quadrotor hover model."""
+"""Riccati iteration to the steady state (quadrotor paper eq. 5) on the quadrotor hover model."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Quadrotor model (``shared/spec/quadrotor.md`` sections 0-3, 8 and tests 1-8 of section 9)."""
+"""Quadrotor model (Luukkonen 2011; quadrotor paper eqs. 1-2; docs/theory/quadrotor-experiments.md)."""
 
 from __future__ import annotations
 
@@ -177,7 +177,7 @@ def test_simulator_open_loop_regression_and_interfaces():
     result = simulate_nonlinear(X0_PAPER, inputs)
     assert result.ok and result.reason == "" and result.x.shape == (201, 12)
     np.testing.assert_allclose(result.t, 0.1 * np.arange(201), atol=1e-12)
-    # spec section 6.A [M]: NL position and velocity at 20 s
+    # open-loop scenario (quadrotor paper Fig. 1), measured reference: NL position and velocity at 20 s
     np.testing.assert_allclose(result.x[-1, 0:3], [157.87, -142.41, -66.52], atol=6e-3)
     np.testing.assert_allclose(result.x[-1, 6:9], [8.157, -8.407, -4.221], atol=6e-4)
     np.testing.assert_allclose(result.x[:, 3:6], np.tile(X0_PAPER[3:6], (201, 1)), atol=1e-9)

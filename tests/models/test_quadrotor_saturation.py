@@ -1,4 +1,4 @@
-"""Rotor clipping (quadrotor.md section 5.6)."""
+"""Rotor clipping (docs/theory/quadrotor-experiments.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""Figures of ``uavtrack estimate`` (attitude spec §11.4): files are written, wind is optional, NaN is tolerated."""
+"""Figures of ``uavtrack estimate``: files are written, wind is optional, NaN is tolerated.
+
+See docs/theory/attitude-filters.md.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The ``exact`` and ``integer`` delay models of the corner plants (robustness spec §2.1)."""
+"""The ``exact`` and ``integer`` delay models of the corner plants
+(docs/theory/robustness-campaign.md, closed-loop assembly)."""
 
 from __future__ import annotations
 

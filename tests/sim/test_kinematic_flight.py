@@ -1,7 +1,8 @@
-"""The kinematic flight generator (attitude spec §8.1): physics of the sensor streams, the profiles, errors.
+"""The kinematic flight generator (docs/theory/attitude-filters.md): physics of the sensor streams, the profiles,
+errors.
 
 The checks are independent of the generator's formulas: numerical derivatives of the truth, integration of
-the gyro, the §5.2 initialization formulas, and the textbook coordinated turn.
+the gyro, the mode-1 initialization formulas (thesis eq. 4.4), and the textbook coordinated turn.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from uavtrack.sim.kinematic_flight import (
 )
 
 G = STANDARD_GRAVITY
-BIAS_B = (0.010, 0.008, 0.011)  # the thesis' B case, §8.2
+BIAS_B = (0.010, 0.008, 0.011)  # the thesis' B case (Sec. 4.4.1)
 WIND_W = 6.0 * np.array([np.cos(97.0 * DEG), np.sin(97.0 * DEG), 0.0])  # 6 m/s from 277°, toward 97°
 
 
@@ -145,7 +146,7 @@ def test_at_rest_and_level_the_accelerometer_reads_minus_g():
 
 
 def test_a_taildragger_at_rest_reads_g_sin_theta_forward():
-    # flight-simulation.md: standing on the runway the accelerometer reads (g sin θ, 0, −g cos θ)
+    # docs/theory/nonlinear-flight.md: standing on the runway the accelerometer reads (g sin θ, 0, −g cos θ)
     log = generate_log(ground_rotation_test(pitch_deg=10.0))
     still_samples = log.imu.t < 15.0
     expected = [G * np.sin(10 * DEG), 0.0, -G * np.cos(10 * DEG)]
@@ -162,7 +163,7 @@ def test_steady_coordinated_turn_specific_force_and_rates(turn: KinematicProfile
     psi_dot = G * np.tan(phi) / 17.0
     expected_rates = [0.0, psi_dot * np.sin(phi), psi_dot * np.cos(phi)]
     np.testing.assert_allclose(log.imu.gyro[steady], np.tile(expected_rates, (steady.sum(), 1)), atol=1e-6)
-    # the §4.4 sign check: normalize(ω × V_b − f_b) = (0, sin φ, cos φ)
+    # the airspeed-corrected accelerometer sign check: normalize(ω × V_b − f_b) = (0, sin φ, cos φ)
     v_b = np.column_stack([log.truth.airspeed, np.zeros(log.imu.t.size), np.zeros(log.imu.t.size)])
     y = np.cross(log.imu.gyro, v_b) - log.imu.accel
     y /= np.linalg.norm(y, axis=1, keepdims=True)
@@ -255,7 +256,7 @@ def test_ground_rotation_test_matches_the_mode_1_formulas():
         window = _window(log, start - 5.0, start - 1.0) if k == 0 else _window(log, start + 1.0, start + 9.0)
         f, m = log.imu.accel[window].mean(axis=0), log.mag.field[window].mean(axis=0)
         np.testing.assert_allclose(log.imu.gyro[window], 0.0, atol=1e-9)  # standing still
-        phi = np.arctan2(-f[1], -f[2])  # §5.2
+        phi = np.arctan2(-f[1], -f[2])  # thesis eq. 4.4, standard sign
         theta = np.arctan2(f[0], np.hypot(f[1], f[2]))
         m_lx = m[0] * np.cos(theta) + m[1] * np.sin(phi) * np.sin(theta) + m[2] * np.cos(phi) * np.sin(theta)
         m_ly = m[1] * np.cos(phi) - m[2] * np.sin(phi)
@@ -306,7 +307,7 @@ def test_wind_triangle_in_the_air_and_pitot_scale(windy: FlightLog):
     horizontal = np.linalg.norm(relative[air, :2], axis=1)
     np.testing.assert_allclose(horizontal, truth.airspeed[air] * np.cos(theta), atol=1e-9)
     np.testing.assert_allclose(-relative[air, 2], truth.airspeed[air] * np.sin(theta), atol=1e-9)
-    course = np.arctan2(relative[air, 1], relative[air, 0])  # the §4.5 wind-corrected course is the heading
+    course = np.arctan2(relative[air, 1], relative[air, 0])  # the wind-corrected course (eq. 4.16) is the heading
     np.testing.assert_allclose(wrap_angle(course - psi), 0.0, atol=1e-9)
     # the ground course is not the heading in wind: the crab angle is visible
     ground_course = np.arctan2(truth.vel_ned[air, 1], truth.vel_ned[air, 0])
@@ -359,7 +360,7 @@ def test_thesis_flight_take_off_conditions(clean: FlightLog):
     assert clean.truth.airspeed[i_lo] == pytest.approx(17.0, abs=1e-6)
     airborne = ~ground
     assert np.all(airborne == ((clean.imu.t >= liftoff) & (clean.imu.t < clean.events["touchdown"])))
-    assert clean.events["touchdown"] - liftoff > 12.0  # longer than land_min_flight_s (§5.3)
+    assert clean.events["touchdown"] - liftoff > 12.0  # longer than land_min_flight_s (mode switching)
 
 
 def test_thesis_flight_climbs_and_lands_at_the_take_off_height(clean: FlightLog):
@@ -448,7 +449,7 @@ def test_gps_position_jitter_alone():
     noise = SensorNoise(0.0, 0.0, 0.0, 0.0, 0.01, 0.0)
     log = generate_log(still(20.0), noise=noise, rng=np.random.default_rng(1))
     np.testing.assert_array_equal(log.imu.gyro, 0.0)
-    assert np.all(np.diff(log.gps.lat_deg) != 0.0)  # a standing receiver is not frozen (§5.3)
+    assert np.all(np.diff(log.gps.lat_deg) != 0.0)  # a standing receiver is not frozen (GPS validity)
     north = (log.gps.lat_deg - GPS_ORIGIN[0]) * DEG * 6378137.0
     assert np.std(north) == pytest.approx(0.01, rel=0.35)
 

@@ -1,4 +1,5 @@
-"""The probed linear form of the saturating controllers (robustness spec §2.1, §4.2, §4.5)."""
+"""The probed linear form of the saturating controllers (docs/theory/robustness-campaign.md:
+closed-loop assembly, batched engine, determinism)."""
 
 from __future__ import annotations
 
@@ -73,7 +74,7 @@ def test_engine_with_the_form_equals_the_engine_with_the_controller(name: str) -
 
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_chunk_results_are_bitwise_independent_of_the_chunk_size(name: str) -> None:
-    """Spec §4.5: with the linear form every product is per corner (einsum), so chunks of 1, 7 or 40 agree."""
+    """Determinism: with the linear form every product is per corner (einsum), so chunks of 1, 7 or 40 agree."""
     parameters = MM_PARAMETERS if name == "minimax" else LQ_PARAMETERS
     controller = _controller(name)
     setup = CampaignSetup(parameters=parameters, controller=controller,

@@ -1,4 +1,5 @@
-"""The fused compiled step kernel equals the NumPy engine (robustness spec §4.7: NumPy is the reference)."""
+"""The fused compiled step kernel equals the NumPy engine (NumPy is the reference;
+docs/theory/robustness-campaign.md)."""
 
 from __future__ import annotations
 

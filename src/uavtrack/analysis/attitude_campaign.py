@@ -1,4 +1,4 @@
-"""Error tables of the synthetic estimator campaign (attitude spec §8.2, thesis Tables 4.3-4.5).
+"""Error tables of the synthetic estimator campaign (thesis Tables 4.3-4.5; docs/theory/attitude-filters.md).
 
 For each estimator run on a simulated log with truth: the signed minimum and maximum of
 ``wrap(estimate − truth)`` and the mean of its absolute value, per Euler angle, over two windows: the
@@ -27,7 +27,7 @@ ANGLES = ("phi", "theta", "psi")
 WINDOWS = ("whole", "airborne")
 CAMPAIGN_COLUMNS = ("estimator", "case", "seed", "window",
                     *(f"{angle}_{stat}_deg" for angle in ANGLES for stat in ("min", "max", "mean_abs")))
-"""Columns of ``campaign.csv`` (flight-simulation spec, "Output")."""
+"""Columns of ``campaign.csv`` (docs/theory/nonlinear-flight.md, outputs)."""
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,7 @@ def _truth_on_ground(log: FlightLog, t: FloatArray) -> np.ndarray:
 
 
 def window_masks(result: AttitudeResult, log: FlightLog) -> dict[str, np.ndarray]:
-    """Masks over ``result.t`` of the two windows: from the end of mode 1 on, and its airborne part (§8.2).
+    """Masks over ``result.t`` of the two windows: from the end of mode 1 on, and its airborne part.
 
     The end of mode 1 is ``result.init["t_end_s"]`` (for ``ahrs``, started from our initialization, its start).
     """
@@ -79,7 +79,7 @@ def window_masks(result: AttitudeResult, log: FlightLog) -> dict[str, np.ndarray
 
 def campaign_rows(results: Mapping[str, AttitudeResult], log: FlightLog, *, case: str, seed: str
                   ) -> list[CampaignRow]:
-    """Rows of every estimator in ``results`` on ``log`` for both windows (attitude spec §8.2 "Tables").
+    """Rows of every estimator in ``results`` on ``log`` for both windows (thesis Tables 4.3-4.5).
 
     Parameters
     ----------
@@ -111,7 +111,7 @@ def _degrees(values: FloatArray) -> tuple[float, float, float]:
 
 
 def mean_rows(rows: Sequence[CampaignRow]) -> list[CampaignRow]:
-    """The ``mean`` row over seeds of each (estimator, case, window): the mean of each statistic (§8.2)."""
+    """The ``mean`` row over seeds of each (estimator, case, window): the mean of each statistic."""
     groups: dict[tuple[str, str, str], list[CampaignRow]] = {}
     for row in rows:
         groups.setdefault((row.estimator, row.case, row.window), []).append(row)

@@ -1,8 +1,9 @@
-"""Scores of an attitude estimate: errors against a reference and the reference-free checks (attitude spec §8.3-§8.5).
+"""Scores of an attitude estimate: errors against a reference and the reference-free checks.
 
 Pure functions on :class:`~uavtrack.estimation.attitude.AttitudeResult` and
 :class:`~uavtrack.estimation.logs.types.FlightLog`; the target tables that use them live in
-:mod:`uavtrack.experiments.estimate.targets`.
+:mod:`uavtrack.experiments.estimate.targets`. The checks and targets are described in
+docs/theory/attitude-filters.md (real flights, consistency checks).
 """
 
 from __future__ import annotations
@@ -111,7 +112,7 @@ def block_means(t: FloatArray, values: FloatArray, centres: FloatArray, block_s:
 
 
 def gyro_only_departure(result: AttitudeResult, log: FlightLog, t_switch: float, horizons: tuple[float, ...]) -> list:
-    """Largest |ψ̂ − ψ_gyro| within each horizon after ``t_switch`` (target T6, spec §8.5).
+    """Largest |ψ̂ − ψ_gyro| within each horizon after ``t_switch`` (target T6).
 
     ``ψ_gyro`` propagates the estimate at ``t_switch`` with the raw gyro minus the bias estimated then,
     using the same closed-form Heun step as the filter.

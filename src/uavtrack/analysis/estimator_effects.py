@@ -1,5 +1,5 @@
-"""The attitude estimator's effects on the roll estimate, as the robustness campaign models them (attitude spec
-§8.2 "Estimator effects for robustness.md"; robustness spec §1.6).
+"""The attitude estimator's effects on the roll estimate, as the robustness campaign models them
+(docs/theory/attitude-filters.md, estimator effects; docs/theory/robustness-campaign.md, estimator and sensor effects).
 
 * **Lag** ``T_e``: the first-order lag ``ℓ_k = a ℓ_{k−1} + (1 − a) φ_k``, ``a = exp(−dt/T_e)``, that brings the
   true roll angle closest (RMS) to the estimate over the chosen samples (the roll doublets).

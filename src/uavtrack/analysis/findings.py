@@ -1,4 +1,4 @@
-"""The thesis' qualitative findings (``fixed-wing-model.md`` section 5), checked on measured rows.
+"""The thesis' qualitative findings (thesis Sections 2.5 and 3.4, Tables 2.1 and 3.1), checked on measured rows.
 
 Each finding is a comparison between the LQ tracker and the other controllers of one plant; the
 verdict says whether it holds, with the numbers behind it and, where it does not, which
@@ -100,7 +100,7 @@ def _steady_error(m: RollDoubletMetrics) -> float:
 
 
 def disturbance_findings(comparison: Comparison) -> list[Finding]:
-    """The Chapter 3 findings (``fixed-wing-model.md`` section 5) on every plant with disturbed runs."""
+    """The Chapter 3 findings (thesis Section 3.4, Table 3.1) on every plant with disturbed runs."""
     findings: list[Finding] = []
     for plant in dict.fromkeys(run.plant for run in comparison.runs if run.disturbed):
         runs = {r.controller: r for r in comparison.runs if r.plant == plant and r.disturbed and r.metrics is not None}

@@ -1,4 +1,4 @@
-"""Comparison metrics of the roll-doublet runs (``fixed-wing-model.md`` section 5, thesis Tables 2.1, 3.1)."""
+"""Comparison metrics of the roll-doublet runs (thesis Tables 2.1 and 3.1; docs/theory/baseline-controllers.md)."""
 
 from __future__ import annotations
 

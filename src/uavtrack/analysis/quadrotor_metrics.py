@@ -1,4 +1,4 @@
-"""Metrics of the quadrotor experiments (``quadrotor.md`` section 7); pure functions of arrays.
+"""Metrics of the quadrotor experiments (docs/theory/quadrotor-experiments.md, metrics); pure functions of arrays.
 
 Every metric is evaluated over the full window (``k = 0..N``) and the steady window (``t_k >= 7 s``).
 The tracking error is ``e_k = C x_k - r_k`` with the yaw error wrapped to ``(-pi, pi]``.
@@ -16,9 +16,9 @@ from numpy.typing import ArrayLike
 from .._types import FloatArray
 
 STEADY_START = 7.0
-"""Start of the steady window [s] (spec section 6)."""
+"""Start of the steady window [s] (docs/theory/quadrotor-experiments.md, scenarios)."""
 SETTLING_BAND = 0.05
-"""Position band of the settling time [m] (spec section 7)."""
+"""Position band of the settling time [m] (docs/theory/quadrotor-experiments.md, metrics)."""
 POSITION = (0, 1, 2)
 """State indices of the world position."""
 VELOCITY = (6, 7, 8)
@@ -203,7 +203,7 @@ def max_discrepancy(x_a: ArrayLike, x_b: ArrayLike, names: Sequence[str]) -> dic
 def yaw_drift_std(n_steps: int, sigma_psi: float, sigma_psi_rate: float, dt: float) -> float:
     """Predicted standard deviation of an undriven noisy yaw double integrator after ``n_steps``.
 
-    ``Var psi_N = N s_psi^2 + s_rate^2 dt^2 (N - 1) N (2N - 1) / 6`` (spec section 6, D3).
+    ``Var psi_N = N s_psi^2 + s_rate^2 dt^2 (N - 1) N (2N - 1) / 6`` (noisy sine tracking, quadrotor paper Figs. 8-9).
     """
     N = float(n_steps)
     return float(np.sqrt(N * sigma_psi**2 + sigma_psi_rate**2 * dt**2 * (N - 1.0) * N * (2.0 * N - 1.0) / 6.0))

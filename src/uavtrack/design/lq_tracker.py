@@ -126,24 +126,28 @@ def design_lq_tracker(
 ) -> LQTracker:
     """Design the causal infinite-horizon LQ tracker (thesis eqs. 2.6-2.23, 2.47).
 
+    See docs/theory/lq-tracker.md (control law, Theorem 1, DARE solvability).
+
     Parameters
     ----------
-    system
-        Discrete design model; its outputs ``C`` are the tracked outputs ``C_r`` (full row rank).
-    Q1
-        ``(n, n)`` PSD weight of the states outside ``y_r`` (through ``C_bar``); a vector is a diagonal.
-    Q2
-        ``(r, r)`` PD tracking-error weight.
-    R
-        ``(m, m)`` PD input weight.
-    prestabilize
-        :class:`PrestabilizeLQR`, :class:`PolePlacement` or :class:`NoPrestabilization`.
-    allow_more_outputs_than_inputs
+    system : LinearSystem
+        Discrete design model (``dt`` set) with ``n`` states and ``m`` inputs; its ``r`` outputs ``C``,
+        shape ``(r, n)``, are the tracked outputs ``C_r`` (full row rank).
+    Q1 : array_like, shape (n, n) or (n,)
+        PSD weight of the states outside ``y_r`` (through ``C_bar``); a vector is a diagonal.
+    Q2 : array_like, shape (r, r) or (r,)
+        PD tracking-error weight; a vector is a diagonal.
+    R : array_like, shape (m, m) or (m,)
+        PD input weight; a vector is a diagonal.
+    prestabilize : PrestabilizeLQR, PolePlacement or NoPrestabilization
+        How ``K_x1`` (shape ``(m, n)``) with a Schur-stable ``Phi = A - B K_x1`` is found.
+    allow_more_outputs_than_inputs : bool, default False
         Accept ``r > m`` (least-squares tracking; warns). Otherwise ``r > m`` raises.
 
     Returns
     -------
     LQTracker
+        Gains ``K_x`` ``(m, n)``, ``K_S2`` and ``K_r`` ``(m, r)`` of eq. 2.47 and the diagnostics.
 
     Raises
     ------
@@ -157,6 +161,33 @@ def design_lq_tracker(
         The centred DARE has no valid stabilizing solution (the message holds the diagnosis), or
         ``R`` is lost to rounding next to ``B^T P B`` / ``R + B^T P B`` is ill-conditioned (the
         message names ``R`` and the numbers).
+
+    Examples
+    --------
+    Roll-angle tracking on the 8-state Ultrastick design model (thesis eq. 1.7; tracked outputs
+    ``[phi, r_bar]``, inputs ``[delta_a, delta_r]``), pre-stabilized by pole placement:
+
+    >>> import numpy as np
+    >>> from uavtrack.design import PolePlacement, design_lq_tracker
+    >>> from uavtrack.models.ultrastick import design_model
+    >>> model = design_model()
+    >>> tracker = design_lq_tracker(
+    ...     model, Q1=[0.003, 0, 0, 0, 0, 0, 0, 0], Q2=[8.0, 0.1], R=[7000.0, 130.0],
+    ...     prestabilize=PolePlacement(poles=(0.22, 0.37, 0.45, 0.49, 0.55, 0.56, 0.79, 0.86)))
+    >>> tracker.K_x.shape, tracker.K_r.shape
+    ((2, 8), (2, 2))
+    >>> bool(np.all(np.abs(tracker.closed_loop_eigenvalues) < 1.0))  # A - B K_x is Schur stable
+    True
+    >>> bool(tracker.dare_residual < 1e-9)
+    True
+    >>> tracker.zero_dc_gain_outputs  # the washed-out yaw rate has no DC gain
+    ('r_bar',)
+
+    Zero steady-state error for a constant 20 degree roll reference (eq. 2.51):
+
+    >>> x_ss, u_ss = tracker.steady_state([np.deg2rad(20.0), 0.0])
+    >>> round(float(np.rad2deg(model.C[0] @ x_ss)), 9)
+    20.0
     """
     if not isinstance(system, LinearSystem):
         raise InvalidValueError(f"system must be a LinearSystem; got {type(system).__name__}")

@@ -1,4 +1,4 @@
-"""LQ minimax tracker with disturbance estimation and cancellation (thesis Chapter 3, ``trackers.md`` §4).
+"""LQ minimax tracker with disturbance estimation and cancellation (thesis Chapter 3; docs/theory/minimax-tracker.md).
 
 Pre-stabilize ``Phi = A - B K_x1``; cancel the least-squares part of the estimated disturbance with
 the input (``u = u^ - B^+ G d^``); compute the steady state with the estimated disturbance; solve the
@@ -186,23 +186,36 @@ def design_minimax_tracker(
 ) -> MinimaxTracker:
     """Design the LQ minimax tracker with disturbance cancellation (thesis eqs. 3.10-3.22).
 
+    See docs/theory/minimax-tracker.md (game DARE, gamma iteration, disturbance cancellation).
+
     Parameters
     ----------
-    system
-        Discrete design model with disturbance input ``G`` (``q >= 1``); outputs are ``C_r``.
-    Q1, Q2, R
-        Weights as in :func:`~uavtrack.design.design_lq_tracker` (``R`` is ``R_u``).
-    R_d
-        ``(2q, 2q)`` PD weight of the residual disturbance ``[dd; dd^]``.
-    prestabilize
+    system : LinearSystem
+        Discrete design model (``dt`` set) with ``n`` states, ``m`` inputs, disturbance input ``G`` of
+        shape ``(n, q)`` (``q >= 1``) and ``r <= m`` outputs ``C_r`` of shape ``(r, n)``.
+    Q1 : array_like, shape (n, n) or (n,)
+        PSD weight of the states outside ``y_r``, as in :func:`~uavtrack.design.design_lq_tracker`.
+    Q2 : array_like, shape (r, r) or (r,)
+        PD tracking-error weight.
+    R : array_like, shape (m, m) or (m,)
+        PD input weight ``R_u``.
+    R_d : array_like, shape (2q, 2q) or (2q,)
+        PD weight of the residual disturbance ``[dd; dd^]``; a vector is a diagonal.
+    prestabilize : PrestabilizeLQR, PolePlacement or NoPrestabilization
         How ``K_x1`` is found.
-    gamma
+    gamma : float or None, default None
         Fixed attenuation level; below the critical level raises :class:`InfeasibleAttenuationError`.
         ``None``: ``gamma_factor`` times the critical gamma found by bisection.
-    gamma_factor
+    gamma_factor : float, default 2.0
         Margin above the critical gamma (``>= 1``) when ``gamma`` is not given.
-    gamma_rtol
+    gamma_rtol : float, default 1e-3
         Relative tolerance of the bisection.
+
+    Returns
+    -------
+    MinimaxTracker
+        Gains ``K_x`` ``(m, n)``, ``K_S2`` and ``K_r`` ``(m, r)``, ``K_d`` ``(m, q)`` of eq. 3.22, the
+        gamma used, the critical gamma and the diagnostics.
 
     Raises
     ------
@@ -214,6 +227,35 @@ def design_minimax_tracker(
         is lost to rounding next to ``B^T P B`` (the message names ``R`` and the numbers).
     InfeasibleAttenuationError
         ``gamma`` below the critical level, or no valid game solution at any searched gamma.
+
+    Examples
+    --------
+    The Ultrastick design model (thesis eq. 1.7) with roll and yaw disturbance torques, gamma ten
+    times the critical level:
+
+    >>> import numpy as np
+    >>> from uavtrack.design import PolePlacement
+    >>> from uavtrack.design.minimax import design_minimax_tracker
+    >>> from uavtrack.models.ultrastick import design_model
+    >>> model = design_model()
+    >>> tracker = design_minimax_tracker(
+    ...     model, Q1=[0.003, 0, 0, 0, 0, 0, 0, 0], Q2=[8.0, 0.1], R=[7000.0, 130.0], R_d=np.ones(4),
+    ...     prestabilize=PolePlacement(poles=(0.22, 0.37, 0.45, 0.49, 0.55, 0.56, 0.79, 0.86)),
+    ...     gamma_factor=10.0)
+    >>> tracker.K_d.shape  # (m, q)
+    (2, 2)
+    >>> round(tracker.gamma / tracker.gamma_critical, 9)
+    10.0
+    >>> bool(np.all(np.abs(tracker.closed_loop_eigenvalues) < 1.0))  # Schur stable
+    True
+    >>> bool(tracker.game_dare_residual < 1e-9)
+    True
+
+    A constant disturbance, perfectly estimated, leaves no steady-state roll error:
+
+    >>> x_ss, u_ss = tracker.steady_state([np.deg2rad(20.0), 0.0], [0.05, 0.01])
+    >>> round(float(np.rad2deg(model.C[0] @ x_ss)), 9)
+    20.0
     """
     if not isinstance(system, LinearSystem) or not system.is_discrete:
         raise InvalidValueError("system must be a discrete LinearSystem (dt set)")

@@ -1,4 +1,6 @@
-"""Finite-horizon LQ output tracker in the Lewis-Syrmos form (``quadrotor.md`` section 5.3).
+"""Finite-horizon LQ output tracker in the Lewis-Syrmos form (quadrotor paper eqs. 8-9).
+
+See docs/theory/quadrotor-experiments.md (LQ tracking).
 
 Cost ``J = 1/2 e_N^T Q_f e_N + 1/2 sum_(k<N) (e_k^T Q_y e_k + x_k^T Q_aux x_k + du_k^T R du_k)`` with
 ``e_k = C x_k - r_k``. Backward pass (offline, it needs every reference in advance)::
@@ -50,7 +52,7 @@ class OutputTracker(TimeVaryingLaw):
 
 def finite_horizon_output_tracker(system: LinearSystem, *, Q_y: ArrayLike, R: ArrayLike, Q_f: ArrayLike,
                                   reference: ArrayLike, Q_aux: ArrayLike | None = None) -> OutputTracker:
-    """Design the preview output tracker (``quadrotor.md`` section 5.3).
+    """Design the preview output tracker (quadrotor paper eqs. 8-9; docs/theory/quadrotor-experiments.md).
 
     Parameters
     ----------

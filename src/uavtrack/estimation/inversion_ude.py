@@ -1,4 +1,6 @@
-"""The thesis' unknown-input estimator in its special inversion form (``trackers.md`` section 5).
+"""The thesis' unknown-input estimator in its special inversion form (thesis Section 3.1, eq. 3.3).
+
+See docs/theory/minimax-tracker.md (disturbance estimation).
 
 The Gillijns-De Moor filter with the stable 2-state ``[p, r]`` part of the aircraft as model,
 ``C = I``, ``M = (C G)^-1`` and ``K = 0`` (thesis eq. 3.3) reduces to one line::

@@ -1,8 +1,8 @@
-"""Steady-state linear Kalman filter (``quadrotor.md`` section 5.5; the LQG extension).
+"""Steady-state linear Kalman filter (docs/theory/quadrotor-experiments.md, the LQG extension).
 
 ``Sigma = DARE(A^T, C^T, W, V)``, ``L = Sigma C^T (C Sigma C^T + V)^-1``; update
 ``x^_k = x^-_k + L (y_k - C x^-_k)``, predict ``x^-_(k+1) = A x^_k + B du_k`` with the input that was
-applied (after saturation). Separation: the LQG spectrum is ``spec(A - B K) U spec(A - A L C)``.
+applied (after saturation). Separation: the LQG spectrum is ``eig(A - B K) U eig(A - A L C)``.
 """
 
 from __future__ import annotations
@@ -30,7 +30,32 @@ class SteadyKalman:
 
 
 def design_steady_kalman(A: ArrayLike, C: ArrayLike, W: ArrayLike, V: ArrayLike) -> SteadyKalman:
-    """Design the steady-state filter for ``x+ = A x + B u + w``, ``y = C x + v`` (``W``, ``V`` covariances)."""
+    """Design the steady-state filter for ``x+ = A x + B u + w``, ``y = C x + v`` (``W``, ``V`` covariances).
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State transition matrix.
+    C : array_like, shape (p, n)
+        Measurement matrix.
+    W : array_like, shape (n, n)
+        Process-noise covariance (positive semidefinite).
+    V : array_like, shape (p, p)
+        Measurement-noise covariance (positive definite).
+
+    Returns
+    -------
+    SteadyKalman
+        The gain ``L`` (n, p), the prior and posterior covariances (n, n) and ``rho(A - A L C)``.
+
+    Examples
+    --------
+    A scalar random walk measured directly, with unit noises: the prior variance is the golden ratio.
+
+    >>> kf = design_steady_kalman([[1.0]], [[1.0]], [[1.0]], [[1.0]])
+    >>> round(float(kf.Sigma[0, 0]), 6), round(float(kf.L[0, 0]), 6), round(kf.radius, 6)
+    (1.618034, 0.618034, 0.381966)
+    """
     A_m = as_matrix("A", A)
     n = A_m.shape[0]
     C_m = as_matrix("C", C, (None, n), f"(p, n) with n = {n} states")

@@ -1,6 +1,6 @@
 """Unknown-input estimators: the Gillijns-De Moor filter (UDE), the UDEB and the estimate's low-pass.
 
-``trackers.md`` section 5, thesis Section 3.1 (eq. 3.3) and Section 3.4 (eqs. 3.35-3.36).
+Thesis Section 3.1 (eq. 3.3) and Section 3.4 (eqs. 3.35-3.36); docs/theory/minimax-tracker.md (disturbance estimation).
 
 UDE (Gillijns and De Moor, "Unbiased minimum-variance input and state estimation for linear
 discrete-time systems", Automatica 43 (2007) 111-116), for::
@@ -398,6 +398,13 @@ def lowpass_coefficient(time_constant: float = LOWPASS_TIME_CONSTANT, dt: float 
     ------
     InvalidValueError
         For a non-positive or non-finite ``time_constant`` or ``dt``.
+
+    Examples
+    --------
+    The thesis' 0.32 s smoothing of the disturbance estimate, at the default step of 0.04 s:
+
+    >>> round(lowpass_coefficient(0.32, 0.04), 4)
+    0.8825
     """
     tau = positive_scalar("time_constant", time_constant)
     step = positive_scalar("dt", dt)

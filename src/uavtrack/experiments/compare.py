@@ -26,12 +26,35 @@ EXTRA_OF = {"hinf": "robust"}
 
 
 NONLINEAR = "nonlinear"
-"""Plant id of the JSBSim 6-DOF aircraft (``fixed-wing-model.md`` §3; the ``[sim]`` extra)."""
+"""Plant id of the JSBSim 6-DOF aircraft (docs/theory/nonlinear-flight.md; the ``[sim]`` extra)."""
 PLANTS = (*TRUTH_PLANTS, NONLINEAR)
 
 
 def resolve_plants(plant: str) -> tuple[str, ...]:
-    """Plant ids for a ``--plant`` option value: one id, a comma list, or ``all`` (every linear truth plant)."""
+    """Plant ids for a ``--plant`` option value: one id, a comma list, or ``all`` (every linear truth plant).
+
+    Parameters
+    ----------
+    plant : str
+        ``"thesis"``, ``"design,sideslip"``, ``"all"``, ``"nonlinear"``, ...; repeated ids count once.
+
+    Returns
+    -------
+    tuple of str
+        The plant ids in the order given.
+
+    Raises
+    ------
+    InvalidValueError
+        An id that is not a plant (the message lists the allowed ones).
+
+    Examples
+    --------
+    >>> resolve_plants("all")
+    ('design', 'thesis', 'sideslip')
+    >>> resolve_plants("thesis, nonlinear, thesis")
+    ('thesis', 'nonlinear')
+    """
     chosen: list[str] = []
     for item in (part.strip() for part in str(plant).split(",")):
         names = TRUTH_PLANTS if item == "all" else (item,)
@@ -45,7 +68,7 @@ def resolve_plants(plant: str) -> tuple[str, ...]:
 
 
 def _fly_nonlinear(controller: Controller, scenario: Scenario) -> SimulationResult:
-    """The roll doublet on the trimmed JSBSim aircraft at 17 m/s (``flight-simulation.md``)."""
+    """The roll doublet on the trimmed JSBSim aircraft at 17 m/s (docs/theory/nonlinear-flight.md)."""
     from ..models.flight import JSBSimAircraft
     from ..sim.fixed_wing.doublet import fly_roll_doublet
 
@@ -68,6 +91,36 @@ def run_comparison(
 
     A controller whose optional dependency is missing gets no row; ``Comparison.unavailable``
     says why.
+
+    Parameters
+    ----------
+    plants : sequence of str
+        Truth-plant ids (see :func:`resolve_plants`); ``"nonlinear"`` flies the undisturbed doublet only.
+    disturbances : bool
+        Also run the doublet with the roll and yaw torque steps.
+    configs : dict of str to ControllerConfig, optional
+        Controller id -> configuration; default :func:`default_configs` (every compared controller).
+    progress : callable, optional
+        Called with a line of text before each run.
+
+    Returns
+    -------
+    Comparison
+        One run per controller, plant and disturbance setting (metrics ``None`` when the run failed),
+        the unavailable controllers with the reason, and the settings used.
+
+    Examples
+    --------
+    The LQ tracker and the PID on the "thesis" plant, without disturbances:
+
+    >>> from uavtrack.experiments.config import CONFIGS
+    >>> configs = {name: CONFIGS[name]() for name in ("lq-tracker", "pid")}
+    >>> comparison = run_comparison(["thesis"], configs=configs)
+    >>> [(run.controller, run.plant, run.state_dim) for run in comparison.runs]
+    [('lq-tracker', 'thesis', 5), ('pid', 'thesis', 2)]
+    >>> run = comparison.run("lq-tracker", "thesis")
+    >>> run.metrics.saturated, round(run.metrics.Ts1_s, 2), round(run.metrics.Ts2_s, 2)
+    (False, 0.84, 0.88)
     """
     chosen = configs if configs is not None else default_configs()
     settings = (False, True) if disturbances else (False,)

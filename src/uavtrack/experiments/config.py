@@ -153,7 +153,7 @@ def _short(value: object) -> str:
 
 # The tuned nominal designs, as printed by the tuner (it stops on the 90 % command margin, where
 # rounding can cross it). The LQ tracker's first start point came from a seeded random search from
-# the Bryson weights of fixed-wing-model.md section 6; `uavtrack tune lq-tracker --budget 500`
+# the Bryson weights of the thesis' Section 2.5 tuning rules; `uavtrack tune lq-tracker --budget 500`
 # refined it (the last run from the previous defaults, after the F^+ rank fix).
 NOMINAL_Q1_DIAG = (0.002557465938487505, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 """Roll-rate weight (the other states are seen through ``C_r`` or left free)."""
@@ -168,7 +168,7 @@ _POLE_COUNT = 8
 
 
 class UDEBVariant:
-    """Mixin: the disturbance runs add the UDEB estimate-and-cancel loop (``baselines.md``, Chapter 3)."""
+    """Mixin: the disturbance runs add the UDEB estimate-and-cancel loop (thesis Chapter 3)."""
 
     controller_id: ClassVar[str]
 
@@ -380,7 +380,7 @@ class MPCConfig(ControllerConfig):
 
 
 class HinfConfig(ControllerConfig):
-    """``hinf``: ideal-model time constant and the H-infinity weights (``baselines.md`` item 7).
+    """``hinf``: ideal-model time constant and the H-infinity weights (docs/theory/baseline-controllers.md).
 
     Defaults tuned by hand on the design model (shortest settling without saturation on the "design"
     and "thesis" plants); gamma by bisection. Needs the ``[robust]`` extra (slycot).

@@ -84,6 +84,16 @@ def _set(data: dict[str, Any], tunable: Tunable, value: float) -> None:
 def start_point(config: ControllerConfig) -> np.ndarray:
     """The search coordinates of ``config``'s tunable parameters, checked before any simulation.
 
+    Parameters
+    ----------
+    config : ControllerConfig
+        A controller configuration; its class lists the ``TUNABLE`` parameters.
+
+    Returns
+    -------
+    ndarray, shape (n_tunable,)
+        Log of each positive parameter, logit of each pole, in ``TUNABLE`` order.
+
     Raises
     ------
     InvalidValueError
@@ -91,6 +101,12 @@ def start_point(config: ControllerConfig) -> np.ndarray:
         ``prestabilize.poles`` unset with another method), or its value cannot be searched: a
         ``positive`` parameter must be finite and > 0 (log scale), a ``pole`` must lie in ``(0, 1)``
         (logit scale). The message names the parameter, its value and the allowed range.
+
+    Examples
+    --------
+    >>> from uavtrack.experiments.config import CONFIGS
+    >>> start_point(CONFIGS["pid"]()).shape
+    (5,)
     """
     data = config.model_dump()
     name = type(config).controller_id or type(config).__name__
@@ -133,7 +149,22 @@ def _from_search(value: float, kind: str) -> float:
 
 
 def overshoot(phi: np.ndarray, reference: np.ndarray, dt: float) -> float:
-    """Largest overshoot after the doublet's reference changes, as a fraction of each step size."""
+    """Largest overshoot after the doublet's reference changes, as a fraction of each step size.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (K,)
+        Roll angle over the doublet, one sample per step.
+    reference : ndarray, shape (K,)
+        Roll reference on the same samples.
+    dt : float
+        Sample time [s].
+
+    Returns
+    -------
+    float
+        The worst ``(phi - target) * sign(step) / |step|`` after a change, at least 0.
+    """
     worst = 0.0
     changes = [int(round(time / dt)) for time in ROLL_DOUBLET_TIMES] + [len(phi)]
     for start, stop in itertools.pairwise(changes):
@@ -145,7 +176,27 @@ def overshoot(phi: np.ndarray, reference: np.ndarray, dt: float) -> float:
 
 
 def evaluate(config: ControllerConfig, plant_id: str = "thesis") -> Evaluation:
-    """Cost of a configuration on the roll doublet (see the module docstring)."""
+    """Cost of a configuration on the roll doublet (see the module docstring).
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        The configuration to design and simulate.
+    plant_id : str
+        Truth plant of the roll doublet (``"thesis"``, ``"design"`` or ``"sideslip"``).
+
+    Returns
+    -------
+    Evaluation
+        ``Ts1 + Ts2`` plus penalties, whether every constraint holds, and why not.
+
+    Examples
+    --------
+    >>> from uavtrack.experiments.config import CONFIGS
+    >>> result = evaluate(CONFIGS["pid"]())
+    >>> result.feasible, result.reason, round(result.Ts1_s, 2), round(result.Ts2_s, 2)
+    (True, 'feasible', 0.8, 0.84)
+    """
     try:
         controller = config.controller()
     except (UavtrackError, np.linalg.LinAlgError, ValueError) as exc:
@@ -189,11 +240,40 @@ def tune(
 ) -> TuningResult:
     """Coordinate search over ``config.TUNABLE`` minimizing :func:`evaluate` (deterministic).
 
+    Parameters
+    ----------
+    config : ControllerConfig
+        Start point of the search.
+    plant_id : str
+        Truth plant the cost is taken on.
+    budget : int
+        Evaluations at most (the start point counts as one).
+    initial_step, min_step : float
+        First and smallest step in search coordinates (log or logit scale); the step halves after a
+        sweep without improvement, and the search stops below ``min_step``.
+    progress : callable, optional
+        Called with ``(evaluations, best cost)`` after every improvement.
+
+    Returns
+    -------
+    TuningResult
+        The best configuration found, its evaluation, the start point's, the evaluations used and the
+        history of improvements.
+
     Raises
     ------
     InvalidValueError
         Before any simulation: a ``budget`` that is not a whole number >= 1, steps that are not
         positive, or a start value that cannot be searched (see :func:`start_point`).
+
+    Examples
+    --------
+    A five-evaluation search from the PID defaults:
+
+    >>> from uavtrack.experiments.config import CONFIGS
+    >>> result = tune(CONFIGS["pid"](), budget=5)
+    >>> result.evaluations, result.evaluation.feasible, result.evaluation.cost <= result.initial.cost
+    (5, True, True)
     """
     budget = whole_number("budget", budget, minimum=1)
     initial_step = positive_scalar("initial_step", initial_step)

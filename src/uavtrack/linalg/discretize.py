@@ -32,7 +32,7 @@ def pade2_matrices(delay: float) -> tuple[FloatArray, FloatArray, FloatArray, Fl
     The transfer function is ``(1 - s T/2 + (s T)^2/12) / (1 + s T/2 + (s T)^2/12)``, realised as
     ``1 - T s / den(s)`` with the states of the low-pass ``1/den(s)``: ``z1`` (the low-passed
     command) and ``z2 = z1'``. Thus ``(T^2/12) z1'' + (T/2) z1' + z1 = u`` and the output is
-    ``y = u - T z2`` (fixed realisation, ``fixed-wing-model.md`` section 2). At steady state
+    ``y = u - T z2`` (fixed realisation, docs/theory/ultrastick-model.md, delay). At steady state
     ``z1 = u`` and ``z2 = 0`` whatever ``T`` is.
 
     Returns

@@ -4,7 +4,7 @@
 ``R_bar = blockdiag(R_u, -gamma^2 R_d)``. A solver's success alone proves nothing below the
 critical gamma, so a solution is accepted only when it is *valid*: finite, symmetric, positive
 semidefinite, with a small residual, the game condition ``gamma^2 R_d - B_d^T P B_d > 0`` and a
-Schur-stable control-only loop ``Phi - B K_x2`` (``trackers.md`` section 4).
+Schur-stable control-only loop ``Phi - B K_x2`` (docs/theory/minimax-tracker.md, gamma iteration).
 """
 
 from __future__ import annotations

@@ -149,14 +149,31 @@ def solve_dare(
 
     Parameters
     ----------
-    A, B, Q, R
-        The DARE data (``R`` positive definite).
-    what
+    A : ndarray, shape (n, n)
+        State matrix.
+    B : ndarray, shape (n, m)
+        Input matrix.
+    Q : ndarray, shape (n, n)
+        Symmetric PSD state weight.
+    R : ndarray, shape (m, m)
+        Symmetric positive definite input weight.
+    what : str, default "the DARE"
         Name of the equation in error messages.
-    C_r, Q1, Q2, state_names
-        Passed on to :func:`~uavtrack.linalg.diagnose_dare` for the report of a failure.
-    R_name
+    C_r : ndarray, shape (r, n), optional
+        Tracked outputs, passed on to :func:`~uavtrack.linalg.diagnose_dare` for the report of a failure.
+    Q1 : ndarray, shape (n, n), optional
+        Weight of the states outside ``y_r``, passed on to the failure report.
+    Q2 : ndarray, shape (r, r), optional
+        Tracking-error weight, passed on to the failure report.
+    state_names : sequence of str, length n, optional
+        State names used in the failure report.
+    R_name : str, default "R"
         Name of ``R`` in error messages (the argument the caller's user set).
+
+    Returns
+    -------
+    DareSolution
+        ``P`` ``(n, n)``, ``K`` ``(m, n)``, the relative residual and the eigenvalues of ``A - B K``.
 
     Raises
     ------
@@ -165,6 +182,33 @@ def solve_dare(
         :func:`~uavtrack.linalg.diagnose_dare` report (``C_r``, ``Q1``, ``Q2`` and
         ``state_names`` are passed on to it); a negligible ``R`` or an ill-conditioned
         ``R + B^T P B`` gives a one-line message naming ``R_name`` and the numbers.
+
+    Examples
+    --------
+    A sampled double integrator (``dt = 0.1`` s):
+
+    >>> import numpy as np
+    >>> from uavtrack.linalg import solve_dare
+    >>> A = np.array([[1.0, 0.1], [0.0, 1.0]])
+    >>> B = np.array([[0.005], [0.1]])
+    >>> solution = solve_dare(A, B, np.eye(2), np.eye(1))
+    >>> solution.P.shape, solution.K.shape
+    ((2, 2), (1, 2))
+    >>> bool(solution.residual < 1e-12)
+    True
+    >>> bool(np.all(np.abs(solution.closed_loop_eigenvalues) < 1.0))  # A - B K is Schur stable
+    True
+    >>> bool(np.all(np.linalg.eigvalsh(solution.P) > 0.0))
+    True
+
+    With ``Q = 0`` the unit-circle modes are not detectable, so no stabilizing solution exists:
+
+    >>> from uavtrack.errors import RiccatiError
+    >>> try:
+    ...     solve_dare(A, B, np.zeros((2, 2)), np.eye(1))
+    ... except RiccatiError:
+    ...     print("no stabilizing solution")
+    no stabilizing solution
     """
     _check_dare_shapes(A, B, Q, R)
     problem = ""
@@ -318,8 +362,8 @@ def iterate_riccati(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, 
                     rtol: float = 1e-12, max_iter: int = 100000) -> RiccatiIteration:
     """Iterate ``P <- Q + A^T P (A - B K(P))`` from ``P0`` until ``max|P_j - P_(j-1)| <= rtol max|P_j|``.
 
-    The steady-state gain of the finite-horizon LQR (``quadrotor.md`` section 5.2); the count ``j`` is
-    the number of iterations at the first step that meets the test.
+    The steady-state gain of the finite-horizon LQR (quadrotor paper eq. 5; docs/theory/quadrotor-experiments.md,
+    steady LQR); the count ``j`` is the number of iterations at the first step that meets the test.
 
     Raises
     ------

@@ -1,10 +1,10 @@
-"""Flat-earth helpers shared by the sensor generators (attitude spec §2, §8.1; flight-simulation spec "Sensors").
+"""Flat-earth helpers shared by the sensor generators (docs/conventions.md; docs/theory/nonlinear-flight.md, sensors).
 
 Both the kinematic generator (:mod:`uavtrack.sim.kinematic_flight`) and the 6-DOF sensor models
 (:mod:`uavtrack.models.flight.sensors`) turn NED offsets from a runway origin into GPS latitude, longitude and
 altitude, and build the earth magnetic field from its magnitude, dip and declination. The world is flat and
-non-rotating (§2): latitude and longitude are the NED offsets over a sphere of radius :data:`EARTH_RADIUS_M`,
-the longitude scaled by the cosine of the origin's latitude.
+non-rotating (docs/conventions.md): latitude and longitude are the NED offsets over a sphere of radius
+:data:`EARTH_RADIUS_M`, the longitude scaled by the cosine of the origin's latitude.
 """
 
 from __future__ import annotations
@@ -41,21 +41,21 @@ MAX_ORIGIN_LATITUDE_DEG = 89.0
 """The flat-earth conversion is refused for origins at or beyond this latitude [deg] (the cosine vanishes)."""
 
 FIELD_STRENGTH_G = 0.54
-"""Default earth field magnitude [G] (Thor's in-flight value, attitude spec §8.3)."""
+"""Default earth field magnitude [G] (Thor's in-flight value; docs/theory/attitude-filters.md, Thor flight)."""
 
 FIELD_DIP_DEG = 72.0
-"""Default magnetic dip [deg], positive down (Thor's in-flight value, attitude spec §8.3)."""
+"""Default magnetic dip [deg], positive down (Thor's in-flight value; docs/theory/attitude-filters.md, Thor flight)."""
 
 DEFAULT_FIELD_NED = (
     FIELD_STRENGTH_G * np.cos(FIELD_DIP_DEG * DEG),
     0.0,
     FIELD_STRENGTH_G * np.sin(FIELD_DIP_DEG * DEG),
 )
-"""Earth field [G]: 0.54 G at 72° dip, declination 0 (Thor's in-flight values, §8.3)."""
+"""Earth field [G]: 0.54 G at 72° dip, declination 0 (Thor's in-flight values; docs/theory/attitude-filters.md)."""
 
 
 def earth_field_ned(strength: float, dip_deg: float, declination_deg: float) -> FloatArray:
-    """The earth magnetic field in NED from its magnitude, dip and declination (attitude spec §2).
+    """The earth magnetic field in NED from its magnitude, dip and declination (docs/conventions.md).
 
     Parameters
     ----------
@@ -77,7 +77,7 @@ def earth_field_ned(strength: float, dip_deg: float, declination_deg: float) -> 
 
 
 def ned_to_geodetic(pos_ned: ArrayLike, origin: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Flat-earth latitude, longitude and altitude of NED offsets from ``origin`` (attitude spec §2).
+    """Flat-earth latitude, longitude and altitude of NED offsets from ``origin`` (docs/conventions.md).
 
     Parameters
     ----------

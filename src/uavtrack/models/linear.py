@@ -279,7 +279,7 @@ def second_order_lag(natural_frequency: float, damping: float, signals: Sequence
 
 
 def first_order_washout(corner: float, signal: str, output: str) -> LinearSystem:
-    """Washout ``s / (s + a)``: ``xF' = -a xF + u``, ``y = -a xF + u`` (``fixed-wing-model.md`` §2)."""
+    """Washout ``s / (s + a)``: ``xF' = -a xF + u``, ``y = -a xF + u`` (docs/theory/ultrastick-model.md, washout)."""
     a = positive_scalar("corner", corner)
     return LinearSystem(A=np.array([[-a]]), B=np.array([[1.0]]), C=np.array([[-a]]), D=np.array([[1.0]]),
                         state_names=(f"{signal}_washout",),

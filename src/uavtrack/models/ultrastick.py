@@ -1,8 +1,8 @@
-"""The Ultrastick 25e lateral-directional models (``fixed-wing-model.md`` sections 1-3).
+"""The Ultrastick 25e lateral-directional models (thesis eqs. 1.3 and 1.7; docs/theory/ultrastick-model.md).
 
 Every number is a cited constant from the public, flight-identified UMN UAV-lab data, as
-collected with its derivation in ``shared/data/ultrastick25e/ultrastick25e_lateral_models.json``
-(sources: UASLab/OpenFlight ``UltraStick25e_config.m`` and UASLab/OpenFlightAnalysis
+collected with its derivation in the project's Ultrastick data set (docs/theory/ultrastick-model.md,
+data provenance; sources: UASLab/OpenFlight ``UltraStick25e_config.m`` and UASLab/OpenFlightAnalysis
 ``UltraStick25e_Lin17.mat``, MIT licensed). The thesis' own Table 1.1 is not public.
 
 Sign convention: ``delta_a > 0`` gives ``p > 0`` (UMN's ``Lda`` and ``Nda`` negated);
@@ -28,7 +28,7 @@ from .linear import (
 )
 from .plant import SampledPlant
 
-# --- sampling, delay, limits, actuators, washout (fixed-wing-model.md section 2) -------------
+# --- sampling, delay, limits, actuators, washout (docs/theory/ultrastick-model.md) -------------
 SAMPLE_TIME = 0.04
 """Control sample time [s] (25 Hz)."""
 INPUT_DELAY = 0.2
@@ -52,7 +52,7 @@ MEASURED_SERVO_DAMPING = 0.8
 WASHOUT_CORNER = 15.0
 """Yaw-rate washout ``s / (s + 15)`` corner [rad/s]."""
 
-# --- inertias and the disturbance matrix (fixed-wing-model.md section 1) ----------------------
+# --- inertias and the disturbance matrix (thesis eq. 1.3) -------------------------------------
 IX, IZ, IXZ = 0.07151, 0.15364, 0.014
 """Roll and yaw inertias and product of inertia [kg m^2] (OpenFlight ``UltraStick25e_config.m``)."""
 _GAMMA = IX * IZ - IXZ**2
@@ -171,7 +171,34 @@ def design_model(params: LateralParameters = NOMINAL, dt: float = SAMPLE_TIME,
 
     States ``[p, r, phi, delta_a_z1, delta_a_z2, delta_r_z1, delta_r_z2, r_washout]`` (plant,
     Padé states per input, washout); inputs the commanded surfaces ``[delta_a_cmd, delta_r_cmd]``;
-    disturbances ``[d_L, d_N]``; outputs ``C_r`` for ``[phi, r_bar]``.
+    disturbances ``[d_L, d_N]``; outputs ``C_r`` for ``[phi, r_bar]``. See
+    docs/theory/ultrastick-model.md (delay, washout, parameter sets).
+
+    Parameters
+    ----------
+    params : LateralParameters
+        Lateral derivatives (default :data:`NOMINAL`, the mean of MOD1 and MOD2).
+    dt : float
+        Sample time [s] (default :data:`SAMPLE_TIME`, 0.04 s).
+    delay : float
+        Input delay [s] of the second-order Padé approximation (default :data:`INPUT_DELAY`, 0.2 s).
+
+    Returns
+    -------
+    LinearSystem
+        Discrete model with ``A`` (8, 8), ``B`` (8, 2), ``G`` (8, 2) and ``C`` (2, 8).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from uavtrack.models.ultrastick import design_model
+    >>> model = design_model()
+    >>> model.A.shape, model.B.shape, model.G.shape, model.C.shape
+    ((8, 8), (8, 2), (8, 2), (2, 8))
+    >>> model.output_names
+    ('phi', 'r_bar')
+    >>> bool(np.isclose(np.abs(np.linalg.eigvals(model.A)).max(), 1.0))  # the roll integrator
+    True
     """
     delayed = series(pade_delay(delay, INPUTS), lateral_model(params))
     washed = append_output_filter(delayed, first_order_washout(WASHOUT_CORNER, "r", "r_bar"), ["r"])

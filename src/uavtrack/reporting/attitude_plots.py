@@ -1,16 +1,16 @@
-"""Figures of ``uavtrack estimate`` (attitude spec §11.4; matplotlib with the Agg backend).
+"""Figures of ``uavtrack estimate`` (docs/theory/attitude-filters.md; matplotlib with the Agg backend).
 
 :func:`write_estimate_figures` writes, into one folder:
 
 * ``attitude.png``: φ, θ, ψ against time for our estimate, the reference and the compared estimators, with the
-  background shaded by mode (§5.1) and vertical lines at the mode events;
+  background shaded by mode (thesis Section 4.2) and vertical lines at the mode events;
 * ``errors.png``: ``wrap(estimate − reference)`` per angle, with a ±2σ band for our estimate (the body-axis
   attitude σ used as a proxy for the Euler-angle σ) and the RMS over the valid reference in the legend;
 * ``modes.png``: the mode timeline, the 3A course updates inside mode 3, and the events with time and reason;
-* ``nis.png``: NIS/dof per sensor (§4.6, §8.5), accepted and rejected attempts, the 95 % χ² bound per dof and a
-  running mean of the accepted attempts, on a log scale;
-* ``wind.png`` (only with a wind track holding finite values, §6): wind speed, "from" direction and pitot scale
-  ``k``, each with a ±1σ band, and the period in which the wind filter reports ``ready``.
+* ``nis.png``: NIS/dof per sensor (gating and consistency checks), accepted and rejected attempts, the 95 % χ²
+  bound per dof and a running mean of the accepted attempts, on a log scale;
+* ``wind.png`` (only with a wind track holding finite values, thesis Section 4.5.1): wind speed, "from"
+  direction and pitot scale ``k``, each with a ±1σ band, and the period in which the wind filter reports ``ready``.
 
 Only plotting transforms are done here (degrees, angle wrapping, breaking lines at wraps, nearest-sample lookup of
 the reference, RMS and running means for the legends); the numbers come from the estimator.
@@ -57,7 +57,7 @@ MODE_LABELS = {
     int(Mode.AIR_NO_GPS): "4 air no GPS",
     int(Mode.LANDED): "5 landed",
 }
-"""Legend text of the modes of attitude spec §5.1."""
+"""Legend text of the modes (thesis Section 4.2, MODE 1-5)."""
 
 MODE_COLORS = {
     int(Mode.INIT): "#9e9e9e",
@@ -70,7 +70,7 @@ MODE_COLORS = {
 
 _ANGLES = ("φ", "θ", "ψ")
 _CHI2_95 = {1: 3.841458820694124, 2: 5.991464547107979, 3: 7.814727903251178}
-"""95 % quantiles of χ²_dof (the bound of attitude spec §8.5)."""
+"""95 % quantiles of χ²_dof (the bound of the NIS consistency check)."""
 _NIS_FLOOR = 1e-6
 """NIS/dof values below this are drawn at it, so that the log scale can show them."""
 _RUNNING_WINDOW = 50
@@ -347,12 +347,12 @@ def nis_figure(result: AttitudeResult, *, title: str = "") -> Figure:
 
     The 95 % χ² bound is drawn as ``χ²_dof(0.95)/dof`` for each dof of the sensor, the expected mean 1 as a
     thin line, and the running mean over the last ``50`` accepted attempts in black. Recovery attempts
-    (lockout recovery, spec §4.6) are marked with triangles.
+    (lockout recovery) are marked with triangles.
 
     Parameters
     ----------
     result : AttitudeResult
-        ``innovations`` (spec §4.6) are drawn.
+        ``innovations`` (one row per update attempt) are drawn.
     title : str
         Prefix of the figure title.
 

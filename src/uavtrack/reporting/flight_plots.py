@@ -1,4 +1,4 @@
-"""Figures of ``uavtrack fly`` (flight-simulation spec, "Output"; matplotlib with the Agg backend).
+"""Figures of ``uavtrack fly`` (docs/theory/nonlinear-flight.md, output; matplotlib with the Agg backend).
 
 :func:`write_flight_figures` writes, into one folder:
 

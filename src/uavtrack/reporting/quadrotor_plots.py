@@ -1,4 +1,4 @@
-"""Figures of the quadrotor experiments (``quadrotor.md`` section 7; matplotlib with the Agg backend).
+"""Figures of the quadrotor experiments (docs/theory/quadrotor-experiments.md; matplotlib, Agg backend).
 
 ``states.png`` (position, Euler angles, velocity and Euler rates, references dashed),
 ``tracking_error.png`` (position and velocity errors, plus the wrapped yaw error) and ``inputs.png``

@@ -1,4 +1,6 @@
-"""Figures and ``comparison.md`` of a robustness campaign (robustness spec §3).
+"""Figures and ``comparison.md`` of a robustness campaign (thesis Figs. 5.2-5.5).
+
+See docs/theory/robustness-campaign.md (outputs).
 
 Figures are written atomically (:func:`uavtrack.reporting.plots.save`): a failed write leaves no file.
 """
@@ -80,7 +82,7 @@ def comparison_markdown(summary: dict[str, Any]) -> str:
 
 
 def write_robustness_figures(out: Path, summary: dict[str, Any]) -> list[Path]:
-    """``probabilities.png`` (PI and P_sat with 95 % bands), ``settling.png`` and ``gains.png`` (spec §3)."""
+    """``probabilities.png`` (PI and P_sat with 95 % bands), ``settling.png`` and ``gains.png``."""
     levels = np.asarray(summary["levels_pct"], dtype=float)
     written = []
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -144,7 +146,7 @@ _ENVELOPE_LABELS = (("φ [deg]", 0), ("r [deg/s]", 1), ("p [deg/s]", 2), ("δa [
 
 def write_envelope_figure(path: Path, t: np.ndarray, envelopes: dict[float, tuple[np.ndarray, np.ndarray]],
                           level: float) -> Path | None:
-    """Per-sample min / max over the corners of one level with the nominal response (level 0) (spec §3 (4)).
+    """Per-sample min / max over the corners of one level with the nominal response (level 0).
 
     Returns None when the campaign has no such level.
     """

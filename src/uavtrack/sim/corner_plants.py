@@ -1,11 +1,12 @@
-"""Truth plants of the robustness corners, built for a whole chunk at once (robustness spec §1.2, §1.6, §2.1).
+"""Truth plants of the robustness corners, built for a whole chunk at once (thesis Sec. 5.1;
+docs/theory/robustness-campaign.md: uncertain parameters, estimator effects, closed-loop assembly).
 
 Each corner has its own aircraft derivatives, 2nd-order actuators ``1/(T_act² s² + 2 ξ T_act s + 1)``, a
 model of its input delay ``T_d`` and the first-order lag of the roll estimate ``ℓ_k = a ℓ_{k−1} + (1 − a) φ_k``
 (``a = exp(−Ts/T_e)``, the identity at ``T_e = 0``). The continuous blocks are assembled with array indexing
 for all corners and ZOH-discretized with one stacked matrix exponential.
 
-Delay models (spec §2.1):
+Delay models (docs/theory/robustness-campaign.md, closed-loop assembly):
 
 * ``"pade2"`` (the thesis model, default): a 2nd-order Padé per input with the corner's ``T_d``. State order
   ``[p, r, φ, δa, δa', δr, δr', padé_a1, padé_a2, padé_r1, padé_r2, ℓ]``.
@@ -42,7 +43,7 @@ __all__ = ["CORNER_KEYS", "CORNER_STATES", "DELAY_MODELS", "corner_plants", "cor
 
 DelayModel = Literal["pade2", "exact", "integer"]
 DELAY_MODELS: tuple[str, ...] = ("pade2", "exact", "integer")
-"""The delay models of spec §2.1."""
+"""The delay models of the corner plants (docs/theory/robustness-campaign.md, closed-loop assembly)."""
 
 CORNER_KEYS = ("Lp", "Lr", "Np", "Nr", "Lda", "Ldr", "Nda", "Ndr", "T_act", "xi_act", "T_d", "T_e")
 """Values every corner needs (``Ix, Ixz, Iz`` are optional: without them the nominal disturbance matrix)."""
@@ -63,7 +64,7 @@ def _delay_model(delay: object) -> DelayModel:
 
 
 def delay_split(T_d: FloatArray, dt: float, delay: DelayModel) -> tuple[np.ndarray, FloatArray]:
-    """Whole samples ``d`` and fraction ``f`` of the delays ``T_d = (d + f) dt`` (spec §2.1).
+    """Whole samples ``d`` and fraction ``f`` of the delays ``T_d = (d + f) dt`` (the ``"exact"`` model).
 
     ``"exact"`` keeps the fraction (``0 <= f < 1``); ``"integer"`` rounds half up to whole samples (``f = 0``).
     """
@@ -80,7 +81,7 @@ def delay_split(T_d: FloatArray, dt: float, delay: DelayModel) -> tuple[np.ndarr
 
 
 def delay_buffer_length(max_delay: float, dt: float, delay: DelayModel) -> int:
-    """Register length ``D`` (samples) that holds every delay up to ``max_delay`` seconds (spec §2.1).
+    """Register length ``D`` (samples) that holds every delay up to ``max_delay`` seconds.
 
     ``"exact"`` needs ``u_{k−d−1}``, so ``D = d_max + 1``; ``"integer"`` needs ``D = d_max``; ``"pade2"`` none.
     """
@@ -102,7 +103,7 @@ def corner_state_names(delay: DelayModel = "pade2", buffer_length: int = 0) -> t
 
 
 def inertia_disturbance_matrix(Ix: FloatArray, Ixz: FloatArray, Iz: FloatArray) -> FloatArray:
-    """``G = [[Iz, Ixz], [Ixz, Ix]] / (Ix Iz − Ixz²)`` mapping ``[d_L, d_N]`` (N m) to ``[ṗ, ṙ]`` (spec §1.2)."""
+    """``G = [[Iz, Ixz], [Ixz, Ix]] / (Ix Iz − Ixz²)`` mapping ``[d_L, d_N]`` (N m) to ``[ṗ, ṙ]`` (thesis Sec. 5.1)."""
     det = Ix * Iz - Ixz * Ixz
     G = np.empty((np.size(det), 2, 2))
     G[:, 0, 0], G[:, 0, 1] = Iz / det, Ixz / det
@@ -121,7 +122,7 @@ def _column(values: Mapping[str, FloatArray], key: str, n: int) -> FloatArray:
 
 def corner_plants(values: Mapping[str, FloatArray], dt: float = SAMPLE_TIME, name: str = "corners", *,
                   delay: DelayModel = "pade2", buffer_length: int | None = None) -> PlantBatch:
-    """Discrete truth plants of ``N`` corners (spec §2.1).
+    """Discrete truth plants of ``N`` corners (docs/theory/robustness-campaign.md, closed-loop assembly).
 
     Parameters
     ----------
@@ -191,7 +192,7 @@ def corner_plants(values: Mapping[str, FloatArray], dt: float = SAMPLE_TIME, nam
 
 
 def _with_lag(Ad: FloatArray, Bd: FloatArray, Gd: FloatArray, T_e: FloatArray, dt: float, name: str) -> PlantBatch:
-    """Close the plant with the φ̂ lag in its last state and the measurement ``[p, r, φ̂]`` (spec §1.6)."""
+    """Close the plant with the φ̂ lag in its last state and the measurement ``[p, r, φ̂]`` (estimator effects)."""
     n, size = Ad.shape[0], Ad.shape[1]
     with np.errstate(divide="ignore", over="ignore"):
         a = np.where(T_e > 0, np.exp(-dt / np.where(T_e > 0, T_e, 1.0)), 0.0)
@@ -231,7 +232,7 @@ def _airframe_block(col: Mapping[str, FloatArray], values: Mapping[str, FloatArr
 
 def _buffered_plants(col: Mapping[str, FloatArray], values: Mapping[str, FloatArray], n: int, dt: float,
                      name: str, mode: DelayModel, buffer_length: int | None) -> PlantBatch:
-    """The ``"exact"`` and ``"integer"`` plants: airframe, command register and lag (spec §2.1)."""
+    """The ``"exact"`` and ``"integer"`` plants: airframe, command register and lag."""
     whole, fraction = delay_split(col["T_d"], dt, mode)
     needed = int(whole.max(initial=0)) + (1 if mode == "exact" else 0)
     length = needed if buffer_length is None else int(buffer_length)

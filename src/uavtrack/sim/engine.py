@@ -45,22 +45,59 @@ def simulate(
 
     Parameters
     ----------
-    plant
-        A :class:`~uavtrack.models.plant.SampledPlant` or a :class:`PlantBatch`.
-    controller
-        Any object on the controller protocol (:class:`~uavtrack.design.controller.Controller`).
-    scenario
-        Reference and disturbance sequences; its ``dt`` must equal the plant's.
-    x0
-        Initial plant state ``(n,)`` (default zero), shared by every batch member.
-    output_names
-        Names of the measured outputs (default: the plant system's output names, or ``y0..``).
+    plant : SampledPlant or PlantBatch
+        A :class:`~uavtrack.models.plant.SampledPlant` (``A (n, n)``, ``B (n, m)``, ``G (n, q)``,
+        ``C (p, n)``, input delay, input limits ``(m,)``) or a :class:`PlantBatch` (the same arrays with
+        a leading batch axis, e.g. ``A (N, n, n)``).
+    controller : Controller
+        Any object on the controller protocol (:class:`~uavtrack.design.controller.Controller`): it maps
+        the measurement ``(p,)`` and the references ``(r,)`` at ``k`` and ``k + 1`` to a demand ``(m,)``.
+    scenario : Scenario
+        Reference ``(T, r)`` and disturbance ``(T, q)`` sequences; its ``dt`` must equal the plant's.
+    x0 : array_like (n,) or None
+        Initial plant state (default zero), shared by every batch member.
+    output_names : tuple of str or None
+        Names of the ``p`` measured outputs (default: the plant system's output names, or ``y0..``).
 
     Returns
     -------
     SimulationResult
-        Arrays with a leading batch axis for a batch. A member whose state leaves
-        ``|x| <= DIVERGENCE_BOUND`` or becomes non-finite is stopped (``status = "diverged"``).
+        Arrays ``x ([N,] T, n)``, ``y ([N,] T, p)``, ``u ([N,] T, m)``, with the leading axis for a batch.
+        A member whose state leaves ``|x| <= DIVERGENCE_BOUND`` or becomes non-finite is stopped
+        (``status = "diverged"``).
+
+    Raises
+    ------
+    InvalidValueError
+        The scenario's ``dt`` differs from the plant's.
+    DimensionError
+        The scenario's disturbance columns do not match the plant's ``q`` disturbance inputs.
+
+    Examples
+    --------
+    The LQ tracker (thesis Ch. 2) flies the roll doublet (thesis Fig. 2.3) on the Ultrastick design model
+    used as the truth plant, which measures ``[p, r, phi]``; the tracker reconstructs its Padé and
+    washout states and saturates its command at the surface limits:
+
+    >>> import numpy as np
+    >>> from uavtrack.design import PolePlacement, design_lq_tracker
+    >>> from uavtrack.models.ultrastick import INPUT_LIMITS, design_model, truth_plant
+    >>> from uavtrack.sim import roll_doublet, simulate
+    >>> tracker = design_lq_tracker(
+    ...     design_model(), Q1=[0.003, 0, 0, 0, 0, 0, 0, 0], Q2=[8.0, 0.1], R=[7000.0, 130.0],
+    ...     prestabilize=PolePlacement(poles=(0.22, 0.37, 0.45, 0.49, 0.55, 0.56, 0.79, 0.86)))
+    >>> controller = tracker.controller(measured=(0, 1, 2), input_limits=INPUT_LIMITS)
+    >>> scenario = roll_doublet()  # 50 s at 25 Hz: 0, then +20 deg from 5 s, -20 deg from 32 s
+    >>> result = simulate(truth_plant("design"), controller, scenario)
+    >>> result.status, result.x.shape, result.y.shape, result.u.shape
+    ('ok', (1250, 8), (1250, 3), (1250, 2))
+    >>> error_deg = np.rad2deg(result.output("phi") - scenario.reference[:, 0])
+    >>> bool(np.abs(error_deg[-25:]).max() < 0.01)  # the last second: on the -20 deg reference
+    True
+    >>> round(float(np.rad2deg(result.output("phi")[-1])), 3)
+    -20.0
+    >>> bool(result.saturated.any())  # the doublet stays inside the +-25 deg / +-10 deg limits
+    False
     """
     batch = plant if isinstance(plant, PlantBatch) else PlantBatch.single(plant)
     if isinstance(plant, SampledPlant) and output_names is None:

@@ -1,8 +1,9 @@
-"""Pack a simulated flight into a :class:`~uavtrack.estimation.logs.types.FlightLog` (flight-simulation spec "Output").
+"""Pack a simulated flight into a :class:`~uavtrack.estimation.logs.types.FlightLog`
+(docs/theory/nonlinear-flight.md, output).
 
 :func:`sensor_log` runs the sensor models of :mod:`uavtrack.models.flight.sensors` on a
 :class:`~uavtrack.models.flight.sensors.FlightTruthRecord` and returns the log structure that the real-log
-readers produce (attitude spec §11.1), so that the estimators run identically on both:
+readers produce (docs/theory/attitude-filters.md, flight logs), so that the estimators run identically on both:
 
 * ``imu``, ``mag`` (gauss) and ``air`` (IAS) at the IMU rate; ``gps`` at the GPS rate, with time of week and
   fix; ``throttle`` (the normalized command, 1 = full) at the IMU times when it is given;
@@ -137,20 +138,20 @@ def sensor_log(
     events: Mapping[str, float] | None = None,
     notes: str = "",
 ) -> FlightLog:
-    """The flight log of a simulated flight in one estimator case (flight-simulation spec "Output", §11.1).
+    """The flight log of a simulated flight in one estimator case (docs/theory/nonlinear-flight.md, output).
 
     Parameters
     ----------
     record : FlightTruthRecord
         The exact state at the simulator's rate (200 Hz for JSBSim).
     case : EstimatorCase or str
-        The estimator case, ``"N/NB/W"`` and so on (attitude spec §8.2). NN keeps only the GPS position noise,
+        The estimator case, ``"N/NB/W"`` and so on (thesis Sec. 4.5). NN keeps only the GPS position noise,
         NB zeroes the gyro bias; W / NW must agree with the record's wind (:data:`WIND_CALM_MPS`).
     seed : int
         Root seed of the noise streams (:func:`uavtrack.models.flight.sensors.sensor_streams`).
     config : SensorConfig or None
         Sensor rates, noise levels, bias (and its step time for B-late), earth field, pitot scale and GPS
-        dropouts; None: the defaults of the flight-simulation spec.
+        dropouts; None: the defaults of docs/theory/nonlinear-flight.md (sensors).
     repetition : int
         Repetition index within the case (the campaign's seeds 0-4).
     throttle : array_like (N,) or None
@@ -198,7 +199,7 @@ def sensor_log(
     )
     applied_bias = config.bias(case)
     description = (
-        f"uavtrack fly sensors (flight-simulation spec), case {case.label}, seed {int(seed)}, repetition "
+        f"uavtrack fly sensors (docs/theory/nonlinear-flight.md), case {case.label}, seed {int(seed)}, repetition "
         f"{int(repetition)}: IMU, magnetometer and pitot at {config.imu_rate_hz:g} Hz, GPS at {config.gps_rate_hz:g} "
         f"Hz, truth at the record rate {record.rate_hz:.6g} Hz"
     )

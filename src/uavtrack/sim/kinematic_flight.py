@@ -1,8 +1,9 @@
-"""Kinematic flight generator: exact sensor streams of a prescribed flight, no JSBSim (attitude spec §8.1).
+"""Kinematic flight generator: exact sensor streams of a prescribed flight, no JSBSim
+(docs/theory/attitude-filters.md, kinematic generator).
 
 :func:`generate_log` turns a :class:`~uavtrack.sim.kinematic_profiles.KinematicProfile` into a
-:class:`~uavtrack.estimation.logs.types.FlightLog` in the conventions of §2 (NED, FRD, Hamilton ``q_wxyz``
-body to NED, specific force ``(0, 0, −g)`` at rest and level), with the exact truth.
+:class:`~uavtrack.estimation.logs.types.FlightLog` in the conventions of docs/conventions.md (NED, FRD,
+Hamilton ``q_wxyz`` body to NED, specific force ``(0, 0, −g)`` at rest and level), with the exact truth.
 
 Truth. The profile's Euler angles and forward speed are interpolated by a not-a-knot cubic spline through
 the profile samples; that spline *is* the truth, so the attitude, the body rates (the Euler-rate
@@ -13,11 +14,11 @@ analytic, and the position integrates it with the fourth-order Hermite rule ``Δ
 h² (a0 − a1) / 12`` on the union of the profile, IMU and GPS times.
 
 Sensors. Gyro ``ω + b + n``; accelerometer ``R_bn (a_n − g_n) + n`` with ``g_n = (0, 0, g)``;
-magnetometer ``R_bn m_n + n`` in gauss; pitot ``IAS = TAS / k + n`` (so that TAS = k·IAS, §6) with
-``TAS = |v_n − w|``, clipped at 0 (the wind blows on the ground too, so a parked aircraft in wind reads
-``|w| / k``); GPS at ``gps_rate_hz`` on the ticks ``j / gps_rate_hz`` with flat-earth latitude and longitude
-about ``gps_origin`` (sphere of radius :data:`EARTH_RADIUS_M`), a time of week and fix 3. All IMU-rate
-streams share the IMU time stamps.
+magnetometer ``R_bn m_n + n`` in gauss; pitot ``IAS = TAS / k + n`` (so that TAS = k·IAS, the airspeed scale
+of the wind EKF) with ``TAS = |v_n − w|``, clipped at 0 (the wind blows on the ground too, so a parked aircraft
+in wind reads ``|w| / k``); GPS at ``gps_rate_hz`` on the ticks ``j / gps_rate_hz`` with flat-earth latitude
+and longitude about ``gps_origin`` (sphere of radius :data:`EARTH_RADIUS_M`), a time of week and fix 3. All
+IMU-rate streams share the IMU time stamps.
 """
 
 from __future__ import annotations
@@ -70,7 +71,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class SensorNoise:
-    """White-noise standard deviations per sample and axis (attitude spec §8.2).
+    """White-noise standard deviations per sample and axis (the levels of docs/theory/nonlinear-flight.md, sensors).
 
     Attributes
     ----------
@@ -208,22 +209,23 @@ def generate_log(
     field_ned: ArrayLike | None = None,
     gps_origin: ArrayLike = GPS_ORIGIN,
 ) -> FlightLog:
-    """Ideal (or noisy) sensor streams and the exact truth of a prescribed flight (attitude spec §8.1, §11.1).
+    """Ideal (or noisy) sensor streams and the exact truth of a prescribed flight (docs/theory/attitude-filters.md:
+    kinematic generator, flight logs).
 
     Parameters
     ----------
     profile : KinematicProfile
         The attitude, speed, ground-contact and throttle history.
     wind_ned : array_like (3,)
-        Steady wind [m/s], the NED vector the air moves toward (§2). It carries the aircraft only in the air
-        (after the :data:`AIR_BLEND_S` blend) and enters the airspeed everywhere.
+        Steady wind [m/s], the NED vector the air moves toward (docs/conventions.md). It carries the aircraft
+        only in the air (after the :data:`AIR_BLEND_S` blend) and enters the airspeed everywhere.
     gyro_bias : array_like (3,)
-        Gyro bias [rad/s], constant, or from ``bias_step_time`` on (the "B-late" case of §8.2).
+        Gyro bias [rad/s], constant, or from ``bias_step_time`` on (the "B-late" case, docs/theory/attitude-filters.md).
     bias_step_time : float or None
         Time [s] at which the bias steps from 0 to ``gyro_bias``; None: biased throughout.
     noise : SensorNoise or None
         White noise levels; None: noiseless. A noiseless GPS repeats its position while the aircraft
-        stands, which the frozen-receiver test of §5.3 rejects: give ``SensorNoise`` with only
+        stands, which the frozen-receiver test of the mode switching rejects: give ``SensorNoise`` with only
         ``sigma_gps_pos`` (for example 0.01 m) to avoid that.
     rng : numpy.random.Generator or None
         The only source of randomness; required when ``noise`` is given. The draws are, in order: gyro,
@@ -234,7 +236,7 @@ def generate_log(
         IMU time stamps [s], strictly increasing and within the profile (for irregular logs); None: the
         profile's times.
     pitot_scale : float
-        k of TAS = k·IAS (§6): the pitot reads ``IAS = TAS / k``.
+        k of TAS = k·IAS (wind and airspeed-scale EKF): the pitot reads ``IAS = TAS / k``.
     field_ned : array_like (3,) or None
         Earth magnetic field [G] in NED; None: :data:`DEFAULT_FIELD_NED`. Its azimuth is the declination.
     gps_origin : array_like (3,)
@@ -329,8 +331,8 @@ def generate_log(
         "bias_step_time": step_time,
         "noise": None if noise is None else asdict(noise),
         "notes": (
-            "kinematic generator (attitude spec §8.1): flight path along the body x-axis in the air, along the "
-            "heading on the ground, wind blended in over the first seconds after liftoff; exact truth"
+            "kinematic generator (docs/theory/attitude-filters.md): flight path along the body x-axis in the air, "
+            "along the heading on the ground, wind blended in over the first seconds after liftoff; exact truth"
         ),
     }
     return FlightLog(

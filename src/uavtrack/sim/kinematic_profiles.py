@@ -1,8 +1,9 @@
-"""Prescribed attitude and speed histories for the kinematic flight generator (attitude spec §8.1).
+"""Prescribed attitude and speed histories for the kinematic flight generator
+(docs/theory/attitude-filters.md, kinematic generator).
 
 A :class:`KinematicProfile` samples the Euler angles, the forward speed, the ground contact and the
 throttle on a time grid; :func:`uavtrack.sim.kinematic_flight.generate_log` turns it into ideal sensor
-streams. The builders below give the thesis' manoeuvres (§8.1, §8.2) with smooth (C2) quintic ramps, so
+streams. The builders below give the thesis' manoeuvres (Secs. 4.4-4.5) with smooth (C2) quintic ramps, so
 that the cubic-spline interpolation of the generator differentiates them accurately.
 
 Kinematic model (our choice, [O]): the aircraft moves along ``u = (cos γ cos ψ, cos γ sin ψ, −sin γ)``
@@ -45,7 +46,7 @@ MAX_PITCH_DEG = 80.0
 
 TAKEOFF_MEAN_ACCEL = 2.8
 """Mean acceleration of the take-off roll of :func:`thesis_flight` [m/s²]; the quintic speed ramp peaks at
-15/8 of it (5.25 m/s² = 0.54 g), above the take-off threshold of 0.32 g of §5.3."""
+15/8 of it (5.25 m/s² = 0.54 g), above the take-off threshold of 0.32 g (thesis Sec. 4.2)."""
 
 
 def smoothstep(x: ArrayLike) -> FloatArray:
@@ -62,15 +63,15 @@ def smoothstep_rate(x: ArrayLike) -> FloatArray:
 
 @dataclass(frozen=True, eq=False)
 class KinematicProfile:
-    """A prescribed attitude and speed history (attitude spec §8.1).
+    """A prescribed attitude and speed history (docs/theory/attitude-filters.md, kinematic generator).
 
     Attributes
     ----------
     t : ndarray (N,)
         Strictly increasing sample times [s], N >= 4.
     euler : ndarray (N, 3)
-        ZYX Euler angles ``(φ, θ, ψ)`` [rad] (§2); the yaw is unwrapped on construction and |θ| must stay
-        below :data:`MAX_PITCH_DEG`.
+        ZYX Euler angles ``(φ, θ, ψ)`` [rad] (docs/conventions.md); the yaw is unwrapped on construction and
+        |θ| must stay below :data:`MAX_PITCH_DEG`.
     speed : ndarray (N,)
         Forward speed s >= 0 [m/s] along the flight path: the ground speed on the ground, the true airspeed
         in the air (after the :data:`AIR_BLEND_S` blend).
@@ -253,7 +254,8 @@ def _angle(name: str, value: float, limit_deg: float) -> float:
 
 
 def still(duration: float, euler0: ArrayLike = (0.0, 0.0, 0.0), dt: float = 0.02) -> KinematicProfile:
-    """Stand still on the ground at the attitude ``euler0`` (rad) for ``duration`` s (attitude spec §5.2, §8.1).
+    """Stand still on the ground at the attitude ``euler0`` (rad) for ``duration`` s (mode-1 initialization,
+    thesis eqs. 4.3-4.4).
 
     Parameters
     ----------
@@ -290,7 +292,7 @@ def ground_rotation_test(
     roll_deg: float = 0.0,
     heading0_deg: float = 0.0,
 ) -> KinematicProfile:
-    """The thesis' ground rotation test (its §4.4.2, attitude spec §8.1): yaw steps on the ground.
+    """The thesis' ground rotation test (its Sec. 4.4.2): yaw steps on the ground.
 
     The aircraft stands still for ``init_s``, then turns in place by ``step_deg`` in ``turn_s`` (a quintic
     ramp) and stands still for ``still_s``, ``n_steps`` times. ``pitch_deg`` and ``roll_deg`` hold a
@@ -334,7 +336,10 @@ def coordinated_turn(
     heading0_deg: float = 0.0,
     altitude: float = 100.0,
 ) -> KinematicProfile:
-    """A coordinated level turn in the air (attitude spec §4.4): ``ψ̇ = g tan φ / V``.
+    """A coordinated level turn in the air: ``ψ̇ = g tan φ / V``.
+
+    The coordinated-turn sign check of the airspeed-corrected accelerometer (docs/theory/attitude-filters.md)
+    flies it.
 
     The aircraft flies straight and level at ``airspeed`` for ``still_s`` (steady sensors: the gyro reads
     zero and the accelerometer ``(0, 0, −g)``), rolls into ``bank_deg`` over ``roll_in_s`` and holds the
@@ -463,10 +468,10 @@ def thesis_flight(
     still_s: float = 20.0,
     final_still_s: float = 20.0,
 ) -> KinematicProfile:
-    """The thesis' synthetic flight (attitude spec §8.2) as a kinematic profile.
+    """The thesis' synthetic HIL flight (Sec. 4.5) as a kinematic profile.
 
     Stand still for ``still_s``; take-off roll at full throttle with a quintic speed ramp to ``airspeed``
-    (peak acceleration 0.54 g, so f_x > 0.32 g with throttle 1 on the ground, §5.3), rotation to 8° and
+    (peak acceleration 0.54 g, so f_x > 0.32 g with throttle 1 on the ground, thesis Sec. 4.2), rotation to 8° and
     liftoff at ``airspeed``; climb at 8° pitch for 25 s; a right turn by 180° at ``bank_deg``; level flight
     with three roll doublets of ``±doublet_deg``; a horizontal figure eight (a right and a left 360° turn at
     ``bank_deg``); three doublets again; slow down to 0.85 ``airspeed``, descend at −6° pitch and level the

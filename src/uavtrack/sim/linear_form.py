@@ -1,4 +1,6 @@
-"""The linear form of a saturating controller, found by probing it (robustness spec §2.1, §4.2).
+"""The linear form of a saturating controller, found by probing it.
+
+See docs/theory/robustness-campaign.md (closed-loop assembly, batched engine).
 
 A controller of the package (:class:`~uavtrack.design.controller.ModelBasedController`) is linear apart from
 the saturation of its command, which its own memory sees:
@@ -10,7 +12,7 @@ the saturation of its command, which its own memory sees:
 (the columns of ``C, D``) and with zero limits (``u = 0``: the columns of ``A, B``); ``B_u`` follows from
 the difference. The result is checked against the controller on random, partly saturating inputs. The
 engine then applies the shared matrices with ``einsum``, whose per-row result does not depend on how
-many corners a chunk holds (spec §4.2, §4.5).
+many corners a chunk holds (docs/theory/robustness-campaign.md: batched engine, determinism).
 """
 
 from __future__ import annotations

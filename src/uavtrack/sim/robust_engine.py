@@ -1,4 +1,5 @@
-"""Batched closed-loop engine of the robustness campaign (robustness spec §2.1-§2.4, §4.2).
+"""Batched closed-loop engine of the robustness campaign (thesis Ch. 5, eqs. 5.1-5.5;
+docs/theory/robustness-campaign.md: closed loop, stability, simulation, batched engine).
 
 Every corner of a chunk is one member of a :class:`~uavtrack.sim.batch.PlantBatch`; the controller is the
 shared nominal design on the controller protocol, so any controller can be campaigned unchanged.
@@ -8,8 +9,8 @@ shared nominal design on the controller protocol, so any controller can be campa
   limits, so the columns are exact to rounding.
 * :func:`simulate_corners` runs the saturating loop with measurement noise and the GPS saw on ``φ̂`` and
   streams the metrics (settling, saturation, 2-norms, envelopes): no trajectory is stored unless asked.
-  Per-corner products use ``einsum`` (spec §4.2). Every 25 samples a divergence guard stops corners whose
-  state is non-finite or above ``1e6``.
+  Per-corner products use ``einsum`` (docs/theory/robustness-campaign.md, batched engine). Every 25 samples
+  a divergence guard stops corners whose state is non-finite or above ``1e6``.
 """
 
 from __future__ import annotations
@@ -43,7 +44,8 @@ def _apply(M: FloatArray, v: FloatArray) -> FloatArray:
 
 
 def closed_loop_matrices(plants: PlantBatch, controller: Controller) -> tuple[FloatArray, FloatArray]:
-    """``A_cl (N, n + n_c, n + n_c)`` and ``B_ref (N, n + n_c, 2)`` of the unsaturated closed loops (spec §2.1).
+    """``A_cl (N, n + n_c, n + n_c)`` and ``B_ref (N, n + n_c, 2)`` of the unsaturated closed loops
+    (docs/theory/robustness-campaign.md, closed-loop assembly).
 
     The joint state is ``z = [x_plant, controller memory]``; ``B_ref`` is the response of one step to a
     constant reference (``r_k = r_{k+1}``), so ``z_ss = (I − A_cl)⁻¹ B_ref r``.
@@ -83,7 +85,7 @@ def reference_matrices(plants: PlantBatch, controller: Controller) -> tuple[Floa
 
 
 def spectral_radii(A_cl: FloatArray) -> tuple[FloatArray, np.ndarray]:
-    """Spectral radius and dominant eigenvalue of each closed loop (batched ``eigvals``, spec §2.2)."""
+    """Spectral radius and dominant eigenvalue of each closed loop (batched ``eigvals``; thesis eq. 5.1)."""
     eigenvalues = np.linalg.eigvals(A_cl)
     index = np.argmax(np.abs(eigenvalues), axis=-1)
     dominant = np.take_along_axis(eigenvalues, index[:, None], axis=-1)[:, 0]
@@ -109,7 +111,7 @@ class CornerRun:
 
 
 def _settling_windows(scenario: Scenario) -> list[tuple[int, int, float]]:
-    """``(k_change, k_end, target)`` of the two roll steps of the doublet (spec §2.4)."""
+    """``(k_change, k_end, target)`` of the two roll steps of the doublet (thesis Fig. 2.3)."""
     phi_ref = scenario.reference[:, 0]
     changes = np.flatnonzero(np.diff(phi_ref) != 0) + 1
     ends = [*changes[1:], phi_ref.size][: changes.size]
@@ -128,7 +130,8 @@ def simulate_corners(
     form: LinearForm | None = None,
     compiled: bool | None = None,
 ) -> CornerRun:
-    """Saturating closed-loop runs of every corner with streamed metrics (spec §2.4, §4.2).
+    """Saturating closed-loop runs of every corner with streamed metrics (docs/theory/robustness-campaign.md:
+    simulation, batched engine).
 
     Parameters
     ----------
@@ -171,7 +174,7 @@ def simulate_corners(
     disturbed = np.any(disturbance != 0.0, axis=1)
     all_alive = True
     n_x, m = plants.A.shape[-1], plants.B.shape[-1]
-    step_matrix = np.ascontiguousarray(np.concatenate([plants.A, plants.B], axis=2))  # M = [A | B] (spec §4.2)
+    step_matrix = np.ascontiguousarray(np.concatenate([plants.A, plants.B], axis=2))  # M = [A | B] (batched engine)
     stacked = np.zeros((N, n_x + m))
     # measurements that are states except the last row (the corner plants: p, r and the lagged φ̂) skip a product
     p_y = plants.C.shape[1]
@@ -244,7 +247,10 @@ def simulate_corners(
 def _finish(scenario: Scenario, windows: list[tuple[int, int, float]], last_outside: np.ndarray,
             saturated: np.ndarray, sum_squares: FloatArray, alive: np.ndarray, env_min: FloatArray,
             env_max: FloatArray, traces: dict[str, FloatArray]) -> CornerRun:
-    """Settling times from the last samples outside the band (spec §2.4), and the run's arrays."""
+    """Settling times from the last samples outside the band, and the run's arrays.
+
+    The settling rule is that of docs/theory/robustness-campaign.md (simulation of the stable corners).
+    """
     N = saturated.shape[0]
     settling = np.full((N, 2), np.nan)
     for w, (start, end, _) in enumerate(windows):

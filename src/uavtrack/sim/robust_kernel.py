@@ -1,4 +1,5 @@
-"""Fused compiled step kernel of the robustness engine (``[fast]`` extra; robustness spec §4.7 "headroom").
+"""Fused compiled step kernel of the robustness engine (``[fast]`` extra; the headroom of
+docs/theory/robustness-campaign.md, measured numbers).
 
 The same arithmetic as :func:`uavtrack.sim.robust_engine.simulate_corners` with a controller's linear form,
 fused into one numba-compiled loop: corners outside, samples inside, so a corner's matrices stay in cache for

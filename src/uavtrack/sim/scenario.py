@@ -1,4 +1,5 @@
-"""Reference and disturbance sequences of a simulation (``fixed-wing-model.md`` section 4)."""
+"""Reference and disturbance sequences of a simulation (thesis Fig. 2.3;
+docs/theory/ultrastick-model.md, comparison scenario)."""
 
 from __future__ import annotations
 

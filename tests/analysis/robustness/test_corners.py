@@ -1,4 +1,4 @@
-"""Corner enumeration, levels, Monte Carlo draws and seeds (robustness spec §1.2–1.5, §6, §7 items 3 and 11)."""
+"""Corner enumeration, levels, Monte Carlo draws and seeds (docs/theory/robustness-campaign.md)."""
 
 from __future__ import annotations
 
@@ -227,7 +227,7 @@ def test_spawn_key_equals_the_spawn_tree(seed, k, i, c):
     assert np.array_equal(np.random.default_rng(addressed).random(5), np.random.default_rng(tree).random(5))
 
 
-# --- level grid validation (§6) ----------------------------------------------------------------------------------
+# --- level grid validation (bad input) ----------------------------------------------------------------------------
 def test_parse_levels_range_and_list():
     with warnings.catch_warnings():
         warnings.simplefilter("error", OffGridLevelWarning)  # on-grid levels do not warn

@@ -1,4 +1,4 @@
-"""Estimator and sensor effects of the robustness campaigns (robustness spec §1.6, §7 item 9)."""
+"""Estimator and sensor effects of the robustness campaigns (docs/theory/robustness-campaign.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""How invalid, unstable, marginal and diverged corners are counted (robustness spec §2.5, §6)."""
+"""How invalid, unstable, marginal and diverged corners are counted (docs/theory/robustness-campaign.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The corner plants, the batched closed-loop engine and the per-chunk evaluation (robustness spec §2, §4.2, §7)."""
+"""Corner plants, the batched closed-loop engine and the per-chunk evaluation (docs/theory/robustness-campaign.md)."""
 
 from __future__ import annotations
 
@@ -137,7 +137,7 @@ def test_divergence_guard_flags_an_unstable_corner_without_warnings() -> None:
 
 @pytest.mark.parametrize(("name", "parameters"), [("lq-tracker", LQ_PARAMETERS), ("minimax", MM_PARAMETERS)])
 def test_nominal_level_zero_is_stable_unsaturated_and_identical_in_every_corner(name, parameters) -> None:
-    """Spec §7 item 1 on the full parameter sets (first 64 corners of level 0)."""
+    """Nominal PI at level 0 is 0 on the full parameter sets (first 64 corners of level 0)."""
     setup = CampaignSetup(parameters=parameters, controller=_controller(name),
                           scenario=roll_doublet(disturbances=name == "minimax"), noise=None, saw=None)
     arrays = evaluate_corners(setup, 0.0, 0, 64)
@@ -148,7 +148,7 @@ def test_nominal_level_zero_is_stable_unsaturated_and_identical_in_every_corner(
 
 
 def test_minimax_keeps_the_nominal_steady_roll_gain_at_every_stable_corner() -> None:
-    """Spec §2.3: the UDE makes the loop's steady state the nominal one, so Gr(1,1) = 1 to rounding."""
+    """Thesis eqs. 5.3-5.5: the UDE makes the loop's steady state the nominal one, so Gr(1,1) = 1 to rounding."""
     setup = CampaignSetup(parameters=MM_PARAMETERS, controller=_controller("minimax"),
                           scenario=roll_doublet(duration=1.0, disturbances=True), noise=None, saw=None)
     arrays = evaluate_corners(setup, 35.0, 0, 64)
@@ -178,7 +178,7 @@ def test_chunk_results_do_not_depend_on_the_chunk_size() -> None:
 
 
 def test_thesis_form_is_the_design_model_and_matches_the_full_loop_at_dc() -> None:
-    """Spec §2.3 consistency: the full-loop steady roll gain equals the thesis-form Gr(1,1) at every stable corner."""
+    """Thesis eq. 5.2: the full-loop steady roll gain equals the thesis-form Gr(1,1) at every stable corner."""
     from uavtrack.analysis.robustness.thesis_form import design_models, thesis_form_gains
     from uavtrack.models.ultrastick import design_model
 
@@ -203,16 +203,17 @@ def test_thesis_form_is_the_design_model_and_matches_the_full_loop_at_dc() -> No
     arrays = evaluate_corners(setup, 35.0, 0, 64)
     both = arrays["stable"] & (arrays["rho_design"] < 1.0)
     assert both.sum() > 32
-    # Not to 1e-9 as the spec expects: the full loop's controller rebuilds its washout state with the nominal
-    # discretized design model, whose ZOH row couples the washout to the airframe states within a sample; the
-    # thesis form feeds it the corner's own. Measured: 1e-14 where only Lp / Lda-type bits differ, up to 1.5e-8.
+    # Not to 1e-9 as docs/theory/robustness-campaign.md expects: the full loop's controller rebuilds its washout
+    # state with the nominal discretized design model, whose ZOH row couples the washout to the airframe states
+    # within a sample; the thesis form feeds it the corner's own. Measured: 1e-14 where only Lp / Lda-type bits
+    # differ, up to 1.5e-8.
     np.testing.assert_allclose(arrays["gain"][both, 0], arrays["Gr_design"][both, 0], rtol=1e-7)
     summary = summarize_level(arrays)
     assert summary["PI_design"] == 0.0 and summary["Gr_design_22_max"] == pytest.approx(0.0, abs=1e-12)
 
 
 def test_minimax_thesis_form_keeps_the_nominal_steady_state_at_every_stable_corner() -> None:
-    """Spec §2.3 (3.28): C_r G^r_x = diag(1, 0) and C_r G^d_x = 0 at every stable corner; Gd = I at the nominal."""
+    """Thesis eq. 3.28: C_r G^r_x = diag(1, 0) and C_r G^d_x = 0 at every stable corner; Gd = I at the nominal."""
     from uavtrack.analysis.robustness.thesis_form import design_models, minimax_thesis_form
 
     design = CONFIGS["minimax"]().design()

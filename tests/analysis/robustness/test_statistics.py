@@ -1,4 +1,4 @@
-"""Clopper–Pearson bounds and settling times (robustness spec §2.2, §2.4, §7 items 7 and 8)."""
+"""Clopper–Pearson bounds and settling times (thesis eq. 5.1; docs/theory/robustness-campaign.md)."""
 
 from __future__ import annotations
 

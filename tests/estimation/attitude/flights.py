@@ -1,4 +1,4 @@
-"""Shared synthetic flights and helpers of the attitude-EKF behaviour tests (attitude spec §8.1, §10).
+"""Shared synthetic flights and helpers of the attitude-EKF behaviour tests (docs/theory/attitude-filters.md).
 
 The logs come from the kinematic generator (:mod:`uavtrack.sim.kinematic_flight`), so the truth is exact.
 Expensive logs and runs are cached per process (every array of a log and of a result is read-only), so
@@ -21,7 +21,7 @@ from uavtrack.sim.kinematic_flight import SensorNoise, coordinated_turn, generat
 
 G0 = 9.80665
 BIAS_B = (0.010, 0.008, 0.011)
-"""The thesis' case-B gyro bias (spec §8.2), rad/s."""
+"""The thesis' case-B gyro bias (thesis Section 4.4.1), rad/s."""
 
 QUIET_GPS = SensorNoise(0.0, 0.0, 0.0, 0.0, 0.01, 0.0)
 """Noiseless sensors except a 1 cm GPS position jitter, so that a standing receiver is not judged frozen."""
@@ -39,7 +39,7 @@ def run(log: FlightLog, cfg: AttitudeEKFConfig | None = None, **options: Any) ->
 
 @cache
 def thesis_log() -> FlightLog:
-    """The thesis flight (spec §8.2) with the default sensor noise and the case-B gyro bias (N/B/NW)."""
+    """The thesis flight (Section 4.5) with the default sensor noise and the case-B gyro bias (N/B/NW)."""
     return generate_log(
         thesis_flight(), noise=SensorNoise(), gyro_bias=BIAS_B, rng=np.random.default_rng(THESIS_SEED)
     )
@@ -118,12 +118,12 @@ def writable(array: np.ndarray) -> np.ndarray:
 
 
 def index_at(result: AttitudeResult, time: float) -> int:
-    """Index of the first IMU step at or after ``time`` (where the runner attaches a sample, spec §11.1)."""
+    """Index of the first IMU step at or after ``time`` (where the runner attaches a sample)."""
     return int(np.searchsorted(result.t, time, side="left"))
 
 
 def mode1_angles(f_mean: np.ndarray, m_mean: np.ndarray, declination: float = 0.0) -> np.ndarray:
-    """The mode-1 formulas of spec §5.2 (roll, pitch, yaw in rad) from mean specific force and field."""
+    """The mode-1 formulas (thesis eqs. 4.4-4.5; roll, pitch, yaw in rad) from mean specific force and field."""
     fx, fy, fz = f_mean
     phi = math.atan2(-fy, -fz)
     theta = math.atan2(fx, math.hypot(fy, fz))

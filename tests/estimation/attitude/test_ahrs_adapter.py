@@ -1,4 +1,4 @@
-"""The ``ahrs`` EKF adapter (attitude spec §2, §7.2) on a synthetic still-then-yaw log with exact sensors."""
+"""The ``ahrs`` EKF adapter (docs/theory/attitude-filters.md) on a synthetic still-then-yaw log with exact sensors."""
 
 from __future__ import annotations
 
@@ -148,10 +148,10 @@ def test_held_magnetometer_at_a_lower_rate():
 
 @pytest.mark.usefixtures("ahrs_package")
 def test_specific_force_sign_matters():
-    """ahrs models +gravity (§2): fed +f (the log's accelerometer negated) the estimate turns upside down.
+    """ahrs models +gravity: fed +f (the log's accelerometer negated) the estimate turns upside down.
 
     Both runs start 10° off in roll and 5° in pitch, with the ahrs default noises: −f converges to the
-    truth, +f settles near 160° of roll (the §2 note measured 162° on Thor's ground roll).
+    truth, +f settles near 160° of roll (162° was measured on Thor's ground roll).
     """
     log = _log()
     flipped = FlightLog(imu=ImuStream(log.imu.t, log.imu.gyro, -log.imu.accel), mag=log.mag, gps=log.gps)

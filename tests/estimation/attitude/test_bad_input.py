@@ -1,7 +1,7 @@
-"""Bad input (attitude spec §10): one test per row, on short kinematic logs with injected faults.
+"""Bad input (docs/theory/attitude-filters.md): one test per row, on short kinematic logs with injected faults.
 
 Each test corrupts a clean log at known steps (with ``dataclasses.replace`` on the frozen ``FlightLog``)
-and checks the flag of §10 on exactly those steps, that the corresponding update is skipped (no innovation
+and checks the flag of that rule on exactly those steps, that the corresponding update is skipped (no innovation
 row) or handled as specified, and that the state stays finite and close to the truth. The base logs are
 a 25 s stand-still (mode 2 from 10 s) and a 40 s straight-then-turning flight forced into mode 3.
 """
@@ -288,7 +288,7 @@ def test_invalid_gps_epochs_are_flagged_and_not_used(kind, turn_clean):
 @pytest.mark.parametrize("kind", ["frozen", "placeholder_thor", "placeholder_zero"])
 def test_frozen_or_placeholder_gps_is_stale(kind, turn_clean):
     """Repeated lat/lon: GPS_STALE and no course update (a placeholder's first epoch differs from the last fix, so
-    only its repetitions are caught, as §5.3 specifies)."""
+    only its repetitions are caught, by the frozen-receiver test of thesis Section 4.2)."""
     log = turn_log()
     gps = log.gps
     sel = (gps.t >= 20.0) & (gps.t <= 21.0)

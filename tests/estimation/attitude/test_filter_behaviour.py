@@ -1,9 +1,9 @@
-"""Estimation behaviour of the multi-mode attitude EKF on kinematic flights (attitude spec §3.1, §5.2, §6-§8).
+"""Estimation behaviour of the multi-mode attitude EKF on kinematic flights (thesis Sections 4.1-4.5).
 
-The oracles are physical: the mode-1 formulas of §5.2 applied offline to each still window of the thesis'
+The oracles are physical: the mode-1 formulas (thesis eqs. 4.4-4.5) applied offline to each still window of the thesis'
 ground rotation test; the χ² statistics of the innovations when the simulated noise equals the filter's
 noise model; the exact truth of the generator (bias, wind, pitot scale, attitude); and the ref. [42]
-baseline on the circling test of §7.1.
+baseline on a circling test (thesis Section 4.1: ref. [42] takes the turn rate as bias).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ FIELD_NORM = float(np.linalg.norm(DEFAULT_FIELD_NED))
 
 @pytest.mark.parametrize("mag_ground", ["heading", "vector"])
 def test_ground_rotation_matches_mode1_formulas(mag_ground):
-    """Thesis §4.4.2: after each 45° step, the mode-2 angles equal the mode-1 formulas on that still window."""
+    """Thesis Section 4.4.2: after each 45° step, the mode-2 angles equal the mode-1 formulas on that still window."""
     profile = ground_rotation_test(pitch_deg=10.0, roll_deg=-2.0, heading0_deg=20.0)
     log = generate_log(
         profile, noise=SensorNoise(sigma_gps_pos=0.5), gyro_bias=(0.004, -0.003, 0.005), rng=np.random.default_rng(3)
@@ -104,9 +104,9 @@ def test_nis_consistency_at_the_true_noise_levels():
 
 @pytest.mark.parametrize("pitot_scale", [1.0, 1.05])
 def test_circling_yaw_bias(pitot_scale):
-    """Spec §7.1: 120 s at 30° bank. Ours keeps b_r at its init value; ref. [42]'s b_r departs further.
+    """Circling test: 120 s at 30° bank. Ours keeps b_r at its init value; ref. [42]'s b_r departs further.
 
-    With an exact pitot (the spec's case) the airspeed-corrected gravity of ref. [42] is exact in this
+    With an exact pitot (the default case) the airspeed-corrected gravity of ref. [42] is exact in this
     kinematic turn, so its b_r departs only a little; a 5 % pitot-scale error (ref. [42] has no k) leaves a
     centripetal residual that its estimated b_r absorbs.
     """
@@ -248,7 +248,7 @@ def test_sigma_is_finite_and_positive_after_init(which):
 
 @pytest.mark.parametrize("offset_deg", [(0.0, 0.0, 0.0), (10.0, 10.0, 20.0)])
 def test_init_offset_bias_converges_within_100_s(offset_deg):
-    """Thesis §4.4.1 (spec §8.2 "init-offset"): N/B/NW with the bias estimate forced to (0.007, 0.004, 0.011)
+    """Thesis Section 4.4.1 ("init-offset"): N/B/NW with the bias estimate forced to (0.007, 0.004, 0.011)
     rad/s at the end of mode 1, from the true or an offset attitude: the bias error falls below 0.002 rad/s
     within 100 s."""
     forced = (0.007, 0.004, 0.011)

@@ -1,5 +1,5 @@
-"""The synthetic twin of spec §8.4: the generated test flight sampled on SwissLog1's irregular IMU time stamps
-matches a regular-dt run at the same mean rate within 10 % error."""
+"""The SwissLog1 synthetic twin: the generated test flight sampled on SwissLog1's irregular IMU time stamps
+matches a regular-dt run at the same mean rate within 10 % error (docs/theory/attitude-filters.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Property tests of the attitude-EKF kernels (attitude spec §2, §3.2-§3.3, §4.1-§4.6, §8.1).
+"""Property tests of the attitude-EKF kernels (thesis eqs. 4.7-4.16; docs/conventions.md).
 
 Every closed form is checked against an independent oracle: the Heun step against the implicit
 trapezoidal equation solved with ``np.linalg.solve`` and against the exact rotation (test C5); Φ, G and
@@ -41,10 +41,10 @@ from uavtrack.estimation.attitude.kernels import (
 from uavtrack.estimation.attitude.loop import build_filter
 
 FD_STEP = 1e-6
-"""Central-difference step (spec §3.3)."""
+"""Central-difference step of the Jacobian checks."""
 
 FD_TOL = 1e-8
-"""Central-difference tolerance (spec §3.3): the truncation error is O(step²) and round-off O(eps/step)."""
+"""Central-difference tolerance: the truncation error is O(step²) and round-off O(eps/step)."""
 
 SEEDS = list(range(8))
 
@@ -151,7 +151,7 @@ def test_heun_at_constant_rate_is_the_cayley_rotation(seed, dt):
 
 
 def test_c5_one_second_at_3_rad_s_and_50_hz_errs_by_the_cayley_defect():
-    """C5 (spec §3.2): 50 steps of 0.02 s at 3 rad/s fall short of 3 rad by about 0.013°."""
+    """C5 (closed-form Heun step, eq. 4.9): 50 steps of 0.02 s at 3 rad/s fall short of 3 rad by about 0.013°."""
     rng = _rng(5)
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
@@ -248,7 +248,8 @@ def test_euler_round_trip_away_from_the_singularity(phi_deg, theta_deg, psi_deg)
 def test_euler_round_trip_near_gimbal_lock_keeps_the_rotation(theta_deg):
     """Near ±90° pitch φ and ψ are ill-conditioned one by one: compare rotation matrices, not angles.
 
-    The extraction of §2 loses accuracy as eps / cos θ there, so that is the bound (with a factor 10).
+    The ZYX extraction (docs/conventions.md) loses accuracy as eps / cos θ there, so that is the bound
+    (with a factor 10).
     """
     rng = _rng(int(abs(theta_deg) * 1e6))
     bound = 10.0 * np.finfo(float).eps / math.cos(theta_deg * DEG)
@@ -299,7 +300,7 @@ def test_kernels_agree_with_the_vectorized_conventions():
 @pytest.mark.parametrize("phi_deg", [-60.0, -25.0, 0.0, 15.0, 45.0, 70.0])
 @pytest.mark.parametrize("theta_deg", [0.0, -8.0, 12.0])
 def test_coordinated_turn_airspeed_corrected_gravity_sign(phi_deg, theta_deg):
-    """§4.4 sign check: y_a4 = normalize(ω × (V,0,0) − f_b) is R_bn(q) e3 of the true attitude."""
+    """Mode-4 sign check: y_a4 = normalize(ω × (V,0,0) − f_b) is R_bn(q) e3 of the true attitude."""
     g, V, psi = STANDARD_GRAVITY, 22.0, 0.7
     phi, theta = phi_deg * DEG, theta_deg * DEG
     q = quaternion_of_euler(phi, theta, psi)
@@ -423,7 +424,7 @@ def test_course_at_zero_air_relative_speed_has_zero_jacobian():
     ],
 )
 def test_level_heading_recovers_yaw(declination_deg, phi_deg, theta_deg, psi_deg):
-    """ψ_m = atan2(−m_Ly, m_Lx) + atan2(h_n,E, h_n,N) (spec §4.2) for a field of dip 72°."""
+    """ψ_m = atan2(−m_Ly, m_Lx) + atan2(h_n,E, h_n,N) (ground heading) for a field of dip 72°."""
     dip, D = 72.0 * DEG, declination_deg * DEG
     h_n = np.array([math.cos(dip) * math.cos(D), math.cos(dip) * math.sin(D), math.sin(dip)])
     phi, theta, psi = phi_deg * DEG, theta_deg * DEG, psi_deg * DEG
@@ -464,7 +465,7 @@ def numpy_filter():
 
 
 def _projected_belief(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """A unit q, small biases and a 7×7 covariance projected as after a prediction (spec §3.3)."""
+    """A unit q, small biases and a 7×7 covariance projected as after a prediction (covariance hygiene)."""
     q = _unit_quaternion(rng)
     x = np.concatenate([q, rng.normal(scale=0.01, size=3)])
     A = rng.normal(size=(7, 7))
@@ -569,7 +570,7 @@ def test_gated_update_never_applies_a_non_finite_innovation(numpy_filter):
 
 
 def test_gate_boundary(numpy_filter):
-    """A test ratio of exactly 1 is accepted ("a ratio above 1 rejects", spec §4.6); just above is rejected."""
+    """A test ratio of exactly 1 is accepted ("a ratio above 1 rejects"); just above is rejected."""
     rng = _rng(9)
     x0, P0 = _projected_belief(rng)
     H4, nu, R, _ = _measurement("yaw", rng, x0[:4])

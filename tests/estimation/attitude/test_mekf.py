@@ -1,4 +1,4 @@
-"""The MEKF variant (attitude spec §3.4): its transition against finite differences, its update, and its
+"""The MEKF variant (docs/theory/attitude-filters.md): its transition against finite differences, its update, and its
 agreement with the additive (thesis) variant on a generated flight."""
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ def test_transition_matches_central_differences(seed: int) -> None:
 
 
 def test_first_order_bias_jacobian_is_close_to_the_exact_one() -> None:
-    """``G_θ ≈ −½dt (I + R(Δq)ᵀ)``: a relative O(|ω|dt) approximation (spec §3.4)."""
+    """``G_θ ≈ −½dt (I + R(Δq)ᵀ)``: a relative O(|ω|dt) approximation."""
     q, w0, w1, dt = _case(11)
     _, F, G_theta = FILTER.mekf_transition(q, w0, w1, dt)
     approximate = -0.5 * dt * (np.eye(3) + F[:3, :3])
@@ -108,7 +108,7 @@ def _runs() -> tuple:
 
 
 def test_mekf_matches_the_additive_variant_on_a_generated_flight() -> None:
-    """Spec §3.4: within 0.2° RMS of the additive variant on N/NB/NW, same mode timeline."""
+    """Acceptance of the MEKF: within 0.2° RMS of the additive variant on N/NB/NW, same mode timeline."""
     _, additive, mekf = _runs()
     assert [(e.from_mode, e.to_mode) for e in mekf.events] == [(e.from_mode, e.to_mode) for e in additive.events]
     for a, b in zip(additive.events, mekf.events, strict=True):

@@ -1,6 +1,6 @@
-"""Mode switching of the multi-mode attitude EKF (attitude spec §5, §7.1, §8.1) on kinematic flights.
+"""Mode switching of the multi-mode attitude EKF (thesis Section 4.2) on kinematic flights.
 
-The expected switch times are derived here from the log and the rules of §5.2-§5.3 (the first IMU step
+The expected switch times are derived here from the log and the rules of thesis Sections 4.2-4.3 (the first IMU step
 at which the condition holds), never taken from the filter's output: the init window of ``init_s``, the
 take-off condition f_x > ``takeoff_fx`` with throttle > ``takeoff_throttle`` in mode 2, the GPS dwell of
 ``gps_dwell_s``, the regain at the first valid epoch, and the landing at a valid epoch with a ground speed
@@ -53,7 +53,7 @@ def _event(result: AttitudeResult, reason: str):
 
 
 def _takeoff_condition(log: FlightLog, t: np.ndarray) -> np.ndarray:
-    """The take-off condition of §5.3 per IMU step of ``t``: f_x > 0.32 g and throttle > 0.8."""
+    """The take-off condition (thesis Section 4.2) per IMU step of ``t``: f_x > 0.32 g and throttle > 0.8."""
     index = np.searchsorted(log.imu.t, t)
     assert log.throttle is not None
     throttle = np.interp(t, log.throttle.t, log.throttle.value)

@@ -1,4 +1,4 @@
-"""Mission Planner exports of ArduPilot logs: read_apm_mat (attitude spec §11.4 table, §10).
+"""Mission Planner exports of ArduPilot logs: read_apm_mat (docs/theory/attitude-filters.md, log readers).
 
 No such log is in shared/data, so each test writes a small file of the Mission Planner layout with
 ``scipy.io.savemat``: a matrix per message type and an object array of strings that becomes the

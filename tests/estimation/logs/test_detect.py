@@ -1,4 +1,4 @@
-"""Format detection by content and read_log dispatch (attitude spec §11.4, "CLI", ``--format auto``)."""
+"""Format detection by content and read_log dispatch (``uavtrack estimate --format auto``)."""
 
 from __future__ import annotations
 

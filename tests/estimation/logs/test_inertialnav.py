@@ -1,6 +1,7 @@
-"""PX4 SwissLog1 in the InertialNav layout: read_inertialnav_mat (attitude spec §8.4, §10, §11.4).
+"""PX4 SwissLog1 in the InertialNav layout: read_inertialnav_mat (docs/theory/attitude-filters.md, SwissLog1).
 
-Expected numbers come from the spec (§8.4) and the data README, checked against the raw variables.
+Expected numbers come from the SwissLog1 notes of docs/theory/attitude-filters.md and the data README,
+checked against the raw variables.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ def test_course_in_radians_warns_and_gives_ned_velocity(swiss: FlightLog) -> Non
 def test_mag_new_samples_by_value_change(swiss: FlightLog, raw: dict[str, Any]) -> None:
     mag = swiss.mag
     assert mag.unit == "G"
-    # MagX changes on 9,516 samples (spec §8.4); the kept samples hold every change of any axis
+    # MagX changes on 9,516 samples; the kept samples hold every change of any axis
     kept_x = np.count_nonzero(np.diff(mag.field[:, 0]) != 0) + 1
     assert kept_x == 9_516
     assert 9_516 <= mag.t.size < 13_656
@@ -102,7 +103,7 @@ def test_air_reference_and_meta(swiss: FlightLog, raw: dict[str, Any]) -> None:
 
 
 def test_gyro_matches_the_onboard_euler_rates(swiss: FlightLog) -> None:
-    """Spec §8.4: gyro-derived and onboard Euler rates correlate at 0.98 / 0.99 (roll / pitch)."""
+    """Gyro-derived and onboard Euler rates correlate at 0.98 / 0.99 (roll / pitch)."""
     t = swiss.imu.t
     euler = quaternion_to_euler(swiss.reference.q_wxyz)
     phi = np.interp(t, swiss.reference.t, np.unwrap(euler[:, 0]))

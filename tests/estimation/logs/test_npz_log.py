@@ -1,4 +1,4 @@
-"""The ``.npz`` + JSON sidecar flight-log format of ``uavtrack fly`` (flight-simulation spec "Output", §11.4).
+"""The ``.npz`` + JSON sidecar flight-log format of ``uavtrack fly`` (docs/theory/nonlinear-flight.md, output).
 
 Bitwise round trips of every stream (optional streams absent too), detection by content and ``read_log``,
 the errors for foreign, corrupt and mismatched files, and an end-to-end run: a simulated flight through

@@ -1,6 +1,6 @@
-"""UMN Thor flight 75: read_umn_thor and prepare_thor (attitude spec §8.3, §10, §11.4).
+"""UMN Thor flight 75: read_umn_thor and prepare_thor (docs/theory/attitude-filters.md, Thor).
 
-The expected numbers are the independent figures of the spec (§2, §5.2, §5.3, §8.3) and of the data
+The expected numbers are the independent figures of docs/theory/attitude-filters.md (Thor) and of the data
 README, not outputs of the reader. The error paths use small synthetic files of the Thor layout.
 """
 
@@ -84,10 +84,10 @@ def test_raw_imu_adds_the_onboard_bias(thor: FlightLog, raw_mat: Any, thor_path:
 def test_accelerometer_at_rest_and_initial_tilt(thor: FlightLog) -> None:
     window = (thor.imu.t >= 1.0) & (thor.imu.t < 11.0)
     f = thor.imu.accel[window].mean(axis=0)
-    assert np.allclose(f, [1.92, -0.70, -9.69], atol=0.02)  # spec §2, standard specific-force sign
+    assert np.allclose(f, [1.92, -0.70, -9.69], atol=0.02)  # standard specific-force sign (docs/conventions.md)
     phi0 = np.degrees(np.arctan2(-f[1], -f[2]))
     theta0 = np.degrees(np.arctan2(f[0], np.hypot(f[1], f[2])))
-    assert phi0 == pytest.approx(4.1, abs=0.1) and theta0 == pytest.approx(11.2, abs=0.1)  # spec §5.2
+    assert phi0 == pytest.approx(4.1, abs=0.1) and theta0 == pytest.approx(11.2, abs=0.1)  # thesis eq. 4.4
 
 
 def test_touchdown_outliers(thor: FlightLog) -> None:
@@ -118,7 +118,7 @@ def test_throttle_selected_by_mode(thor: FlightLog, raw_mat: Any) -> None:
     assert np.array_equal(value[mode == 1], raw_mat.dthr_in[mode == 1])
     assert np.array_equal(value[mode == 2], raw_mat.dthr[mode == 2])
     assert value[mode == 1].min() == pytest.approx(-0.15, abs=0.02) and value.max() == pytest.approx(1.10, abs=0.01)
-    # §5.3: f_x > 0.32 g and throttle > 0.8 first hold together at 210.30 s (f_x alone at 107.7 s)
+    # take-off (thesis Sec. 4.2): f_x > 0.32 g and throttle > 0.8 first hold together at 210.30 s (f_x alone at 107.7 s)
     fx = thor.imu.accel[:, 0] > 0.32 * STANDARD_GRAVITY
     after_init = thor.imu.t > 11.0
     assert thor.imu.t[fx & after_init][0] == pytest.approx(107.7, abs=0.05)
@@ -149,14 +149,14 @@ def test_reference_valid_where_nav_valid(thor: FlightLog, raw_mat: Any) -> None:
 
 def test_hard_iron_figures(prepared: FlightLog) -> None:
     meta = prepared.meta
-    assert np.allclose(meta["hard_iron_offset"], [0.380, -0.158, 0.414], atol=0.005)  # spec §8.3 step 2
+    assert np.allclose(meta["hard_iron_offset"], [0.380, -0.158, 0.414], atol=0.005)  # preparation step 2
     assert meta["hard_iron_radius"] == pytest.approx(0.540, abs=0.005)
     assert meta["hard_iron_residual"] == pytest.approx(0.011, abs=0.002)
     assert meta["fit_window"] == [213.0, 380.0]
 
 
 def test_mag_frd_keeps_the_earth_field_constant(prepared: FlightLog, thor: FlightLog, raw_mat: Any) -> None:
-    """§8.3: (hx, -hy, -hz) is the mapping that keeps the earth-frame field constant (0.01 G vs 0.1-0.2 G)."""
+    """(hx, -hy, -hz) is the mapping that keeps the earth-frame field constant (0.01 G vs 0.1-0.2 G)."""
     ref = prepared.reference
     on = ref.valid
     k = np.searchsorted(prepared.mag.t, ref.t[on])
@@ -217,7 +217,7 @@ def test_empty_fit_window_is_an_error(thor: FlightLog) -> None:
         prepare_thor(thor, fit_window=(1000.0, 1100.0))
 
 
-# --- malformed logs (§10 last row), on synthetic files of the Thor layout ---------------------------
+# --- malformed logs, on synthetic files of the Thor layout ----------------------------------------
 
 _THOR_CHANNELS = [
     *("p", "q", "r", "ax", "ay", "az", "hx", "hy", "hz"),

@@ -1,4 +1,4 @@
-"""PX4 ULog files: read_ulog (attitude spec §11.4 topic table, §10).
+"""PX4 ULog files: read_ulog (docs/theory/attitude-filters.md, log readers).
 
 No ULog file is in shared/data and the pyulog wheel ships none, so the files are packed by hand
 (``ulog_writer``, from the published ULog format) and read back through pyulog. Tests that need

@@ -1,4 +1,4 @@
-"""Reader utilities: hard-iron fit, GPS epochs, checksum and the channel checks (attitude spec §5.3, §8.3, §10)."""
+"""Reader utilities: hard-iron fit, GPS epochs, checksum and the channel checks (docs/theory/attitude-filters.md)."""
 
 from __future__ import annotations
 
@@ -125,7 +125,7 @@ def test_changed_rows_and_zero_rows() -> None:
     assert np.all(np.isnan(rows[0])) and np.array_equal(rows[1], [0.0, 0.0, 1.0])
 
 
-# --- channel checks (§10 last row) ------------------------------------------------------------------
+# --- channel checks (malformed logs) ----------------------------------------------------------------
 
 
 def test_missing_channel_lists_what_was_found() -> None:

@@ -79,8 +79,8 @@ def pack_ulog(topics: Sequence[Topic], start_us: int = 0) -> bytes:
     out = bytearray(HEADER_MAGIC + bytes([1]) + struct.pack("<Q", start_us))
     out += _message("B", bytes(16) + struct.pack("<3Q", 0, 0, 0))
     for topic in topics:
-        spec = "".join(f"{type_str} {name};" for type_str, name in topic.fields)
-        out += _message("F", f"{topic.name}:{spec}".encode())
+        fields_text = "".join(f"{type_str} {name};" for type_str, name in topic.fields)
+        out += _message("F", f"{topic.name}:{fields_text}".encode())
     for msg_id, topic in enumerate(topics):
         out += _message("A", struct.pack("<BH", topic.multi_id, msg_id) + topic.name.encode())
     data = []

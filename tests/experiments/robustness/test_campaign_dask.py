@@ -1,4 +1,4 @@
-"""Campaign driver on a real Dask cluster on loopback (spec robustness.md §4.4, §4.5).
+"""Campaign driver on a real Dask cluster on loopback (docs/theory/robustness-campaign.md, executors and determinism).
 
 A scheduler and two single-threaded workers run as separate processes; the chunk files must be
 byte-identical to a local process-pool run.

@@ -1,6 +1,7 @@
 """Campaign driver: invariance, kill + resume, worker death, config changes, write errors.
 
-Spec robustness.md §4.4–§4.6, §6 and §7 items 4 and 5, on the driver's self-test workload
+Executors, determinism, storage and resume, failure behaviour (docs/theory/robustness-campaign.md), with the
+chunk-invariance and kill-and-resume tests, on the driver's self-test workload
 (:mod:`uavtrack.experiments.robustness.selftest`), whose values come from
 ``SeedSequence(seed, spawn_key=(i, c))``.
 """
@@ -67,7 +68,7 @@ def _reference(config, tmp_path_factory) -> dict[str, str]:
 
 
 def test_chunk_size_and_worker_count_invariance(tmp_path):
-    """§7 item 4: chunk sizes 1, 7, 1000 and 1 vs 2 worker processes give identical per-corner arrays."""
+    """Chunk invariance: chunk sizes 1, 7, 1000 and 1 vs 2 worker processes give identical per-corner arrays."""
     results = {}
     for chunk in (1, 7, 1000):
         out = tmp_path / f"chunk{chunk}"
@@ -79,7 +80,7 @@ def test_chunk_size_and_worker_count_invariance(tmp_path):
         level_min = [
             np.min([a["env_min"] for cid, a in chunks.items() if cid.startswith(f"L{i:02d}")], axis=0) for i in (0, 1)
         ]
-        results[chunk]["level_min"] = np.array(level_min)  # exact aggregate (min) across chunks (§4.5)
+        results[chunk]["level_min"] = np.array(level_min)  # exact aggregate (min) across chunks
     config = selftest_config(corners_per_level=40, chunk_size=7)
     pool = _run(config, tmp_path / "pool", workers=2)
     assert pool.exit_code == 0
@@ -109,7 +110,7 @@ def test_in_flight_limit_is_twice_the_workers(tmp_path):
 
 
 def test_resume_after_kill_hook(tmp_path, tmp_path_factory):
-    """§7 item 5: a subprocess exits with os._exit(137) after 3 commits; resume completes byte-identically."""
+    """Kill and resume: a subprocess exits with os._exit(137) after 3 commits; resume completes byte-identically."""
     out = tmp_path / "campaign"
     args = [str(out), "--levels", "0,35", "--corners", "64", "--chunk", "8", "--workers", "1", "--quiet"]
     env = {**os.environ, KILL_AFTER_ENV: "3"}

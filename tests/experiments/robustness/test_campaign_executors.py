@@ -1,4 +1,4 @@
-"""Executor selection, BLAS pinning and progress lines (spec robustness.md §4.4, §4.6, §6)."""
+"""Executor selection, BLAS pinning and progress lines (docs/theory/robustness-campaign.md, executors and progress)."""
 
 from __future__ import annotations
 

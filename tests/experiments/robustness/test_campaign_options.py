@@ -1,4 +1,7 @@
-"""Per-corner noise, the buffer delay models and --force-new through the campaign (robustness spec §1.6, §2.1, §6)."""
+"""Per-corner noise, the buffer delay models and --force-new through the campaign.
+
+See docs/theory/robustness-campaign.md (estimator effects, delay models, failure behaviour).
+"""
 
 from __future__ import annotations
 

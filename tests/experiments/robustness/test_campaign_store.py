@@ -1,4 +1,4 @@
-"""Chunk plan, campaign hash and crash-safe chunk storage (spec robustness.md §4.3, §4.5, §4.6)."""
+"""Chunk plan, campaign hash and crash-safe chunk storage (docs/theory/robustness-campaign.md)."""
 
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def test_chunk_id_and_plan():
     ]
     assert all(s.attempt == 1 and s.campaign_hash == "" for s in plan)
     assert plan[-1].level_pct == 35.0 and plan[-1].n_corners == 2
-    assert len(plan_chunks([0.0] * 1 + [float(5 * k) for k in range(1, 19)], 4096, 2048)) == 38  # LQ (§4.3)
+    assert len(plan_chunks([0.0] * 1 + [float(5 * k) for k in range(1, 19)], 4096, 2048)) == 38  # LQ
     with pytest.raises(InvalidValueError, match="empty"):
         plan_chunks([], 10, 4)
     with pytest.raises(InvalidValueError, match=r"levels\[2\]"):

@@ -1,5 +1,8 @@
 """`uavtrack robustness run` / `report` with the real physics: summary keys, nominal PI, determinism across
-executors (in-process, process pool, Dask), and a real SIGKILL followed by --resume (robustness spec §3, §4.5-§4.6)."""
+executors (in-process, process pool, Dask), and a real SIGKILL followed by --resume.
+
+See docs/theory/robustness-campaign.md (outputs, determinism, storage and resume).
+"""
 
 from __future__ import annotations
 
@@ -40,7 +43,7 @@ def inline_run(tmp_path_factory) -> Path:
     return out
 
 
-def test_summary_has_the_spec_keys_and_a_stable_nominal(inline_run: Path) -> None:
+def test_summary_has_the_documented_keys_and_a_stable_nominal(inline_run: Path) -> None:
     summary = json.loads((inline_run / "summary.json").read_text())
     assert set(summary) >= SUMMARY_KEYS
     assert summary["levels_pct"] == [0.0, 35.0, 60.0]

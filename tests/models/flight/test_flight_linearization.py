@@ -1,6 +1,6 @@
 """Lateral linearization of the trimmed JSBSim Ultrastick against the package's NOMINAL model.
 
-flight-simulation.md ("Aircraft definition"): agreement within 20 % is expected for the roll mode,
+docs/theory/nonlinear-flight.md (aircraft definition): agreement within 20 % is expected for the roll mode,
 Lp, Lda and Ndr in the package's signs.
 """
 
@@ -41,7 +41,7 @@ def test_all_eight_derivatives_have_nominal_signs(linearization):
 
 
 def test_product_of_inertia_sign_gives_negative_ldr(linearization):
-    # provenance.md section 4: the wrong Ixz sign turns Ldr from about -5 into about +28
+    # docs/theory/ultrastick-model.md (data provenance): the wrong Ixz sign turns Ldr from about -5 into about +28
     assert -10.0 < linearization.parameters.Ldr < 0.0
 
 

@@ -1,4 +1,4 @@
-"""Sensor models of the 6-DOF flight and their FlightLog packing (flight-simulation spec "Sensors", "Output").
+"""Sensor models of the 6-DOF flight and their FlightLog packing (docs/theory/nonlinear-flight.md, sensors and output).
 
 Properties: the noise statistics against the configured σ, the bias (constant and B-late), the standing
 accelerometer, the magnetometer's magnitude and dip, the GPS rate, time of week and dropouts, the pitot
@@ -61,7 +61,7 @@ def make_record(
 ) -> FlightTruthRecord:
     """An analytic record at 200 Hz: a slow attitude oscillation, straight flight at ``airspeed``.
 
-    ``standing``: at rest at the given attitude, the specific force ``R_bn (0, 0, −g)`` (attitude spec §2).
+    ``standing``: at rest at the given attitude, the specific force ``R_bn (0, 0, −g)`` (docs/conventions.md).
     """
     t = np.arange(int(round(duration * RATE)) + 1) / RATE
     n = t.size
@@ -198,7 +198,7 @@ def test_b_late_bias_steps_on_at_the_given_time():
 
 @pytest.mark.parametrize("theta_deg", [9.0, 11.0])
 def test_standing_aircraft_reads_g_sin_theta_0_minus_g_cos_theta(theta_deg):
-    """At rest nose-up by θ the accelerometer reads (g sin θ, 0, −g cos θ) (flight-simulation spec)."""
+    """At rest nose-up by θ the accelerometer reads (g sin θ, 0, −g cos θ) (docs/theory/nonlinear-flight.md)."""
     theta = theta_deg * DEG
     record = make_record(120.0, euler=(0.0, theta, 0.7), airspeed=0.0, on_ground=True, standing=True)
     expected = STANDARD_GRAVITY * np.array([np.sin(theta), 0.0, -np.cos(theta)])
@@ -274,7 +274,7 @@ def test_pitot_reads_airspeed_over_k(scale):
     assert noisy.air is not None
     error = noisy.air.speed - record.airspeed[imu] / scale
     assert abs(error.mean()) < 5 * 0.45 / np.sqrt(error.size)
-    # least-squares k of TAS = k IAS (what the wind filter estimates, attitude spec §6)
+    # least-squares k of TAS = k IAS (what the wind filter estimates, docs/theory/attitude-filters.md)
     k = np.sum(record.airspeed[imu] * noisy.air.speed) / np.sum(noisy.air.speed**2)
     assert abs(k - scale) < 0.005
 
@@ -295,7 +295,7 @@ def test_nn_case_is_noise_free_except_gps_position():
     assert np.array_equal(log.imu.gyro, record.omega_body[imu]) and np.array_equal(log.imu.accel,
                                                                                    record.specific_force_body[imu])
     np.testing.assert_allclose(noise["gps_pos"].std(axis=0, ddof=1), 0.01, rtol=0.05)
-    # no two consecutive epochs repeat their position (the frozen-receiver test of attitude spec §5.3)
+    # no two consecutive epochs repeat their position (the frozen-receiver test, docs/theory/attitude-filters.md)
     assert np.all(np.diff(log.gps.lat_deg) != 0.0) and np.all(np.diff(log.gps.lon_deg) != 0.0)
     assert SensorConfig().sigmas("NN/B/W") == {
         "gyro": 0.0, "accel": 0.0, "mag": 0.0, "gps_pos": 0.01, "gps_vel": 0.0, "airspeed": 0.0

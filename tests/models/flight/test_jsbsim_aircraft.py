@@ -1,6 +1,6 @@
 """The JSBSim Ultrastick 25e: ground handling, trim, wind, determinism and bad input.
 
-Checks from flight-simulation.md ("Aircraft definition", "Sensors and environment") with bounds from
+Checks from docs/theory/nonlinear-flight.md (aircraft definition, sensors and environment) with bounds from
 physics: the accelerometer of an aircraft at rest reads -g in body axes, a full-throttle roll must
 exceed the 0.32 g take-off threshold, a trimmed aircraft keeps its altitude.
 """
@@ -30,7 +30,7 @@ from uavtrack.models.flight import (
 )
 
 TAKE_OFF_THRESHOLD = 0.32 * STANDARD_GRAVITY
-"""Specific force f_x of the take-off roll detection (attitude-estimation.md §5.3)."""
+"""Specific force f_x of the take-off roll detection (thesis Table 4.1; docs/theory/attitude-filters.md)."""
 
 
 def _raises(error: type[Exception], message: str):

@@ -1,4 +1,5 @@
-"""Flight plan: defaults, validation errors naming the key, the packaged TOML (flight-simulation spec)."""
+"""Flight plan: defaults, validation errors naming the key, the packaged TOML
+(docs/theory/nonlinear-flight.md, flight plan)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Closed-loop flights of the JSBSim Ultrastick (flight-simulation spec "Checks", fixed-wing-model spec §3-4).
+"""Closed-loop flights of the JSBSim Ultrastick (docs/theory/nonlinear-flight.md, checks;
+thesis Fig. 2.3 doublet on plant ``nonlinear``).
 
 The default plan is flown once per module (about 5 s of wall time) and reused; a second flight, in the
 default wind, goes through the ``feedback = "estimate"`` hook.
@@ -82,7 +83,7 @@ def test_record_layout_and_ground_phases(flight: FlightRecord) -> None:
 
 
 def test_default_plan_completes_in_wind_with_the_estimate_hook(controller: Controller) -> None:
-    """6 m/s from 277 deg (the Thor flight's wind, flight-simulation spec), roll angle through the hook."""
+    """6 m/s from 277 deg (the Thor flight's wind, docs/theory/nonlinear-flight.md), roll angle through the hook."""
     calls: list[float] = []
 
     def truth_phi(state: object) -> float:

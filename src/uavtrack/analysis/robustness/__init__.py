@@ -1,8 +1,8 @@
-"""Pure parts of the LQ and minimax robustness campaigns (``robustness.md``; Bauer 2013, ch. 5).
+"""Pure parts of the LQ and minimax robustness campaigns (Bauer 2013, ch. 5; docs/theory/robustness-campaign.md).
 
-Uncertain parameters (§1.2), level grids, corner enumeration and Monte Carlo draws
-(§1.3–1.5), estimator and sensor effects (§1.6), Clopper–Pearson bounds (§2.2) and settling
-times (§2.4). No file I/O and no plotting: the campaign driver lives in
+Uncertain parameters, level grids, corner enumeration and Monte Carlo draws, estimator and sensor
+effects, Clopper–Pearson bounds of the probability of instability (thesis eq. 5.1) and settling
+times. No file I/O and no plotting: the campaign driver lives in
 ``uavtrack.experiments`` and the batched engine in ``uavtrack.sim``.
 """
 

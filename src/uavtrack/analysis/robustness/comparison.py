@@ -1,4 +1,4 @@
-"""The campaign's numbers next to the thesis' (robustness spec §3, "Numbers to compare against")."""
+"""The campaign's numbers next to the thesis' (thesis Chapter 5; docs/theory/robustness-campaign.md, comparison)."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ THESIS_NUMBERS: dict[str, dict[str, str]] = {
         "Gd entries within 5 % of the ideal I up to": "acceptable to 15 % (leave it from 5 %)",
     },
 }
-"""Thesis Chapter 5 figures as read from the digit-stripped text (spec §3)."""
+"""Thesis Chapter 5 figures as read from the digit-stripped text."""
 
 GAIN_TOLERANCE = 0.05
 """``|Gr(1,1) − 1|`` within which the steady roll gain counts as ≈ 1."""
@@ -56,7 +56,7 @@ def _largest_prefix(levels: list[float], ok: list[bool]) -> float | None:
 
 
 def acceptable_levels(summary: dict[str, Any]) -> list[bool]:
-    """Spec §3 acceptance per level: PI = 0, P_sat = 0, max Ts ≤ 2x nominal, max ‖e_φ‖₂ ≤ 2x nominal, Gr(1,1) ≈ 1.
+    """Acceptance per level: PI = 0, P_sat = 0, max Ts ≤ 2x nominal, max ‖e_φ‖₂ ≤ 2x nominal, Gr(1,1) ≈ 1.
 
     The nominal values are those of the first level when it is 0 %.
     """
@@ -81,7 +81,7 @@ def acceptable_levels(summary: dict[str, Any]) -> list[bool]:
 
 
 def thesis_comparison(summary: dict[str, Any]) -> list[ComparisonRow]:
-    """The comparison table of spec §3 for the summary's controller."""
+    """The comparison table (docs/theory/robustness-campaign.md) for the summary's controller."""
     levels = list(summary["levels_pct"])
     thesis = THESIS_NUMBERS[summary["controller"]]
     stable = _largest_prefix(levels, [pi == 0.0 for pi in summary["PI"]])

@@ -1,14 +1,14 @@
-"""Uncertainty levels, corner enumeration and Monte Carlo draws (``robustness.md`` §1.3–1.5, §6).
+"""Uncertainty levels, corner enumeration and Monte Carlo draws (docs/theory/robustness-campaign.md).
 
 Levels are given in percent. The thesis grid is ``L = 0, 5, …, 90 %`` (19 levels, index
 ``i = L / 5``). Corner ``c`` of a set of ``n`` parameters puts parameter ``j`` at its upper side
-when bit ``j`` of ``c`` is set (§1.4)::
+when bit ``j`` of ``c`` is set::
 
     s_j = +1 if (c >> j) & 1 else -1;   p_j = p_nom_j (1 + s_j L scale_j)
     T_e = T_e(L) if its bit is set else 0
 
 Random streams are addressed, never chained: sample ``s`` of level ``i`` draws from
-``SeedSequence(seed, spawn_key=(2, i, s))`` (§1.5, §4.5), which equals the corresponding
+``SeedSequence(seed, spawn_key=(2, i, s))``, which equals the corresponding
 child of ``SeedSequence(seed).spawn`` and costs O(1) per corner.
 """
 
@@ -49,15 +49,15 @@ __all__ = [
 ]
 
 GRID_STEP_PCT = 5.0
-"""Step of the thesis level grid [%] (§1.3)."""
+"""Step of the thesis level grid [%]."""
 LAG_STEP = 0.012
-"""Increase of the estimate lag per 5 % level [s]: ``T_e(i) = 0.012 i`` (§1.3)."""
+"""Increase of the estimate lag per 5 % level [s]: ``T_e(i) = 0.012 i``."""
 LAG_CAP = 0.18
-"""Printed maximum of ``T_e`` [s], reached at 75 %; applied by ``rule="clamp"`` (§1.3)."""
+"""Printed maximum of ``T_e`` [s], reached at 75 %; applied by ``rule="clamp"``."""
 MAX_CORNER_PARAMETERS = 20
-"""Largest parameter count that corners mode enumerates (2^20 corners per level, §1.4)."""
+"""Largest parameter count that corners mode enumerates (2^20 corners per level)."""
 MC_STREAM = 2
-"""First spawn-key entry of the Monte Carlo sample streams (§1.5)."""
+"""First spawn-key entry of the Monte Carlo sample streams."""
 MC_NORMAL_KAPPA = 2.0
 """Default width of ``±L`` in standard deviations of the ``"normal"`` Monte Carlo draw [A]."""
 OFF_GRID_INDEX_BASE = 100_000
@@ -69,7 +69,7 @@ Distribution = Literal["uniform", "normal", "corner"]
 
 
 class OffGridLevelWarning(UserWarning):
-    """A level is not a multiple of 5 %; its lag is interpolated as ``0.012 s L / 5 %`` (§6)."""
+    """A level is not a multiple of 5 %; its lag is interpolated as ``0.012 s L / 5 %``."""
 
 
 def _grid_position(level_pct: float) -> int | None:
@@ -81,7 +81,7 @@ def _grid_position(level_pct: float) -> int | None:
 
 @dataclass(frozen=True)
 class LevelGrid:
-    """A validated, strictly increasing grid of uncertainty levels in percent (§1.3, §6).
+    """A validated, strictly increasing grid of uncertainty levels in percent.
 
     Parameters
     ----------
@@ -159,11 +159,11 @@ class LevelGrid:
         return tuple(_grid_position(value) is not None for value in self.levels_pct)
 
     def lag_times(self, rule: LagRule = "clamp") -> FloatArray:
-        """``T_e(L)`` of each level [s] (§1.3)."""
+        """``T_e(L)`` of each level [s]."""
         return np.array([lag_time(level_pct=value, rule=rule) for value in self.levels_pct])
 
     def check_parameters(self, parameters: Sequence[UncertainParameter]) -> None:
-        """Refuse levels at which a keep-sign parameter would reach zero (``L scale >= 1``, §6)."""
+        """Refuse levels at which a keep-sign parameter would reach zero (``L scale >= 1``)."""
         for value in self.levels_pct:
             check_level(parameters, value)
 
@@ -188,7 +188,7 @@ def parse_levels(text: str, parameters: Sequence[UncertainParameter] | None = No
     text : str
         ``"0:90:5"`` (inclusive of ``stop`` when it lies on the range), ``"0,35"`` or ``"35"``.
     parameters : sequence of UncertainParameter, optional
-        When given, also refuse levels with ``L scale >= 1`` for a keep-sign parameter (§6).
+        When given, also refuse levels with ``L scale >= 1`` for a keep-sign parameter.
 
     Returns
     -------
@@ -232,7 +232,7 @@ def parse_levels(text: str, parameters: Sequence[UncertainParameter] | None = No
 
 
 def check_level(parameters: Sequence[UncertainParameter], level_pct: float) -> float:
-    """Return ``L`` as a fraction after the §6 checks; refuse ``L scale >= 1`` for keep-sign parameters.
+    """Return ``L`` as a fraction after the level checks; refuse ``L scale >= 1`` for keep-sign parameters.
 
     Raises
     ------
@@ -255,7 +255,7 @@ def check_level(parameters: Sequence[UncertainParameter], level_pct: float) -> f
 
 
 def lag_time(level_index: int | None = None, *, level_pct: float | None = None, rule: LagRule = "clamp") -> float:
-    """Estimate lag ``T_e`` of a level [s] (§1.3).
+    """Estimate lag ``T_e`` of a level [s].
 
     Parameters
     ----------
@@ -288,7 +288,7 @@ def lag_time(level_index: int | None = None, *, level_pct: float | None = None, 
 
 
 def corner_count(n: int) -> int:
-    """Number of corners ``2^n`` of ``n`` parameters; refuses ``n > 20`` (§1.4, §6)."""
+    """Number of corners ``2^n`` of ``n`` parameters; refuses ``n > 20``."""
     count = whole_number("number of parameters", n)
     if count > MAX_CORNER_PARAMETERS:
         raise InvalidValueError(
@@ -329,7 +329,7 @@ def corner_values(
     corner_ids: ArrayLike,
     te_rule: LagRule = "clamp",
 ) -> FloatArray:
-    """Parameter values ``(N, n)`` of the corners ``corner_ids`` at level ``level_pct`` (§1.4).
+    """Parameter values ``(N, n)`` of the corners ``corner_ids`` at level ``level_pct``.
 
     Parameters
     ----------
@@ -363,7 +363,7 @@ def corner_values(
 
 
 def valid_mask(values: ArrayLike, parameters: Sequence[UncertainParameter]) -> NDArray[np.bool_]:
-    """Physically valid realisations, shape ``(N,)`` (§1.4, §1.5, §6).
+    """Physically valid realisations, shape ``(N,)``.
 
     A row is valid when all its values are finite, every keep-sign parameter has the sign of
     its nonzero nominal, lags are ``>= 0``, and, when the set holds ``Ix``, ``Ixz`` and ``Iz``,
@@ -390,7 +390,7 @@ def valid_mask(values: ArrayLike, parameters: Sequence[UncertainParameter]) -> N
 
 
 def corner_seed(seed: int, stream: int, level_index: int, corner: int) -> np.random.SeedSequence:
-    """``SeedSequence(seed, spawn_key=(stream, i, c))`` (§4.5).
+    """``SeedSequence(seed, spawn_key=(stream, i, c))`` (docs/theory/robustness-campaign.md, determinism).
 
     Equals ``SeedSequence(seed).spawn(stream + 1)[stream].spawn(i + 1)[i].spawn(c + 1)[c]``
     without building the tree. Streams: 1 per-corner noise, 2 Monte Carlo samples.
@@ -413,7 +413,7 @@ def monte_carlo_values(
     kappa: float = MC_NORMAL_KAPPA,
     te_rule: LagRule = "clamp",
 ) -> FloatArray:
-    """Monte Carlo realisations ``(N, n)`` at one level (§1.5).
+    """Monte Carlo realisations ``(N, n)`` at one level.
 
     Parameters
     ----------

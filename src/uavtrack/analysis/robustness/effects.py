@@ -1,4 +1,4 @@
-"""Estimator and sensor effects on the roll-angle estimate (``robustness.md`` §1.6).
+"""Estimator and sensor effects on the roll-angle estimate (docs/theory/robustness-campaign.md).
 
 The thesis replaces the EKF by its effects on ``φ̂`` (P. Bauer, 2013, ch. 5): a constant bias
 (steady state only), white noise on ``p``, ``r`` and ``φ̂``, a first-order lag
@@ -80,7 +80,7 @@ def saw_center(centering: SawCentering = "thesis") -> float:
 
 
 def saw(k: ArrayLike, centering: SawCentering = "thesis") -> FloatArray:
-    """GPS saw error of ``φ̂`` at samples ``k`` (``t_k = 0.04 k`` s) [rad] (§1.6).
+    """GPS saw error of ``φ̂`` at samples ``k`` (``t_k = 0.04 k`` s) [rad].
 
     Parameters
     ----------
@@ -101,7 +101,7 @@ def saw(k: ArrayLike, centering: SawCentering = "thesis") -> FloatArray:
 
 
 def lag_coefficient(T_e: ArrayLike, dt: float = SAMPLE_TIME) -> FloatArray:
-    """Pole ``a = exp(-dt / T_e)`` of the ``φ̂`` lag, ``a = 0`` where ``T_e = 0`` (§1.6).
+    """Pole ``a = exp(-dt / T_e)`` of the ``φ̂`` lag, ``a = 0`` where ``T_e = 0``.
 
     ``ℓ_k = a ℓ_{k-1} + (1 - a) φ_k`` is then exactly the identity at ``T_e = 0``. Vectorised
     over corners; returns an array of the shape of ``T_e``.
@@ -125,7 +125,7 @@ def _sigma(sigma: ArrayLike) -> FloatArray:
 
 
 def common_noise(seed: int, steps: int, sigma: ArrayLike = NOISE_SIGMA) -> FloatArray:
-    """Campaign-wide noise ``(K, 3)`` on ``(p, r, φ̂)`` [rad/s, rad/s, rad] (§1.6).
+    """Campaign-wide noise ``(K, 3)`` on ``(p, r, φ̂)`` [rad/s, rad/s, rad].
 
     Drawn from ``SeedSequence(seed, spawn_key=(0,))`` and broadcast to every corner
     (``noise_mode="common"``), so the spread across corners comes from the parameters only.
@@ -138,7 +138,7 @@ def common_noise(seed: int, steps: int, sigma: ArrayLike = NOISE_SIGMA) -> Float
 
 def corner_noise(seed: int, level_index: int, corner: int | ArrayLike, steps: int,
                  sigma: ArrayLike = NOISE_SIGMA) -> FloatArray:
-    """Per-corner noise from stream ``SeedSequence(seed, spawn_key=(1, i, c))`` (§1.6).
+    """Per-corner noise from stream ``SeedSequence(seed, spawn_key=(1, i, c))``.
 
     Returns ``(K, 3)`` for one corner id, ``(N, K, 3)`` for an array of corner ids; row ``c``
     depends only on ``(seed, i, c)``, not on the chunk it is drawn in.

@@ -1,4 +1,4 @@
-"""Per-chunk computation and per-level aggregation of a robustness campaign (robustness spec §2, §2.5).
+"""Per-chunk computation and per-level aggregation of a robustness campaign (docs/theory/robustness-campaign.md).
 
 :func:`evaluate_corners` is a pure function of the campaign setup and a corner range of one level: corner
 values → validity → truth plants → closed loops → stability and steady-state gain → saturating
@@ -65,19 +65,19 @@ class CampaignSetup:
     """Largest ``T_d`` the register holds; a corner beyond it is invalid (only far tails of a normal draw)."""
 
     def values(self, level_pct: float, corners: np.ndarray) -> FloatArray:
-        """Parameter values ``(N, n)`` of corner (or Monte Carlo sample) ids at one level (spec §1.4-§1.5)."""
+        """Parameter values ``(N, n)`` of corner (or Monte Carlo sample) ids at one level."""
         if self.mode == "mc":
             return monte_carlo_values(self.parameters, level_pct, level_stream_index(level_pct), corners, self.seed,
                                       dist=self.distribution, te_rule=self.te_rule)  # type: ignore[arg-type]
         return corner_values(self.parameters, level_pct, corners, te_rule=self.te_rule)  # type: ignore[arg-type]
 
     def plants(self, named: Mapping[str, FloatArray]) -> PlantBatch:
-        """Truth plants of named corner values with the campaign's delay model (spec §2.1)."""
+        """Truth plants of named corner values with the campaign's delay model."""
         return corner_plants(named, self.scenario.dt, delay=self.delay,  # type: ignore[arg-type]
                              buffer_length=self.buffer_length)
 
     def noise_for(self, level_pct: float, corners: np.ndarray) -> FloatArray | None:
-        """Measurement noise of the given corners: shared ``(K, 3)``, per corner ``(N, K, 3)`` or None (§1.6)."""
+        """Measurement noise of the given corners: shared ``(K, 3)``, per corner ``(N, K, 3)`` or None."""
         if self.noise_mode == "per_corner":
             return corner_noise(self.seed, level_stream_index(level_pct), np.asarray(corners, dtype=np.int64),
                                 self.scenario.steps)
@@ -90,12 +90,12 @@ def _subset(plants: PlantBatch, index: np.ndarray) -> PlantBatch:
 
 
 def level_stream_index(level_pct: float) -> int:
-    """The level index ``i`` of the random-stream address (``L / 5`` on the thesis grid, spec §1.5)."""
+    """The level index ``i`` of the random-stream address (``L / 5`` on the thesis grid)."""
     return int(LevelGrid((float(level_pct),)).indices[0])
 
 
 def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: int) -> dict[str, np.ndarray]:
-    """Per-corner results of corners ``start..stop-1`` of one level (spec §2.1-§2.4).
+    """Per-corner results of corners ``start..stop-1`` of one level (docs/theory/robustness-campaign.md).
 
     In Monte Carlo mode (``setup.mode == "mc"``) the ids are sample ids ``s`` of ``SeedSequence(seed, (2, i, s))``.
 
@@ -204,7 +204,7 @@ def _extreme(values: FloatArray, corners: np.ndarray, use: np.ndarray) -> dict[s
 
 
 def summarize_level(arrays: dict[str, np.ndarray], confidence: float = 0.95) -> dict[str, Any]:
-    """Counts, probabilities with Clopper-Pearson bounds and extremes of one level (spec §2.5).
+    """Counts, probabilities with Clopper-Pearson bounds and extremes of one level.
 
     ``PI = (n_unstable + n_marginal) / n_valid``; ``P_sat`` and ``P_NS`` are over the stable, non-diverged
     corners; extremes skip unsettled (infinite) times, which ``P_NS`` counts.

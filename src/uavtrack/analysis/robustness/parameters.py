@@ -1,10 +1,10 @@
-"""Uncertain parameters of the robustness campaigns (``robustness.md`` §1.2).
+"""Uncertain parameters of the robustness campaigns (docs/theory/robustness-campaign.md, uncertain parameters).
 
 The thesis (P. Bauer, 2013, ch. 5) varies the lateral derivatives, the actuator, the input
 delay, for the minimax (MM) tracker the inertias, and the lag of the roll-angle estimate. Each
-parameter sits at ``p_nom (1 ± L scale)`` at uncertainty level ``L`` (§1.4); ``Np`` has
+parameter sits at ``p_nom (1 ± L scale)`` at uncertainty level ``L``; ``Np`` has
 ``scale = 2`` (its sign is not reliably known and may flip above 50 %), and the estimate lag
-``T_e`` is only increased, taking the values ``{0, T_e(L)}`` (§1.3).
+``T_e`` is only increased, taking the values ``{0, T_e(L)}``.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ _KINDS = ("derivative", "actuator", "delay", "inertia", "lag")
 
 @dataclass(frozen=True)
 class UncertainParameter:
-    """One uncertain parameter of a campaign (``robustness.md`` §1.2).
+    """One uncertain parameter of a campaign (docs/theory/robustness-campaign.md).
 
     Parameters
     ----------
@@ -57,10 +57,10 @@ class UncertainParameter:
         Unit of ``nominal`` for reports.
     kind : {"derivative", "actuator", "delay", "inertia", "lag"}
         What the parameter describes. ``"lag"`` parameters take ``T_e(L)`` when their corner bit
-        is set and 0 otherwise (§1.4); all others take ``nominal (1 ± L scale)``.
+        is set and 0 otherwise; all others take ``nominal (1 ± L scale)``.
     keep_sign : bool
         Whether the parameter must keep its sign at every level, so that ``L scale >= 1`` is
-        refused (§6). True for all parameters of the thesis except ``Np``.
+        refused (docs/theory/robustness-campaign.md, bad input). True for all parameters of the thesis except ``Np``.
     """
 
     name: str
@@ -119,10 +119,10 @@ _INERTIAS = (
 _LAG = UncertainParameter("T_e", 0.0, 1.0, "s", "lag")
 
 LQ_PARAMETERS: tuple[UncertainParameter, ...] = (*_DERIVATIVES, *_ACTUATOR_AND_DELAY, _LAG)
-"""``p_LQ = [Lp, Lr, Np, Nr, Lda, Ldr, Nda, Ndr, T_act, xi_act, T_d, T_e]`` (n = 12, §1.2)."""
+"""``p_LQ = [Lp, Lr, Np, Nr, Lda, Ldr, Nda, Ndr, T_act, xi_act, T_d, T_e]`` (n = 12)."""
 
 MM_PARAMETERS: tuple[UncertainParameter, ...] = (*_DERIVATIVES, *_ACTUATOR_AND_DELAY, *_INERTIAS, _LAG)
-"""``p_MM = [Lp, …, Ndr, T_act, xi_act, T_d, Ix, Ixz, Iz, T_e]`` (n = 15, thesis order, §1.2)."""
+"""``p_MM = [Lp, …, Ndr, T_act, xi_act, T_d, Ix, Ixz, Iz, T_e]`` (n = 15, thesis order)."""
 
 
 def nominal_vector(parameters: tuple[UncertainParameter, ...]) -> FloatArray:

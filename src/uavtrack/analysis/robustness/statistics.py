@@ -1,7 +1,7 @@
-"""Binomial bounds and settling times of the robustness campaigns (``robustness.md`` §2.2, §2.4).
+"""Binomial bounds and settling times of the robustness campaigns (docs/theory/robustness-campaign.md).
 
 Every yes/no outcome of a corner (unstable, saturated, not settled) is a Bernoulli trial, so
-exact Clopper–Pearson bounds apply (§1.1, Stengel & Ray). Settling times follow the thesis
+exact Clopper–Pearson bounds apply (thesis eq. 5.1, after Stengel & Ray). Settling times follow the thesis
 definition (P. Bauer, 2013, ch. 5): the time from a reference change until ``φ`` enters the
 band ``±5 %`` of the new value and stays there until the next change.
 """
@@ -32,7 +32,7 @@ __all__ = [
 ]
 
 SETTLING_BAND = 0.05
-"""Relative settling band: ``|φ - y_ref| <= 0.05 |y_ref|`` (±1° for ±20°, §2.4)."""
+"""Relative settling band: ``|φ - y_ref| <= 0.05 |y_ref|`` (±1° for ±20°)."""
 _TIME_TOL = 1e-9  # fraction of a sample: a sample at t_change (to rounding) belongs to the window
 
 
@@ -52,7 +52,7 @@ def clopper_pearson(k: ArrayLike, n: ArrayLike, confidence: float = 0.95) -> tup
 def clopper_pearson(
     k: ArrayLike, n: ArrayLike, confidence: float = 0.95
 ) -> tuple[float, float] | tuple[FloatArray, FloatArray]:
-    """Exact (Clopper–Pearson) two-sided confidence bounds of a binomial proportion (§2.2).
+    """Exact (Clopper–Pearson) two-sided confidence bounds of a binomial proportion (thesis eq. 5.1).
 
     Parameters
     ----------
@@ -71,7 +71,7 @@ def clopper_pearson(
         (``n = 0`` gives ``(0, 1)``). With all 4096 LQ corners stable, the upper bound of PI is
         ``1 - 0.025^(1/4096) = 9.002e-4``; for 32 768 MM corners it is 1.13e-4. Under
         exhaustive enumeration of the binary distribution these are labelled "binomial bound,
-        exhaustive enumeration" (§1.1).
+        exhaustive enumeration" (as the thesis counts corners).
     """
     level = float(confidence)
     if not math.isfinite(level) or not 0.0 < level < 1.0:
@@ -108,7 +108,7 @@ def _band(band: float) -> float:
 
 def settling_time(t: ArrayLike, y: ArrayLike, t_change: float, t_end: float, target: float,
                   band: float = SETTLING_BAND) -> float | FloatArray:
-    """Settling time after a reference change, per corner (§2.4, thesis definition).
+    """Settling time after a reference change, per corner (thesis definition, Chapter 5).
 
     Parameters
     ----------
@@ -183,11 +183,11 @@ class SettlingWindow:
 
 
 DOUBLET_WINDOWS = (SettlingWindow(5.0, 32.0, 20.0 * DEG), SettlingWindow(32.0, 50.0, -20.0 * DEG))
-"""Ts1 (0 → +20° at 5 s, until 32 s) and Ts2 (+20 → −20° at 32 s, until the end) of the roll doublet (§1.7)."""
+"""Ts1 (0 → +20° at 5 s, until 32 s) and Ts2 (+20 → −20° at 32 s, until the end) of the doublet (thesis Fig. 2.3)."""
 
 
 class SettlingTracker:
-    """Streaming settling times for the batched engine (§4.2): O(N) per step, no history.
+    """Streaming settling times for the batched engine: O(N) per step, no history.
 
     Keeps ``last_outside`` per corner and window. Sample ``k`` is at ``t_k = k dt``; a window
     covers the samples ``k`` with ``t_change <= k dt < t_end``, cut at the last sample passed to

@@ -1,4 +1,4 @@
-"""The thesis' own robustness measures of the LQ tracker: PI_design and the steady-state gains (spec §2.2-§2.3).
+"""The thesis' own robustness measures of the LQ tracker: PI_design and the steady-state gains (thesis eqs. 5.2-5.5).
 
 Per corner, the 8-state design model of thesis eq. (1.7) is rebuilt with the corner's derivatives and delay
 (``A_i, B_i``: airframe, 2nd-order Padé of ``T_d,i`` in the package's fixed realisation, washout of r), for all

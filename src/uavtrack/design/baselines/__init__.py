@@ -1,1 +1,1 @@
-"""The seven comparison controllers of thesis Sections 2.5 and 3.4 (``baselines.md``)."""
+"""The seven comparison controllers of thesis Sections 2.5 and 3.4 (docs/theory/baseline-controllers.md)."""

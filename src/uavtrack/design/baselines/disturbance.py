@@ -1,4 +1,4 @@
-"""Disturbance cancellation for the baselines with the UDEB (``baselines.md``, last paragraph; thesis Section 3.4).
+"""UDEB disturbance cancellation of the baselines (thesis eqs. 3.35-3.36; docs/theory/baseline-controllers.md).
 
 For the disturbance runs FF, integral FF, Simple LQ, LQ servo and PID keep their gains and add the
 UDEB estimate of an input disturbance (thesis eqs. 3.35-3.36, :func:`uavtrack.estimation.design_udeb`),
@@ -11,8 +11,8 @@ model). Each sample::
     u[k]        = sat(u_base[k] - x^_d,f[k])                       cancellation (u~ = u - x^_d)
     x^a-[k+1]   = A_a x^a[k] + B_a u[k - delay]                    prediction with the input that reached the plant
 
-``u[k - delay]`` comes from a command buffer in the memory: ``trackers.md`` section 5 records that
-predicting the plant input with the Padé model instead made the estimation-cancellation loop
+``u[k - delay]`` comes from a command buffer in the memory: docs/theory/minimax-tracker.md (disturbance
+estimation) records that predicting the plant input with the Padé model instead made the estimation-cancellation loop
 unstable on the truth plant with a pure delay.
 """
 
@@ -202,7 +202,7 @@ def with_udeb(base: Controller, *, poles: Sequence[complex] = DEFAULT_UDEB_POLES
               input_delay: int = INPUT_DELAY_STEPS, lowpass_time_constant: float = LOWPASS_TIME_CONSTANT,
               params: LateralParameters = NOMINAL, dt: float = SAMPLE_TIME,
               input_limits: ArrayLike | None = INPUT_LIMITS, name: str | None = None) -> UDEBCancellation:
-    """``base`` with the UDEB disturbance cancellation of the disturbance runs (``baselines.md``).
+    """``base`` with the UDEB disturbance cancellation of the disturbance runs (thesis Section 3.4).
 
     Example: ``with_udeb(CONFIGS["ff"]().controller())``. The UDEB uses ``lateral_model(params)``
     discretized at ``dt`` and :data:`DEFAULT_UDEB_POLES` unless ``poles`` is given.

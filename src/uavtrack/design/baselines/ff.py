@@ -1,4 +1,4 @@
-"""FF (state feedback with feedforward) and integral FF baselines (``baselines.md`` items 1-2).
+"""FF (state feedback with feedforward) and integral FF (thesis Section 2.5; docs/theory/baseline-controllers.md).
 
 Franklin-Powell-Workman reference input: on the pre-stabilized ``Phi = A - B K_x1`` solve
 ``[[Phi - I, b_a], [c_phi, 0]] [N_x; N_u] = [0; 1]`` for the steady state ``x = N_x phi_ref``,
@@ -54,7 +54,7 @@ def _reference_matrix(system: LinearSystem, column: FloatArray) -> FloatArray:
 
 
 def design_ff(system: LinearSystem, *, prestabilize: Prestabilization, poles: Sequence[float]) -> StateFeedbackDesign:
-    """Design the FF baseline (``baselines.md`` item 1; thesis Section 2.5).
+    """Design the FF baseline (thesis Section 2.5; docs/theory/baseline-controllers.md, FF).
 
     Parameters
     ----------
@@ -78,7 +78,7 @@ def design_ff(system: LinearSystem, *, prestabilize: Prestabilization, poles: Se
 
 def design_integral_ff(system: LinearSystem, *, prestabilize: Prestabilization,
                        poles: Sequence[float]) -> StateFeedbackDesign:
-    """Design the integral-FF baseline (``baselines.md`` item 2).
+    """Design the integral-FF baseline (thesis Section 2.5; docs/theory/baseline-controllers.md, integral FF).
 
     ``poles`` holds ``n + 1`` real poles of the loop augmented with the roll-error integrator.
     """

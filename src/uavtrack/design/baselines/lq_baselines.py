@@ -1,4 +1,4 @@
-"""Simple LQ and LQ servo baselines (``baselines.md`` items 3 and 5).
+"""Simple LQ and LQ servo baselines (thesis Section 2.5; docs/theory/baseline-controllers.md, Simple LQ and LQ servo).
 
 - Simple LQ: ``u~ = -K (x - x_ref)`` with ``x_ref`` carrying ``phi_ref`` in the roll-angle state
   only; ``K`` the LQR gain of the design model with a weight on ``p``, ``phi`` and ``r_bar``
@@ -46,7 +46,7 @@ def _output_weight(system: LinearSystem, w_p: float, w_phi: float, w_rbar: float
 
 def design_simple_lq(system: LinearSystem, *, w_p: float, w_phi: float, w_rbar: float,
                      R: FloatArray) -> StateFeedbackDesign:
-    """Design the Simple LQ baseline (``baselines.md`` item 3).
+    """Design the Simple LQ baseline (docs/theory/baseline-controllers.md, Simple LQ).
 
     Parameters
     ----------
@@ -69,7 +69,7 @@ def design_simple_lq(system: LinearSystem, *, w_p: float, w_phi: float, w_rbar: 
 
 def design_lq_servo(system: LinearSystem, *, w_p: float, w_rbar: float, w_integral: float,
                     R: FloatArray) -> StateFeedbackDesign:
-    """Design the LQ servo baseline (``baselines.md`` item 5).
+    """Design the LQ servo baseline (docs/theory/baseline-controllers.md, LQ servo).
 
     ``w_integral > 0`` weights the roll-error integral, ``w_p`` and ``w_rbar`` the roll rate and
     the washed-out yaw rate; ``R`` is the ``(m, m)`` input weight.

@@ -1,4 +1,4 @@
-"""PID roll autopilot with yaw damper (``baselines.md`` item 4), the UMN Ultrastick autopilot.
+"""PID roll autopilot with yaw damper (thesis Section 2.5; docs/theory/baseline-controllers.md), the UMN autopilot.
 
 Roll: ``e = phi_ref - phi``, ``e_I[k] = e_I[k-1] + e[k] dt``, frozen (anti-windup) when
 ``|K_i e_I| > windup_fraction delta_a_max`` or ``|delta_a| > delta_a_max``;
@@ -65,7 +65,7 @@ def _gain(name: str, value: float) -> float:
 def design_pid(*, K_p: float = UMN_ROLL_GAINS[0], K_i: float = UMN_ROLL_GAINS[1], K_d: float = UMN_ROLL_GAINS[2],
                yaw_gain: float = UMN_YAW_DAMPER[0], yaw_corner: float = UMN_YAW_DAMPER[1], dt: float = 0.04,
                aileron_limit: float = np.deg2rad(25.0), windup_fraction: float = 0.2) -> PIDDesign:
-    """The PID + yaw damper baseline (``baselines.md`` item 4); all gains ``>= 0`` in uavtrack signs."""
+    """The PID + yaw damper baseline (docs/theory/baseline-controllers.md); all gains ``>= 0`` in uavtrack signs."""
     return PIDDesign(K_p=_gain("K_p", K_p), K_i=_gain("K_i", K_i), K_d=_gain("K_d", K_d),
                      yaw_gain=_gain("yaw_gain", yaw_gain), yaw_corner=positive_scalar("yaw_corner", yaw_corner),
                      dt=positive_scalar("dt", dt), aileron_limit=positive_scalar("aileron_limit", aileron_limit),

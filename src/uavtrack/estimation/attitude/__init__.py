@@ -1,4 +1,7 @@
-"""Multi-mode quaternion attitude EKF with wind / airspeed-scale estimation (attitude spec, thesis Chapter 4)."""
+"""Multi-mode quaternion attitude EKF with wind / airspeed-scale estimation (thesis Chapter 4).
+
+See docs/theory/attitude-filters.md.
+"""
 
 from .config import AttitudeEKFConfig
 from .flags import EventReason, Mode, Sensor, StatusFlag, Submode

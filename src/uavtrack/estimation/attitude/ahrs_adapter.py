@@ -1,8 +1,10 @@
-"""Adapter for the ``ahrs`` package's EKF, an external baseline on our prepared data (attitude spec §7.2).
+"""Adapter for the ``ahrs`` package's EKF, an external baseline on our prepared data.
+
+See docs/theory/attitude-filters.md (baselines).
 
 The ``ahrs`` EKF (version 0.4.0 checked) is a 4-state quaternion filter without bias states. Its
 accelerometer model is **+gravity** (``h = R_bn (0, 0, 1)`` with ``frame='NED'``), whereas uavtrack logs
-hold the specific force, which reads ``(0, 0, −g)`` at rest (spec §2), so the adapter passes ``−f``.
+hold the specific force, which reads ``(0, 0, −g)`` at rest (docs/conventions.md), so the adapter passes ``−f``.
 The run starts where our mode 1 ends: the initial quaternion, the gyro bias and the NED field reference
 all come from the mode-1 report of a reference run (``AttitudeResult.init``).
 
@@ -54,7 +56,7 @@ __all__ = [
 AHRS_GRID: tuple[tuple[float, float, float], ...] = tuple(
     itertools.product((0.005, 0.02), (0.05, 0.2, 0.5), (0.03, 0.1, 0.3))
 )
-"""The §7.2 tuning grid: every ``(σ_g, σ_a, σ_m)`` with σ_g ∈ {0.005, 0.02}, σ_a ∈ {0.05, 0.2, 0.5},
+"""The tuning grid of the ``ahrs`` baseline: every ``(σ_g, σ_a, σ_m)`` with σ_g ∈ {0.005, 0.02}, σ_a ∈ {0.05, 0.2, 0.5},
 σ_m ∈ {0.03, 0.1, 0.3} (standard deviations; 18 points)."""
 
 AHRS_DEFAULT_NOISES: tuple[float, float, float] = (0.3, 0.5, 0.8)
@@ -91,7 +93,7 @@ def _ekf_class() -> Any:
 
 @dataclass(frozen=True)
 class AhrsInputs:
-    """What the ``ahrs`` EKF consumes, on the kept IMU steps (spec §7.2).
+    """What the ``ahrs`` EKF consumes, on the kept IMU steps.
 
     Attributes
     ----------
@@ -99,7 +101,7 @@ class AhrsInputs:
         The IMU steps used: the start step (the end of our mode 1, where ``q0`` holds) then every kept step.
     t : (K,) step times in s.
     gyr : (K, 3) gyro in rad/s, minus ``bias``.
-    acc : (K, 3) ``−f``, the +gravity accelerometer of ``ahrs`` (spec §2).
+    acc : (K, 3) ``−f``, the +gravity accelerometer of ``ahrs`` (docs/conventions.md).
     mag : (K, 3) the latest magnetometer sample at or before each step, body FRD.
     q0 : (4,) initial quaternion, scalar first.
     magnetic_ref : (3,) NED field reference (our mode-1 ``h_n``).
@@ -151,7 +153,7 @@ def _init_value(init: Mapping[str, Any], name: str, size: int) -> FloatArray:
 
 
 def ahrs_inputs(samples: PreparedSamples, init: Mapping[str, Any], *, raw_gyro: bool = False) -> AhrsInputs:
-    """Build the ``ahrs`` EKF inputs from prepared samples and our mode-1 report (spec §2, §7.2).
+    """Build the ``ahrs`` EKF inputs from prepared samples and our mode-1 report.
 
     Parameters
     ----------
@@ -276,7 +278,7 @@ def run_ahrs_prepared(
     label: str = "ahrs",
     method: Method = "auto",
 ) -> AttitudeResult:
-    """The ``ahrs`` EKF on prepared samples, as an :class:`AttitudeResult` (spec §7.2).
+    """The ``ahrs`` EKF on prepared samples, as an :class:`AttitudeResult`.
 
     See :func:`run_ahrs_ekf`; ``init`` is the reference run's ``AttitudeResult.init`` and ``method`` is that
     of :func:`run_ahrs_quaternions`.
@@ -321,11 +323,11 @@ def run_ahrs_ekf(
     raw_gyro: bool = False,
     label: str = "ahrs",
 ) -> AttitudeResult:
-    """Run the ``ahrs`` EKF baseline on the same prepared data as our filter (attitude spec §7.2, §11.3).
+    """Run the ``ahrs`` EKF baseline on the same prepared data as our filter (docs/theory/attitude-filters.md).
 
     The run starts at the end of our mode 1 (``reference_result.init["t_end_s"]``) from our initial
     attitude (``euler0_deg``), with our NED field reference ``field_ned`` as ``magnetic_ref``. It is fed
-    ``−f`` (``ahrs`` models the accelerometer as +gravity, spec §2; given +f the estimate is upside down),
+    ``−f`` (``ahrs`` models the accelerometer as +gravity, docs/conventions.md; given +f the estimate is upside down),
     the gyro minus our mode-1 bias ``bias0`` (or the raw gyro), and the magnetometer held at the IMU steps
     (the latest sample attached by :func:`~.samples.prepare_samples`). Steps with a non-finite gyro, a
     non-finite or zero accelerometer or magnetometer, or a time stamp that does not increase are dropped.
@@ -342,9 +344,9 @@ def run_ahrs_ekf(
     noises : (σ_g, σ_a, σ_m), optional
         Gyro, accelerometer and magnetometer standard deviations (``ahrs`` gets their squares; the
         accelerometer and magnetometer ones apply to the normalized vectors); None keeps the ``ahrs``
-        defaults (:data:`AHRS_DEFAULT_NOISES`). See :data:`AHRS_GRID` for the §7.2 grid.
+        defaults (:data:`AHRS_DEFAULT_NOISES`). See :data:`AHRS_GRID` for the tuning grid.
     raw_gyro : bool
-        Feed the raw gyro (no bias removed), the §7.2 extra run.
+        Feed the raw gyro (no bias removed), the extra run of the baseline comparison.
     label : str
         The result's label.
 

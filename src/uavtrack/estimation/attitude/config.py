@@ -1,6 +1,7 @@
-"""Configuration of the multi-mode attitude EKF and the wind EKF (attitude spec §5.4, §6, §7.1).
+"""Configuration of the multi-mode attitude EKF and the wind EKF (thesis Sections 4.4 and 4.5.1).
 
-Every default is the value of the spec's defaults table; the unit is in the field description.
+Every default is the value of the defaults table of docs/theory/attitude-filters.md; the unit is in the field
+description.
 """
 
 from __future__ import annotations
@@ -13,17 +14,26 @@ __all__ = ["AttitudeEKFConfig"]
 
 
 class AttitudeEKFConfig(BaseModel):
-    """Tuning and options of :func:`uavtrack.estimation.attitude.run_attitude_ekf` (attitude spec §5.4).
+    """Tuning and options of :func:`uavtrack.estimation.attitude.run_attitude_ekf` (docs/theory/attitude-filters.md).
 
     ``preset="thesis"`` is the multi-mode filter of thesis Chapter 4; ``preset="ref42"`` is the thesis'
-    ref. [42] baseline (§7.1): one airspeed-corrected acc/mag mode from the end of initialization to
-    the end of the log, full-vector magnetometer, estimated yaw-rate bias, no GPS, constant noises
-    ``ref42_sigma_mag`` and ``ref42_sigma_acc``.
+    ref. [42] baseline (thesis Section 4.5, Table 4.3): one airspeed-corrected acc/mag mode from the end of
+    initialization to the end of the log, full-vector magnetometer, estimated yaw-rate bias, no GPS, constant
+    noises ``ref42_sigma_mag`` and ``ref42_sigma_acc``.
+
+    Examples
+    --------
+    >>> from uavtrack.estimation.attitude import AttitudeEKFConfig
+    >>> cfg = AttitudeEKFConfig()
+    >>> cfg.variant, cfg.preset, cfg.init_s, cfg.sigma_gyro
+    ('additive', 'thesis', 10.0, 0.005)
+    >>> cfg.model_copy(update={"preset": "ref42"}).preset  # the configuration is frozen: copy to change it
+    'ref42'
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    variant: Literal["additive", "mekf"] = Field(default="additive", description="additive state or MEKF (§3.4)")
+    variant: Literal["additive", "mekf"] = Field(default="additive", description="additive state or MEKF")
     preset: Literal["thesis", "ref42"] = "thesis"
 
     init_s: float = Field(default=10.0, gt=0, description="mode-1 averaging window, s")
@@ -32,7 +42,7 @@ class AttitudeEKFConfig(BaseModel):
     init_timeout_s: float = Field(default=120.0, gt=0, description="degraded initialization after this time, s")
     gyro_bias_prior: tuple[float, float, float] = (0.0, 0.0, 0.0)
     init_bias: tuple[float, float, float] | None = Field(
-        default=None, description="force the bias estimate at the end of mode 1, rad/s (thesis §4.4.1 init-offset)")
+        default=None, description="force the bias estimate at the end of mode 1, rad/s (thesis Sec. 4.4.1 init-offset)")
     init_offset_deg: tuple[float, float, float] = Field(
         default=(0.0, 0.0, 0.0), description="add this roll, pitch, yaw error to the initial attitude, deg (test)")
     declination_deg: float = Field(default=0.0, ge=-180, le=180, description="magnetic declination, deg, positive east")

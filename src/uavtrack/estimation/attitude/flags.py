@@ -1,4 +1,6 @@
-"""Status flags, modes, sensors and event reasons of the attitude EKF (attitude spec §5, §10).
+"""Status flags, modes, sensors and event reasons of the attitude EKF (thesis Section 4.2).
+
+See docs/theory/attitude-filters.md (modes, bad input).
 
 The status word of each IMU step is one :class:`StatusFlag` value. The kernels work on plain integers
 (the ``int(flag)`` values below), so these enumerations are the single source of the numbering.
@@ -12,7 +14,21 @@ __all__ = ["EventReason", "Mode", "Sensor", "StatusFlag", "Submode"]
 
 
 class StatusFlag(IntFlag):
-    """Per-step status bits (attitude spec §10). The state never holds NaN: see ``NUMERIC_FAULT``."""
+    """Per-step status bits (docs/theory/attitude-filters.md, bad input).
+
+    The state never holds NaN: see ``NUMERIC_FAULT``.
+
+    Examples
+    --------
+    ``AttitudeResult.flags`` holds one word per step; a word decodes into its bits:
+
+    >>> from uavtrack.estimation.attitude import StatusFlag
+    >>> word = int(StatusFlag.ACC_INVALID | StatusFlag.MAG_DISTURBED)
+    >>> word, StatusFlag(word).name
+    (144, 'ACC_INVALID|MAG_DISTURBED')
+    >>> bool(word & StatusFlag.MAG_DISTURBED)
+    True
+    """
 
     NONE = 0
     INIT_RESTART = 1 << 0
@@ -39,7 +55,7 @@ class StatusFlag(IntFlag):
 
 
 class Mode(IntEnum):
-    """Filter modes of attitude spec §5.1."""
+    """Filter modes of thesis Section 4.2 (MODE 1-5)."""
 
     INIT = 1
     GROUND = 2
@@ -57,7 +73,7 @@ class Submode(IntEnum):
 
 
 class Sensor(IntEnum):
-    """The update that an innovation row belongs to (attitude spec §4.6)."""
+    """The update that an innovation row belongs to (thesis eq. 4.15; docs/theory/attitude-filters.md, update order)."""
 
     MAG_VECTOR = 1
     MAG_HEADING = 2
@@ -68,7 +84,7 @@ class Sensor(IntEnum):
 
 
 class EventReason(IntEnum):
-    """Why a mode switch happened (attitude spec §5.3)."""
+    """Why a mode switch happened (thesis Section 4.2, switching conditions)."""
 
     INIT_COMPLETE = 1
     INIT_DEGRADED = 2

@@ -1,4 +1,6 @@
-"""Quaternion and measurement kernels of the attitude EKF (attitude spec §3.2-§4.5, §6).
+"""Quaternion and measurement kernels of the attitude EKF (thesis Section 4.3, eqs. 4.7-4.16).
+
+See docs/theory/attitude-filters.md and docs/conventions.md (quaternion order, frames).
 
 The kernels are written once, in the subset of NumPy that numba compiles. :func:`build_kernels` turns
 the same source into a plain NumPy backend (``jit`` = identity) or a compiled one (``jit`` =
@@ -6,6 +8,22 @@ the same source into a plain NumPy backend (``jit`` = identity) or a compiled on
 is ``(4,)`` scalar first, vectors are ``(3,)``.
 
 The module-level names (``heun_step``, ``h_vector``, ...) are the NumPy backend.
+
+Examples
+--------
+One second at a constant 1 rad/s yaw rate in 50 Heun steps from the identity: each step falls short of the
+exact rotation by about ``(|ω| dt)³ / 48`` rad, so the yaw ends about 5e-4° below 1 rad (57.2958°).
+
+>>> import numpy as np
+>>> from uavtrack.estimation.attitude.kernels import heun_step
+>>> q, w = np.array([1.0, 0.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+>>> for _ in range(50):
+...     q, Phi, G = heun_step(q, w, w, 0.02)
+...     q = q / np.linalg.norm(q)
+>>> Phi.shape, G.shape
+((4, 4), (4, 3))
+>>> round(float(np.degrees(2.0 * np.arctan2(q[3], q[0]))), 3)
+57.295
 """
 
 from __future__ import annotations
@@ -45,7 +63,7 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
 
     @jit
     def omega_matrix(w: np.ndarray) -> np.ndarray:
-        """Ω(ω) with ``q̇ = ½ Ω(ω) q`` (spec §3.2); ``Ω(ω) q = q ⊗ (0, ω)``."""
+        """Ω(ω) with ``q̇ = ½ Ω(ω) q`` (thesis eq. 4.7); ``Ω(ω) q = q ⊗ (0, ω)``."""
         wx, wy, wz = w[0], w[1], w[2]
         out = np.empty((4, 4))
         out[0, 0], out[0, 1], out[0, 2], out[0, 3] = 0.0, -wx, -wy, -wz
@@ -56,7 +74,7 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
 
     @jit
     def xi_matrix(q: np.ndarray) -> np.ndarray:
-        """Ξ(q) (4×3) with ``Ω(ω) q = Ξ(q) ω`` (spec §3.2)."""
+        """Ξ(q) (4×3) with ``Ω(ω) q = Ξ(q) ω`` (thesis eq. 4.9)."""
         q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
         out = np.empty((4, 3))
         out[0, 0], out[0, 1], out[0, 2] = -q1, -q2, -q3
@@ -67,7 +85,7 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
 
     @jit
     def heun_step(q: np.ndarray, w_k: np.ndarray, w_k1: np.ndarray, dt: float) -> tuple[Any, Any, Any]:
-        """Closed-form Heun (trapezoidal) step of the quaternion kinematics (thesis eq. 4.9, spec §3.2-3.3).
+        """Closed-form Heun (trapezoidal) step of the quaternion kinematics (thesis eqs. 4.8-4.9, 4.11).
 
         Solves ``(I − aΩ(ω_{k+1})) q_{k+1} = (I + aΩ(ω_k)) q_k`` with ``a = dt/4`` in closed form,
         ``q_{k+1} = (I + aΩ(ω_{k+1}))(I + aΩ(ω_k)) q_k / (1 + a²|ω_{k+1}|²)``.
@@ -109,7 +127,7 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
 
     @jit
     def rotation_ned_to_body(q: np.ndarray) -> np.ndarray:
-        """``R_bn(q) = R_nb(q)ᵀ``, the thesis' ``T_BE(q)`` (spec §2)."""
+        """``R_bn(q) = R_nb(q)ᵀ``, the thesis' ``T_BE(q)`` (eq. 4.12; docs/conventions.md)."""
         q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
         out = np.empty((3, 3))
         out[0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
@@ -125,7 +143,7 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
 
     @jit
     def h_vector(q: np.ndarray, m: np.ndarray) -> tuple[Any, Any]:
-        """Body-frame prediction ``h = R_bn(q) m`` of a NED unit vector and ``H_q = ∂h/∂q`` (spec §4.1).
+        """Body-frame prediction ``h = R_bn(q) m`` of a NED unit vector and ``H_q = ∂h/∂q`` (thesis eq. 4.12).
 
         ``H_q = 2 [ s m − v×m | (v·m) I + v mᵀ − m vᵀ + s [m]× ]`` with ``s = q0``, ``v = (q1, q2, q3)``.
         """
@@ -150,14 +168,14 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
 
     @jit
     def h_gravity(q: np.ndarray) -> tuple[Any, Any]:
-        """Gravity direction in body axes ``R_bn(q) e3`` and its Jacobian (spec §4.3)."""
+        """Gravity direction in body axes ``R_bn(q) e3`` and its Jacobian (thesis eq. 4.13)."""
         e3 = np.zeros(3)
         e3[2] = 1.0
         return h_vector(q, e3)
 
     @jit
     def h_yaw(q: np.ndarray) -> tuple[float, Any]:
-        """Yaw ``ψ(q) = atan2(s_ψ, c_ψ)`` and ``∂ψ/∂q`` (4,) (spec §4.5)."""
+        """Yaw ``ψ(q) = atan2(s_ψ, c_ψ)`` and ``∂ψ/∂q`` (4,) (thesis eq. 4.14)."""
         q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
         s_psi = 2.0 * (q1 * q2 + q0 * q3)
         c_psi = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
@@ -173,7 +191,7 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
     def course(v_north: float, v_east: float, wind_speed: float, wind_to: float) -> tuple[float, float, Any]:
         """Air-relative course ``χ = atan2(v_E − w_E, v_N − w_N)`` (thesis eq. 4.16), ``|d|`` and ``J_w``.
 
-        ``J_w = ∂χ/∂(V_W, ψ_W)`` (spec §4.5); ``wind_to`` is the direction the air moves toward.
+        ``J_w = ∂χ/∂(V_W, ψ_W)`` (thesis eq. 4.16); ``wind_to`` is the direction the air moves toward.
         """
         cw, sw = math.cos(wind_to), math.sin(wind_to)
         d_north = v_north - wind_speed * cw
@@ -192,7 +210,7 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
 
     @jit
     def euler_of(q: np.ndarray) -> np.ndarray:
-        """ZYX Euler angles ``(φ, θ, ψ)`` of a unit quaternion (spec §2)."""
+        """ZYX Euler angles ``(φ, θ, ψ)`` of a unit quaternion (docs/conventions.md)."""
         q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
         out = np.empty(3)
         sine = 2.0 * (q0 * q2 - q1 * q3)

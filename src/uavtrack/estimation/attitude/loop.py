@@ -1,4 +1,6 @@
-"""The whole-log loop of the multi-mode attitude EKF and the wind EKF (attitude spec §3-§6, §10).
+"""The whole-log loop of the multi-mode attitude EKF and the wind EKF (thesis Sections 4.2-4.5).
+
+See docs/theory/attitude-filters.md.
 
 One function runs a prepared log (the per-IMU-step arrays of :mod:`.samples`) from the first sample to
 the last: mode-1 averaging, the Heun prediction, the mode switches, the gated updates with lockout
@@ -45,7 +47,7 @@ INNOVATION_COLUMNS = (
     "t_s", "sensor", "mode", "submode", "dof", "nu_0", "nu_1", "nu_2", "s_0", "s_1", "s_2",
     "nis", "test_ratio", "accepted", "recovery",
 )
-"""Columns of the innovation log (attitude spec §4.6): one row per update attempt."""
+"""Columns of the innovation log (docs/theory/attitude-filters.md, gating and NIS): one row per update attempt."""
 
 _N_INNOVATION = len(INNOVATION_COLUMNS)
 _MAX_EVENTS = 1024
@@ -134,7 +136,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
     @jit
     def after_attempt(accepted: bool, recovery: bool, rejected_since: float, t: float, rejected_flag: int
                       ) -> tuple[int, float]:
-        """Flags of an update attempt and the new start of its continuous rejection (spec §4.6 lockout)."""
+        """Flags of an update attempt and the new start of its continuous rejection (lockout recovery)."""
         flags = 0
         since = np.nan
         if not accepted:
@@ -147,13 +149,13 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
 
     @jit
     def inflate_attitude(P: np.ndarray, q: np.ndarray, sigma: float) -> None:
-        """Add ``sigma²`` per attitude axis mapped through ``½Ξ(q)`` (spec §4.6, §5.2)."""
+        """Add ``sigma²`` per attitude axis mapped through ``½Ξ(q)`` (lockout recovery, initial covariance)."""
         half_xi = 0.5 * xi_matrix(q)
         P[:4, :4] += (sigma * sigma) * (half_xi @ half_xi.T)
 
     @jit
     def normalize_and_project(x: np.ndarray, P: np.ndarray) -> None:
-        """Normalize q and project the quaternion block, ``P ← J P Jᵀ``, ``J = (I − q̂q̂ᵀ)/|q|`` (spec §3.3)."""
+        """Normalize q and project the quaternion block, ``P ← J P Jᵀ``, ``J = (I − q̂q̂ᵀ)/|q|`` (covariance hygiene)."""
         q = x[:4].copy()
         norm = math.sqrt(q @ q)
         q /= norm
@@ -164,7 +166,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
 
     @jit
     def covariance_hygiene(P: np.ndarray, q: np.ndarray, fixed_yaw_bias: bool) -> None:
-        """Floor the tangent eigenvalues at 1e-12 when ``P + blockdiag(q̂q̂ᵀ, ·)`` is not definite (spec §3.3)."""
+        """Floor the tangent eigenvalues at 1e-12 when ``P + blockdiag(q̂q̂ᵀ, ·)`` is not definite (hygiene)."""
         completed = P.copy()
         completed[:4, :4] += np.outer(q, q)
         if fixed_yaw_bias:
@@ -184,7 +186,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
     def innovation_test(
         H: np.ndarray, PHt: np.ndarray, nu: np.ndarray, R: np.ndarray, gate: float, force: bool,
     ) -> tuple[Any, Any, float, float, bool]:
-        """``S = H P Hᵀ + R``, its inverse, the NIS and the gate test (§4.6); ``force`` accepts any finite ratio."""
+        """``S = H P Hᵀ + R``, its inverse, the NIS and the gate test; ``force`` accepts any finite ratio."""
         S = H @ PHt + R
         S_inv = inverse_small(S)
         nis = nu @ S_inv @ nu
@@ -196,7 +198,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
     def gated_update(
         x: np.ndarray, P: np.ndarray, H4: np.ndarray, nu: np.ndarray, R: np.ndarray, gate: float, force: bool,
     ) -> tuple[bool, float, float, Any]:
-        """Gated Joseph-form update of the additive state with a measurement of q only (spec §4.6).
+        """Gated Joseph-form update of the additive state with a measurement of q only (thesis eq. 4.15).
 
         Returns ``(accepted, nis, test_ratio, S)``. With ``force`` the sample is applied whatever its
         test ratio (lockout recovery).
@@ -218,7 +220,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
     def gated_update_mekf(
         x: np.ndarray, P: np.ndarray, H4: np.ndarray, nu: np.ndarray, R: np.ndarray, gate: float, force: bool,
     ) -> tuple[bool, float, float, Any]:
-        """Gated Joseph-form update of the MEKF error state ``(δθ, δb)`` (spec §3.4), then the reset.
+        """Gated Joseph-form update of the MEKF error state ``(δθ, δb)`` (MEKF variant), then the reset.
 
         ``H_θ = H_q · ½Ξ(q̂)``; after the update ``q̂ ← normalize(q̂ ⊗ (1, ½δθ))`` and ``b ← b + δb``.
         """
@@ -262,7 +264,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
 
     @jit
     def mekf_transition(q: np.ndarray, w_k: np.ndarray, w_k1: np.ndarray, dt: float) -> tuple[Any, Any, Any]:
-        """MEKF transition of the error state ``(δθ, δb)`` over one Heun step (spec §3.4).
+        """MEKF transition of the error state ``(δθ, δb)`` over one Heun step (MEKF variant).
 
         Returns the normalized ``q̂_{k+1}``, ``F = [[R(Δq)ᵀ, G_θ], [0, I]]`` with ``Δq = q̂_k* ⊗ q̂_{k+1}`` and the
         exact ``G_θ = 2 Ξ(q̂_{k+1})ᵀ G_k / |q_{k+1}|``.
@@ -282,7 +284,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         x: np.ndarray, P: np.ndarray, w0: np.ndarray, w1: np.ndarray, dt: float, sigma_g: float, rw: float,
         estimate_yaw_bias: bool, mekf: bool,
     ) -> None:
-        """Heun step of q̂ and the covariance prediction of either variant (spec §3.3, §3.4)."""
+        """Heun step of q̂ and the covariance prediction of either variant (thesis eq. 4.11)."""
         q_prev = x[:4].copy()
         b = x[4:7]
         if mekf:
@@ -312,7 +314,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
 
     @jit
     def hygiene(P: np.ndarray, q: np.ndarray, fixed_yaw_bias: bool, mekf: bool) -> None:
-        """Eigenvalue floor of the covariance of either variant (spec §3.3)."""
+        """Eigenvalue floor of the covariance of either variant (covariance hygiene)."""
         if not mekf:
             covariance_hygiene(P, q, fixed_yaw_bias)
             return
@@ -352,7 +354,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
         ias: np.ndarray, throttle: np.ndarray, sideslip: np.ndarray, gps_code: np.ndarray, gps_vel: np.ndarray,
         force_mode: np.ndarray, par: np.ndarray,
     ) -> tuple[Any, ...]:
-        """Run the filter over every IMU step (attitude spec §3-§6, §10).
+        """Run the filter over every IMU step (thesis Sections 4.2-4.5; docs/theory/attitude-filters.md).
 
         Returns ``(q, bias, sigma, mode, submode, flags, wind, wind_ready, events, n_events, innovations,
         n_innovations, init_report)``; ``q``, ``bias`` and ``sigma`` are NaN until mode 1 ends.
@@ -445,7 +447,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     continue
             t_prev = tk
 
-            # gyro sample: validity, saturation, gaps (spec §10)
+            # gyro sample: validity, saturation, gaps (bad-input rules)
             sigma_g = par[PAR_SIGMA_GYRO]
             w = gyro[k].copy()
             if math.isfinite(w[0]) and math.isfinite(w[1]) and math.isfinite(w[2]):
@@ -504,7 +506,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
             elif code == GPS_STALE:
                 flags |= F_GPS_STALE
 
-            # ---------------- mode 1: initialization (spec §5.2) ----------------
+            # ---------------- mode 1: initialization (thesis eqs. 4.3-4.5) ----------------
             if mode == M_INIT:
                 usable = gyro_ok and acc_ok and mag_ok
                 if usable and abs(f_norm / g0 - 1.0) <= par[PAR_ACC_NORM_GATE]:
@@ -573,7 +575,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         P[bias0 + 2, bias0 + 2] = 0.0
                     h_n = quaternion_rotate(x[:4], mean_m / math.sqrt(mean_m @ mean_m))
                     m_ref_norm = math.sqrt(mean_m @ mean_m)
-                    # the thesis' init-offset test (§4.4.1): the state starts with a given attitude error; the
+                    # the thesis' init-offset test (Section 4.4.1): the state starts with a given attitude error; the
                     # field reference above keeps the mode-1 attitude, so only the estimate is wrong
                     if (par[PAR_INIT_OFFSET_PHI] != 0.0 or par[PAR_INIT_OFFSET_THETA] != 0.0
                             or par[PAR_INIT_OFFSET_PSI] != 0.0):
@@ -622,7 +624,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                 store_covariance(sig_out[k], P, mekf)
                 continue
 
-            # ---------------- prediction (spec §3.2-3.3) ----------------
+            # ---------------- prediction (thesis eqs. 4.8-4.11) ----------------
             b = x[4:7].copy()
             q_prev = x[:4].copy()
             P_prev = P.copy()
@@ -633,7 +635,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
             if k % _HYGIENE_EVERY == 0 and math.isfinite(P.sum()):
                 hygiene(P, x[:4], not estimate_yaw_bias, mekf)
 
-            # ---------------- mode switching (spec §5.3) ----------------
+            # ---------------- mode switching (thesis Section 4.2) ----------------
             new_mode = mode
             reason = 0
             ground_speed = math.sqrt(gps_vel[k, 0] ** 2 + gps_vel[k, 1] ** 2)
@@ -670,14 +672,14 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     n_events += 1
                 regain_count = 0
                 mode = new_mode
-                # a lockout needs continuous rejection within one mode (§4.6): the updates change model at a
+                # a lockout needs continuous rejection within one mode: the updates change model at a
                 # switch, and a sensor unused since (ground gravity before take-off, say) is not locked out
                 reject_mag = np.nan
                 reject_acc = np.nan
                 reject_course = np.nan
                 reject_wind = np.nan
 
-            # ---------------- updates (spec §4.6 order: mag, then acc or course) ----------------
+            # ---------------- updates (order: mag, then acc or course) ----------------
             submode = SUB_B if mode == M_AIR_GPS else SUB_NONE
             q = x[:4]
             ground = mode in (M_GROUND, M_LANDED)
@@ -787,7 +789,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     if accepted:
                         submode = SUB_A
 
-                # wind / pitot-scale filter (spec §6)
+                # wind / pitot-scale filter (thesis Section 4.5.1, ref. [15])
                 ground_speed_ok = ground_speed >= 3.0
                 if (not math.isnan(ias_f)) and ias_f >= par[PAR_IAS_MIN] and ground_speed_ok:
                     if math.isnan(t_wind):
@@ -796,7 +798,8 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                     d_n = v_n - xw[0] * cw
                     d_e = v_e - xw[0] * sw
                     # the air-relative speed includes the vertical velocity (still air vertically): in a climb
-                    # the horizontal triangle of spec §6 is off by 1 - cos(gamma) and can lock onto a false wind
+                    # the horizontal wind triangle (thesis Fig. 4.3) is off by 1 - cos(gamma) and can lock onto a false
+                    # wind
                     v_d = gps_vel[k, 2] if math.isfinite(gps_vel[k, 2]) else 0.0
                     dn = math.sqrt(d_n * d_n + d_e * d_e + v_d * v_d)
                     if dn > 1e-6:
@@ -850,7 +853,7 @@ def build_filter(jit: Callable[[Callable[..., Any]], Callable[..., Any]]) -> Sim
                         n_innov = log_innovation(innov, n_innov, tk, S_WIND, mode, submode, nu_w, S_w, nis_w,
                                                  ratio_w, accepted_w, recovery)
 
-            # a step that produced a non-finite value is reverted (spec §10)
+            # a step that produced a non-finite value is reverted (NUMERIC_FAULT)
             if not (math.isfinite(x.sum()) and math.isfinite(P.sum())):
                 x[:4] = q_prev
                 x[4:] = b

@@ -1,4 +1,4 @@
-"""Frozen result of a whole-log attitude-EKF run (attitude spec §11.3)."""
+"""Frozen result of a whole-log attitude-EKF run (docs/theory/attitude-filters.md, whole-log runner)."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ class ModeEvent:
 
 @dataclass(frozen=True)
 class WindTrack:
-    """Wind-filter outputs per IMU step (NaN before the first update; spec §6).
+    """Wind-filter outputs per IMU step (NaN before the first update; thesis Section 4.5.1).
 
     ``direction_to`` is the direction the air moves toward (rad); ``direction_from`` adds π.
     """
@@ -54,7 +54,7 @@ class WindTrack:
 
 @dataclass(frozen=True)
 class AttitudeResult:
-    """Time series, events, innovations and summaries of one estimator run (spec §11.3).
+    """Time series, events, innovations and summaries of one estimator run (whole-log runner).
 
     Attributes
     ----------
@@ -99,7 +99,7 @@ class AttitudeResult:
         return counts
 
     def innovation_summary(self, airborne: bool | None = None) -> list[dict[str, Any]]:
-        """NIS statistics and rejection rate per sensor and mode (spec §8.5).
+        """NIS statistics and rejection rate per sensor and mode (docs/theory/attitude-filters.md, consistency checks).
 
         Each row: sensor, mode, attempts, accepted fraction, mean NIS/dof of the accepted updates, the
         fraction above the 95 % χ² bound and the lag-1 autocorrelation of the normalized innovations.

@@ -1,4 +1,7 @@
-"""Whole-log runner of the multi-mode attitude EKF and of the ref. [42] baseline (attitude spec §7.1, §11.3)."""
+"""Whole-log runner of the multi-mode attitude EKF and of the ref. [42] baseline (thesis Sections 4.2-4.5).
+
+See docs/theory/attitude-filters.md (whole-log runner, the ref. [42] preset).
+"""
 
 from __future__ import annotations
 
@@ -189,7 +192,7 @@ def run_prepared(
 ) -> AttitudeResult:
     """Run the loop on prepared samples (used by the benchmark to time the filter alone)."""
     filt, used = _filter(backend, samples.t.size)
-    # the loop detects and reverts a step that turns non-finite (NUMERIC_FAULT, spec §10): the floating-point
+    # the loop detects and reverts a step that turns non-finite (NUMERIC_FAULT): the floating-point
     # warnings of such a step are expected on the NumPy backend, as the compiled one raises none
     with np.errstate(all="ignore"), warnings.catch_warnings():
         # numba's advice on small non-contiguous products, printed while it compiles, is not for the user
@@ -241,24 +244,57 @@ def run_attitude_ekf(
     strict: bool = False,
     backend: Backend = "auto",
 ) -> AttitudeResult:
-    """Run the multi-mode attitude EKF over a whole log (attitude spec §11.3).
+    """Run the multi-mode attitude EKF over a whole log (thesis Chapter 4; docs/theory/attitude-filters.md).
 
     Parameters
     ----------
     log : FlightLog
-        A log from one of the readers of :mod:`uavtrack.estimation.logs` (or the generators).
+        A log from one of the readers of :mod:`uavtrack.estimation.logs` (or the generators): IMU ``t`` (N,),
+        ``gyro`` and ``accel`` (N, 3) in rad/s and m/s² (specific force), magnetometer ``field`` (M, 3), GPS
+        ``vel_ned`` (K, 3) one row per epoch, and optional air data and throttle, each on its own time base.
     cfg : AttitudeEKFConfig, optional
-        Tuning and options; the defaults of spec §5.4 when omitted.
+        Tuning and options; the defaults of ``AttitudeEKFConfig()`` when omitted.
     t_start, t_end : float, optional
-        Window of IMU time stamps to run.
-    force_modes : sequence of (t_s, mode), optional
-        Replays a mode schedule (test hook).
-    drop_gps : sequence of (t0, t1), optional
-        Removes GPS epochs in these intervals (target T8).
-    strict : bool
+        Window of IMU time stamps to run, in s.
+    force_modes : sequence of (float, int) pairs, optional
+        ``(t_s, mode)``: replays a mode schedule (test hook; mode 0 returns to automatic switching).
+    drop_gps : sequence of (float, float) pairs, optional
+        ``(t0, t1)`` in s: removes the GPS epochs in these intervals (target T8).
+    strict : bool, default False
         Raise :class:`~uavtrack.errors.LogFormatError` on non-increasing time stamps instead of dropping them.
     backend : {"auto", "numpy", "numba"}
         "auto" uses numba when it is installed and the log is long (see ``AUTO_NUMBA_STEPS``), NumPy otherwise.
+
+    Returns
+    -------
+    AttitudeResult
+        Per kept IMU step (N'): ``t`` (N',), ``q_wxyz`` (N', 4), ``euler`` and ``bias`` (N', 3), ``sigma`` (N', 6),
+        ``mode``, ``submode`` and ``flags`` (N',); the wind track, the mode events, one innovation row per
+        update attempt and the mode-1 report.
+
+    Raises
+    ------
+    InvalidValueError
+        ``log`` is not a :class:`FlightLog`, or ``backend`` is unknown or not installed.
+    LogFormatError
+        With ``strict``, an IMU time stamp that does not increase.
+
+    Examples
+    --------
+    Fifteen seconds standing still at roll 2°, pitch −3°, heading 30°, with seeded sensor noise: mode 1
+    averages the first 10 s, then the ground mode tracks the attitude.
+
+    >>> import numpy as np
+    >>> from uavtrack.estimation.attitude import run_attitude_ekf
+    >>> from uavtrack.sim.kinematic_flight import SensorNoise, generate_log
+    >>> from uavtrack.sim.kinematic_profiles import still
+    >>> log = generate_log(still(15.0, np.radians([2.0, -3.0, 30.0])), noise=SensorNoise(),
+    ...                    rng=np.random.default_rng(0))
+    >>> result = run_attitude_ekf(log, backend="numpy")
+    >>> [(event.t, event.from_mode, event.to_mode, event.reason) for event in result.events]
+    [(10.0, 1, 2, 'init_complete')]
+    >>> np.degrees(result.euler[-1]).round().tolist()  # roll, pitch, yaw at the end, deg
+    [2.0, -3.0, 30.0]
     """
     cfg = cfg or AttitudeEKFConfig()
     if not isinstance(log, FlightLog):
@@ -272,6 +308,6 @@ def run_attitude_ekf(
 
 
 def run_ref42(log: FlightLog, cfg: AttitudeEKFConfig | None = None, **options: object) -> AttitudeResult:
-    """The thesis' ref. [42] gravity-assumption acc/mag EKF on the same engine (spec §7.1)."""
+    """The thesis' ref. [42] gravity-assumption acc/mag EKF on the same engine (thesis Section 4.5)."""
     base = cfg or AttitudeEKFConfig()
     return run_attitude_ekf(log, base.model_copy(update={"preset": "ref42"}), **options)  # type: ignore[arg-type]

@@ -1,8 +1,9 @@
-"""Alignment of a flight log to the IMU steps that the filter loop consumes (attitude spec §4.5, §5.3, §11.1).
+"""Alignment of a flight log to the IMU steps that the filter loop consumes (thesis Sections 4.2-4.3).
 
 Each non-IMU sample is attached to the first IMU step at or after its time stamp (GPS shifted by
 ``gps_delay_s``). Air data and throttle are held (the latest sample at or before the step). GPS validity
-is judged once per epoch: the range check and the frozen-receiver check of §5.3.
+is judged once per epoch: the range check and the frozen-receiver check of thesis
+Section 4.2 (MODE 3 to MODE 4 switching).
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ class PreparedSamples:
 
 
 def gps_validity(log: FlightLog) -> np.ndarray:
-    """Per-epoch GPS code: valid, invalid (range or fix check) or stale (position frozen) (spec §5.3)."""
+    """Per-epoch GPS code: valid, invalid (range or fix check) or stale (position frozen) (thesis Section 4.2)."""
     gps = log.gps
     n = gps.t.size
     finite = (
@@ -197,16 +198,44 @@ def prepare_samples(
     force_modes: Sequence[tuple[float, int]] | None = None,
     strict: bool = False,
 ) -> PreparedSamples:
-    """Attach every stream of ``log`` to its IMU steps (spec §11.1, §11.3).
+    """Attach every stream of ``log`` to its IMU steps (docs/theory/attitude-filters.md, whole-log runner).
 
     Parameters
     ----------
-    drop_gps
+    log : FlightLog
+        The log; IMU ``t`` (N,), ``gyro`` and ``accel`` (N, 3), and the other streams on their own time bases.
+    gps_delay_s : float, default 0.0
+        Shift of the GPS time stamps, s (``AttitudeEKFConfig.gps_delay_s``).
+    t_start, t_end : float, optional
+        Window of IMU time stamps to keep, s.
+    drop_gps : sequence of (float, float) pairs, optional
         ``(t0, t1)`` intervals whose GPS epochs are removed (target T8).
-    force_modes
+    force_modes : sequence of (float, int) pairs, optional
         ``(t_s, mode)`` pairs: from ``t_s`` on, the mode is forced (0 returns to automatic switching).
-    strict
+    strict : bool, default False
         Raise :class:`LogFormatError` at the first IMU time stamp that does not increase.
+
+    Returns
+    -------
+    PreparedSamples
+        One row per kept IMU step (N'): ``gyro``, ``accel``, ``mag`` (N', 3), the held air data and throttle
+        (N',), and the GPS code and velocity at the steps where an epoch is attached.
+
+    Examples
+    --------
+    A noiseless standing log: the 4 Hz GPS epochs land on every 12th or 13th 50 Hz step, and since the
+    receiver repeats its position, every epoch after the first is judged stale (code 3; 1 is valid).
+
+    >>> import numpy as np
+    >>> from uavtrack.estimation.attitude import prepare_samples
+    >>> from uavtrack.sim.kinematic_flight import generate_log
+    >>> from uavtrack.sim.kinematic_profiles import still
+    >>> samples = prepare_samples(generate_log(still(1.0)))
+    >>> samples.gyro.shape
+    (51, 3)
+    >>> steps = np.flatnonzero(samples.gps_code)
+    >>> steps.tolist(), samples.gps_code[steps].tolist()
+    ([0, 13, 25, 38, 50], [1, 3, 3, 3, 3])
     """
     imu = log.imu
     keep = np.ones(imu.t.size, dtype=bool)

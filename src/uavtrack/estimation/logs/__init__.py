@@ -1,11 +1,13 @@
-"""Flight-log readers: every format into one :class:`FlightLog` in uavtrack conventions (attitude spec §11).
+"""Flight-log readers: every format into one :class:`FlightLog` in uavtrack conventions.
 
-These are the only I/O modules of the estimators. :func:`read_log` picks the reader by content
-(:func:`detect_format`, §11.4 "CLI"): a ``.ulg`` file (or the ULog magic bytes) is ULog; a ``.npz`` with its
+These are the only I/O modules of the estimators (docs/theory/attitude-filters.md, log readers;
+docs/conventions.md). :func:`read_log` picks the reader by content (:func:`detect_format`,
+``uavtrack estimate --format auto``): a ``.ulg`` file (or the ULog magic bytes) is ULog; a ``.npz`` with its
 JSON sidecar and the format marker is a log written by ``uavtrack fly`` (:mod:`.npz`, format
-``"uavtrack-npz"``, flight-simulation spec "Output"); a ``.mat`` holding ``flight_data`` and ``flight_info``
-is UMN Thor, one holding ``IMUtime`` and ``angRate`` is InertialNav, one holding ``IMU`` and ``IMU_label`` is
-a Mission Planner export. :func:`save_flight_log` writes any :class:`FlightLog` in the ``.npz`` format.
+``"uavtrack-npz"``, docs/theory/nonlinear-flight.md, output); a ``.mat`` holding ``flight_data`` and
+``flight_info`` is UMN Thor, one holding ``IMUtime`` and ``angRate`` is InertialNav, one holding ``IMU`` and
+``IMU_label`` is a Mission Planner export. :func:`save_flight_log` writes any :class:`FlightLog` in the ``.npz``
+format.
 """
 
 from __future__ import annotations
@@ -93,12 +95,12 @@ FORMATS: dict[str, Callable[[str | Path], FlightLog]] = {
     "ulog": read_ulog,
     NPZ_FORMAT: read_npz_log,
 }
-"""Format name -> reader; "thor" returns ``prepare_thor(read_umn_thor(path))`` (§11.4 "CLI"); "uavtrack-npz" is
+"""Format name -> reader; "thor" returns ``prepare_thor(read_umn_thor(path))`` (``--format thor``); "uavtrack-npz" is
 :func:`read_npz_log`, the logs of ``uavtrack fly``."""
 
 
 def detect_format(path: str | Path) -> str:
-    """The format name of a log file, decided by its content (§11.4 "CLI", ``--format auto``).
+    """The format name of a log file, decided by its content (``uavtrack estimate --format auto``).
 
     Parameters
     ----------
@@ -143,13 +145,14 @@ def detect_format(path: str | Path) -> str:
 
 
 def read_log(path: str | Path, format: str = "auto") -> FlightLog:
-    """Read a flight log of any supported format (§11.4).
+    """Read a flight log of any supported format (docs/theory/attitude-filters.md, log readers).
 
     Parameters
     ----------
-    path
-        The log file.
-    format
+    path : str or pathlib.Path
+        The log file: a ``.mat`` (UMN Thor, InertialNav, Mission Planner export), a ``.ulg`` (PX4 ULog) or
+        the ``.npz`` archive of a ``uavtrack fly`` log (with its ``.json`` sidecar next to it).
+    format : str, default "auto"
         ``"auto"`` (decide by content, :func:`detect_format`) or one of :data:`FORMATS`:
         ``"thor"`` (read and prepared, :func:`prepare_thor`), ``"inertialnav"``, ``"apm-mat"``, ``"ulog"``,
         ``"uavtrack-npz"`` (:func:`read_npz_log`).
@@ -157,11 +160,35 @@ def read_log(path: str | Path, format: str = "auto") -> FlightLog:
     Returns
     -------
     FlightLog
+        The log in uavtrack conventions, each stream on its own time base: ``imu.t`` (N,), ``imu.gyro`` and
+        ``imu.accel`` (N, 3) in rad/s and m/s² (specific force, body FRD), ``mag.field`` (M, 3), one GPS row
+        per epoch (``gps.vel_ned`` (K, 3)), and the optional air data, throttle, reference and truth.
 
     Raises
     ------
     LogFormatError
         An unknown format name, or any error of :func:`detect_format` and the readers.
+
+    Examples
+    --------
+    Write a two-second standing log of the kinematic generator in the ``.npz`` format and read it back:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from uavtrack.estimation.logs import read_log, save_flight_log
+    >>> from uavtrack.sim.kinematic_flight import generate_log
+    >>> from uavtrack.sim.kinematic_profiles import still
+    >>> log = generate_log(still(2.0))
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = save_flight_log(log, Path(folder) / "still.npz")
+    ...     back = read_log(path)
+    >>> back.imu.gyro.shape, back.gps.vel_ned.shape, back.mag.unit
+    ((101, 3), (9, 3), 'G')
+    >>> bool(np.allclose(back.imu.accel[0], [0.0, 0.0, -9.80665]))  # specific force at rest, level
+    True
+    >>> bool(np.array_equal(back.imu.accel, log.imu.accel))
+    True
     """
     name = detect_format(path) if format == "auto" else format
     if name not in FORMATS:

@@ -1,4 +1,4 @@
-"""Reader of ArduPilot DataFlash logs exported to MATLAB by Mission Planner (attitude spec §11.4).
+"""Reader of ArduPilot DataFlash logs exported to MATLAB by Mission Planner (docs/theory/attitude-filters.md).
 
 Each message type ``NAME`` is a matrix whose columns are named by the cell array ``NAME_label``;
 columns are found by name, never by position, because the set changes between firmware versions.
@@ -122,7 +122,7 @@ def _vz_down(
 
 
 def read_apm_mat(path: str | Path) -> FlightLog:
-    """Read a Mission Planner ``.mat`` export of an ArduPilot DataFlash log (§11.4 table).
+    """Read a Mission Planner ``.mat`` export of an ArduPilot DataFlash log (column table below).
 
     Loads with ``scipy.io.loadmat(path, squeeze_me=True)``. Times: ``TimeMS`` (boot clock, ms) in every
     table except ``GPS``, whose boot time is ``T`` and whose ``TimeMS`` is the GPS time of week, kept
@@ -152,7 +152,8 @@ def read_apm_mat(path: str | Path) -> FlightLog:
     Raises
     ------
     LogFormatError
-        A missing file, table or column (named), or a malformed channel (§10 last row).
+        A missing file, table or column (named), or a malformed channel (malformed-log checks,
+        docs/theory/attitude-filters.md).
     """
     source = require_file(path)
     mat = load_mat(source, "Mission Planner (ArduPilot)", squeeze_me=True)

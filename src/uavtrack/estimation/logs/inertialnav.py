@@ -1,4 +1,7 @@
-"""Reader of the InertialNav EKF test-harness ``.mat`` layout, e.g. PX4 SwissLog1 (attitude spec §8.4, §11.4)."""
+"""Reader of the InertialNav EKF test-harness ``.mat`` layout, e.g. PX4 SwissLog1.
+
+See docs/theory/attitude-filters.md (log readers, the SwissLog1 log).
+"""
 
 from __future__ import annotations
 
@@ -44,7 +47,7 @@ def _scalar(mat: dict[str, Any], name: str) -> float | None:
 
 
 def _course_rad(course: FloatArray) -> FloatArray:
-    """``CourseDeg`` in rad: read as radians, with a warning, when its range lies within [0, 2π] (§11.4)."""
+    """``CourseDeg`` in rad: read as radians, with a warning, when its range lies within [0, 2π]."""
     finite = course[np.isfinite(course)]
     if finite.size and finite.min() >= 0.0 and finite.max() <= 2.0 * np.pi:
         warnings.warn(
@@ -58,7 +61,7 @@ def _course_rad(course: FloatArray) -> FloatArray:
 
 
 def read_inertialnav_mat(path: str | Path, *, eas_to_tas: bool = False) -> FlightLog:
-    """Read an InertialNav test-harness log (SwissLog1 layout) into a :class:`FlightLog` (§8.4, §11.4).
+    """Read an InertialNav test-harness log (SwissLog1 layout) into a :class:`FlightLog`.
 
     * IMU: ``IMUtime``, ``angRate`` (N, 3) rad/s and ``accel`` (N, 3) m/s², body FRD, each sample on
       its own (irregular) time stamp.
@@ -87,7 +90,7 @@ def read_inertialnav_mat(path: str | Path, *, eas_to_tas: bool = False) -> Fligh
     Raises
     ------
     LogFormatError
-        A missing file or variable, or a malformed channel (§10 last row).
+        A missing file or variable, or a malformed channel (malformed-log checks, docs/theory/attitude-filters.md).
     """
     source = require_file(path)
     mat = load_mat(source, "InertialNav", squeeze_me=True)

@@ -1,4 +1,6 @@
-"""The ``.npz`` flight-log format of ``uavtrack fly`` (flight-simulation spec "Output"; attitude spec §11.1, §11.4).
+"""The ``.npz`` flight-log format of ``uavtrack fly`` (docs/theory/nonlinear-flight.md, output).
+
+See also docs/theory/attitude-filters.md (flight logs).
 
 A log is two files side by side:
 
@@ -114,7 +116,7 @@ def _sha256(path: Path) -> str:
 
 
 def save_flight_log(log: FlightLog, path: str | Path) -> Path:
-    """Save a flight log as a compressed ``.npz`` plus its JSON sidecar (flight-simulation spec "Output").
+    """Save a flight log as a compressed ``.npz`` plus its JSON sidecar (docs/theory/nonlinear-flight.md, output).
 
     Parameters
     ----------
@@ -278,7 +280,7 @@ def check_npz_log(path: str | Path) -> Path:
 
 
 def read_npz_log(path: str | Path) -> FlightLog:
-    """Read a ``uavtrack fly`` log written by :func:`save_flight_log` (attitude spec §11.4, ``--format auto``).
+    """Read a ``uavtrack fly`` log written by :func:`save_flight_log` (``uavtrack estimate --format auto``).
 
     Parameters
     ----------

@@ -1,8 +1,8 @@
-"""Reader of the UMN "Thor" flight logs and the §8.3 preparation recipe (attitude spec §8.3, §11.4).
+"""Reader of the UMN "Thor" flight logs and their preparation recipe (docs/theory/attitude-filters.md, Thor).
 
 :func:`read_umn_thor` translates the file into uavtrack conventions (raw gyro and accelerometer,
 magnetometer in FRD, GPS epochs, mode-selected throttle, onboard reference); :func:`prepare_thor`
-applies the choices of §8.3 that depend on the flight (hard-iron fit window, start time, the
+applies the choices of that recipe that depend on the flight (hard-iron fit window, start time, the
 in-air window of the reference). ``read_log(path, "thor")`` returns both applied.
 """
 
@@ -48,13 +48,13 @@ from .utils import (
 __all__ = ["THOR_FIT_WINDOW", "THOR_REFERENCE_WINDOW", "THOR_T_START", "prepare_thor", "read_umn_thor"]
 
 THOR_FIT_WINDOW = (213.0, 380.0)
-"""Hard-iron fit window in s, take-off to mid-flight (§8.3 step 2)."""
+"""Hard-iron fit window in s, take-off to mid-flight (Thor preparation step 2)."""
 
 THOR_REFERENCE_WINDOW = (215.0, 579.0)
-"""Where the onboard attitude is a reference: in the air, after GPS/INS yaw converged (§8.3 step 7)."""
+"""Where the onboard attitude is a reference: in the air, after GPS/INS yaw converged (preparation step 7)."""
 
 THOR_T_START = 1.0
-"""First sample time kept by :func:`prepare_thor`, so that the init window is 1-11 s (§8.3 step 6)."""
+"""First sample time kept by :func:`prepare_thor`, so that the init window is 1-11 s (preparation step 6)."""
 
 THOR_EVENTS = {"liftoff": 213.0, "touchdown": 579.5}
 """Flight-phase times from the data README's timeline (lift-off ≈ 213 s, touchdown ≈ 579-580 s)."""
@@ -97,19 +97,20 @@ def _plain(value: Any) -> Any:
 
 
 def read_umn_thor(path: str | Path, *, add_onboard_bias: bool = True) -> FlightLog:
-    """Read a UMN UAV Lab flight log (Thor flight 75 layout) into a :class:`FlightLog` (§8.3, §11.4).
+    """Read a UMN UAV Lab flight log (Thor flight 75 layout) into a :class:`FlightLog`.
 
     Loads with ``scipy.io.loadmat(..., struct_as_record=False, squeeze_me=True)`` and applies:
 
     * gyro = (p, q, r) + (p_bias, q_bias, r_bias) and accelerometer = (ax, ay, az) + the accelerometer
       biases when ``add_onboard_bias`` (the logged channels have the onboard estimate removed, which
-      only starts at 24.8 s; §8.3 step 1);
+      only starts at 24.8 s; preparation step 1);
     * magnetometer in body FRD = (hx, −hy, −hz), in gauss, *without* hard-iron correction (that is
       :func:`prepare_thor`);
-    * all-zero accelerometer and magnetometer rows (sample 0) become NaN, so the filter flags them (§10);
+    * all-zero accelerometer and magnetometer rows (sample 0) become NaN, so the filter flags them
+      (``ACC_INVALID``, ``MAG_INVALID``);
     * GPS epochs where ``GPS_TOW`` changes (the first change is the first fix, at about 22 s); rows are
-      kept as read, placeholders included, with ``tow``; validity is the filter's job (§5.3);
-    * throttle = ``dthr_in`` where ``mode`` = 1 (manual) and ``dthr`` otherwise (§5.3);
+      kept as read, placeholders included, with ``tow``; validity is the filter's job (thesis Section 4.2);
+    * throttle = ``dthr_in`` where ``mode`` = 1 (manual) and ``dthr`` otherwise (take-off test, thesis Section 4.2);
     * air: ``ias`` of kind IAS with ``aoa``/``aos``;
     * reference: the onboard ``phi theta psi``, valid where ``navValid`` = 0;
     * extras: ``gyro_bias_onboard`` and ``accel_bias_onboard`` (N, 3), ``aoa``, ``aos``,
@@ -131,7 +132,7 @@ def read_umn_thor(path: str | Path, *, add_onboard_bias: bool = True) -> FlightL
     Raises
     ------
     LogFormatError
-        A missing file or channel, or a malformed channel (§10 last row).
+        A missing file or channel, or a malformed channel (malformed-log checks, docs/theory/attitude-filters.md).
     """
     source = require_file(path)
     channels, info = _fields(source)
@@ -233,10 +234,10 @@ def prepare_thor(
     t_start: float = THOR_T_START,
     reference_window: tuple[float, float] = THOR_REFERENCE_WINDOW,
 ) -> FlightLog:
-    """Apply the §8.3 preparation to a log from :func:`read_umn_thor`.
+    """Apply the Thor preparation (docs/theory/attitude-filters.md) to a log from :func:`read_umn_thor`.
 
     1. Hard iron: fit a sphere (:func:`~uavtrack.estimation.logs.utils.fit_hard_iron`) to the
-       magnetometer samples in ``fit_window`` and subtract its centre from every sample (§8.3 step 2;
+       magnetometer samples in ``fit_window`` and subtract its centre from every sample (preparation step 2;
        the swapped fit of that step is ``fit_window=(380.0, 579.0)``).
     2. Start: drop every sample before ``t_start`` in every stream, so the init window is 1-11 s (step 6).
     3. Reference: valid only where ``navValid`` = 0 *and* inside ``reference_window`` (step 7).

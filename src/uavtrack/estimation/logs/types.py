@@ -1,4 +1,4 @@
-"""The flight-log type every reader returns and the simulator writes (attitude spec §11.1).
+"""The flight-log type every reader returns and the simulator writes (docs/conventions.md, time bases).
 
 Each stream has its own time base in seconds. Arrays are float64, read-only, in SI units and radians,
 with the body frame FRD and the world frame NED. Values that a sensor did not deliver are NaN (never
@@ -214,7 +214,7 @@ class TimedChannel:
 
 @dataclass(frozen=True)
 class FlightLog:
-    """A flight log in uavtrack conventions (attitude spec §11.1).
+    """A flight log in uavtrack conventions (docs/conventions.md).
 
     Attributes
     ----------

@@ -1,4 +1,4 @@
-"""Reader of PX4 ULog files through pyulog, the ``[logs]`` extra (attitude spec §11.4).
+"""Reader of PX4 ULog files through pyulog, the ``[logs]`` extra (docs/theory/attitude-filters.md, log readers).
 
 pyulog is imported when :func:`read_ulog` runs, never at import time of this module.
 """
@@ -93,7 +93,7 @@ def _gps(topic: _Topic) -> GpsStream:
 
 
 def read_ulog(path: str | Path) -> FlightLog:
-    """Read a PX4 ULog file into a :class:`FlightLog` (§11.4, "read_ulog").
+    """Read a PX4 ULog file into a :class:`FlightLog` (topic table below).
 
     Topics (instance 0 of each; fallbacks across PX4 versions):
 
@@ -126,7 +126,7 @@ def read_ulog(path: str | Path) -> FlightLog:
         An :class:`ImportError` when pyulog is not installed (``pip install uavtrack[logs]``).
     LogFormatError
         A missing file, an unparsable file, missing IMU / magnetometer / GPS topics (all listed), a
-        missing field, or a malformed channel (§10 last row).
+        missing field, or a malformed channel (malformed-log checks, docs/theory/attitude-filters.md).
     """
     source = require_file(path)
     ulog = _load(source)

@@ -1,11 +1,11 @@
-"""Shared helpers of the flight-log readers (attitude spec §10 last row, §11.4 "Utilities").
+"""Shared helpers of the flight-log readers (docs/theory/attitude-filters.md, log readers and malformed logs).
 
 * channel validation used by every reader: a missing channel, a length mismatch, a non-numeric or
   all-NaN channel, a time vector that is not 1-D, a gyro that looks like degrees, an accelerometer
   that looks like units of g, each raised as :class:`~uavtrack.errors.LogFormatError` naming the
   channel, what was expected and what was found;
-* :func:`fit_hard_iron`, the linear least-squares sphere fit of §8.3 step 2;
-* :func:`gps_epochs`, the new-epoch rule of §5.3 ("GPS validity");
+* :func:`fit_hard_iron`, the linear least-squares sphere fit of the Thor preparation (step 2);
+* :func:`gps_epochs`, the new-epoch rule of GPS validity (thesis Section 4.2);
 * :func:`sha256_of`, the checksum kept in ``FlightLog.meta``.
 """
 
@@ -50,10 +50,10 @@ __all__ = [
 ]
 
 GYRO_REST_MEDIAN_MAX = 1.0
-"""Largest plausible median gyro magnitude at rest in rad/s; above it the gyro is probably in deg/s (§10)."""
+"""Largest plausible median gyro magnitude at rest in rad/s; above it the gyro is probably in deg/s."""
 
 ACCEL_MEDIAN_RANGE = (0.5 * STANDARD_GRAVITY, 2.0 * STANDARD_GRAVITY)
-"""Plausible range of the median specific-force magnitude in m/s² over a whole log (§10)."""
+"""Plausible range of the median specific-force magnitude in m/s² over a whole log."""
 
 _REST_TOLERANCE = 0.5
 """A sample counts as "at rest" for the gyro unit check when ``| |f| - g | <`` this, in m/s²."""
@@ -62,7 +62,7 @@ _REST_MIN_SAMPLES = 10
 
 
 class LogUnitWarning(UserWarning):
-    """A reader reinterpreted the unit or sign of a channel because its values said so (§11.4)."""
+    """A reader reinterpreted the unit or sign of a channel because its values said so."""
 
 
 class HardIronFitWarning(UserWarning):
@@ -80,7 +80,7 @@ _GAUSS_PER_UNIT = {"G": 1.0, "mG": 1e-3, "T": 1e4, "mT": 10.0, "uT": 1e-2, "µT"
 
 
 def sha256_of(path: str | Path) -> str:
-    """Hex SHA-256 of a file, for ``FlightLog.meta["sha256"]`` (§11.1).
+    """Hex SHA-256 of a file, for ``FlightLog.meta["sha256"]``.
 
     Parameters
     ----------
@@ -198,7 +198,7 @@ def mat_variables(source: Path) -> set[str] | None:
 
 
 def get_channel(source: Mapping[str, Any], name: str, where: str) -> Any:
-    """Return ``source[name]`` or raise a :class:`LogFormatError` naming the missing channel (§10).
+    """Return ``source[name]`` or raise a :class:`LogFormatError` naming the missing channel.
 
     Parameters
     ----------
@@ -234,7 +234,7 @@ def _numeric(name: str, value: Any) -> FloatArray:
 
 
 def as_time(name: str, value: Any, *, allow_empty: bool = False) -> FloatArray:
-    """A time vector in s: numeric, 1-D, not all NaN (§10).
+    """A time vector in s: numeric, 1-D, not all NaN.
 
     Parameters
     ----------
@@ -261,7 +261,7 @@ def as_time(name: str, value: Any, *, allow_empty: bool = False) -> FloatArray:
 
 
 def as_channel(name: str, value: Any, length: int, columns: int | None = None) -> FloatArray:
-    """A data channel: numeric, ``(length,)`` or ``(length, columns)``, not all NaN (§10).
+    """A data channel: numeric, ``(length,)`` or ``(length, columns)``, not all NaN.
 
     Parameters
     ----------
@@ -305,7 +305,7 @@ def _median_norm(rows: FloatArray) -> float:
 
 
 def check_accel_units(name: str, accel: FloatArray) -> None:
-    """Raise unless the median ``|f|`` of an (N, 3) accelerometer lies within 0.5–2 g (§10).
+    """Raise unless the median ``|f|`` of an (N, 3) accelerometer lies within 0.5–2 g.
 
     A median near 1 means the channel is in units of g; near 1000 in milli-g. Zero rows (placeholders)
     and non-finite rows are left out of the median.
@@ -321,7 +321,7 @@ def check_accel_units(name: str, accel: FloatArray) -> None:
 
 
 def check_gyro_units(name: str, gyro: FloatArray, accel: FloatArray) -> None:
-    """Raise when the median ``|ω|`` at rest exceeds 1 rad/s, which suggests deg/s (§10).
+    """Raise when the median ``|ω|`` at rest exceeds 1 rad/s, which suggests deg/s.
 
     "At rest" are the samples whose specific-force magnitude is within 0.5 m/s² of g; with fewer than
     10 of them every finite sample is used. ``accel`` has the rows of ``gyro``.
@@ -342,7 +342,7 @@ def check_gyro_units(name: str, gyro: FloatArray, accel: FloatArray) -> None:
 
 
 def zero_rows_to_nan(rows: FloatArray) -> FloatArray:
-    """Copy of (N, 3) ``rows`` with the all-zero rows (a logger's placeholder, Thor sample 0) set to NaN (§10)."""
+    """Copy of (N, 3) ``rows`` with the all-zero rows (a logger's placeholder, Thor sample 0) set to NaN."""
     out = np.array(rows, dtype=float)
     out[np.all(out == 0.0, axis=1)] = np.nan
     return out
@@ -356,7 +356,7 @@ def _differs(a: FloatArray, b: FloatArray) -> NDArray[np.bool_]:
 def changed_rows(values: FloatArray, *, include_first: bool = True) -> NDArray[np.intp]:
     """Indices of the rows of ``values`` (N,) or (N, k) that differ from the previous row (NaN equals NaN).
 
-    Used to find new samples in sample-and-hold channels (§11.4, SwissLog1's magnetometer).
+    Used to find new samples in sample-and-hold channels (SwissLog1's magnetometer).
     """
     array = np.asarray(values, dtype=float)
     if array.shape[0] == 0:
@@ -377,7 +377,7 @@ def gps_epochs(
     *,
     include_first: bool = True,
 ) -> NDArray[np.intp]:
-    """Indices of the samples that start a new GPS epoch (§5.3 "GPS validity", §8.3 step 3).
+    """Indices of the samples that start a new GPS epoch (thesis Section 4.2; Thor preparation step 3).
 
     A sample is a new epoch when the receiver time of week changed, where it is finite at both this
     and the previous sample; otherwise when any of (lat, lon, alt, v_ned) changed, since
@@ -430,7 +430,7 @@ def gps_epochs(
 def fit_hard_iron(
     field: ArrayLike, mask: ArrayLike | None = None
 ) -> tuple[FloatArray, float, float]:
-    """Hard-iron offset by a linear least-squares sphere fit (§8.3 step 2, §11.4).
+    """Hard-iron offset by a linear least-squares sphere fit (Thor preparation step 2).
 
     Solves ``|m|² = 2 c·m + (R² − |c|²)`` for the centre ``c`` and radius ``R`` over the finite rows
     of ``field`` selected by ``mask``.
@@ -450,6 +450,18 @@ def fit_hard_iron(
         The sphere radius (the local field magnitude), in the unit of ``field``.
     residual_rms : float
         RMS of ``|m − c| − R`` over the fitted samples.
+
+    Examples
+    --------
+    Samples of a 0.5 G field in random directions, shifted by a hard-iron offset:
+
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(1)
+    >>> directions = rng.normal(size=(200, 3))
+    >>> field = 0.5 * directions / np.linalg.norm(directions, axis=1, keepdims=True) + [0.1, -0.2, 0.05]
+    >>> offset, radius, residual_rms = fit_hard_iron(field)
+    >>> offset.round(3).tolist(), round(radius, 3), bool(residual_rms < 1e-9)
+    ([0.1, -0.2, 0.05], 0.5, True)
     """
     samples = _numeric("mag.field", field)
     if samples.ndim != 2 or samples.shape[1] != 3:

@@ -1,4 +1,7 @@
-"""``uavtrack estimate``: attitude and wind estimation on flight logs, with targets and baselines (spec §11.4)."""
+"""``uavtrack estimate``: attitude and wind estimation on flight logs, with targets and baselines.
+
+See docs/theory/attitude-filters.md and docs/index.md (the commands).
+"""
 
 from .outputs import ATTITUDE_COLUMNS, WIND_COLUMNS, write_estimate
 from .runner import (

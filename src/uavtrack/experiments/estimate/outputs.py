@@ -1,4 +1,7 @@
-"""Files of ``uavtrack estimate``: attitude, wind and innovation tables, targets, metadata, figures (spec §11.4)."""
+"""Files of ``uavtrack estimate``: attitude, wind and innovation tables, targets, metadata, figures.
+
+The files are listed in docs/index.md (the commands) and docs/theory/attitude-filters.md (outputs).
+"""
 
 from __future__ import annotations
 
@@ -72,7 +75,7 @@ def _write_innovations(path: Path, result: AttitudeResult) -> Path:
 
 
 def write_estimate(run: EstimateRun, out: Path, *, figures: bool = True) -> list[Path]:
-    """Write every file of spec §11.4 into ``out`` and return the paths.
+    """Write every file of ``uavtrack estimate`` into ``out`` and return the paths.
 
     Each file is written to a temporary name and renamed into place, so a full disk or an interruption
     never leaves a table cut mid-row; the error (an :class:`~uavtrack.errors.OutputPathError`) names the file.

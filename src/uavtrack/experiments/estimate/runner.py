@@ -1,4 +1,7 @@
-"""``uavtrack estimate LOG``: read a flight log, run the attitude EKF and its baselines, score them (spec §11.4)."""
+"""``uavtrack estimate LOG``: read a flight log, run the attitude EKF and its baselines, score them.
+
+See docs/index.md (the commands) and docs/theory/attitude-filters.md.
+"""
 
 from __future__ import annotations
 
@@ -27,7 +30,7 @@ COMPARABLE = ("ahrs", "ref42")
 """Estimators that ``--compare`` accepts."""
 
 AHRS_TUNED_NOISES = (0.005, 0.5, 0.1)
-"""σ_g, σ_a, σ_m of the ``ahrs`` EKF: the best point of the spec's §7.2 grid on Thor."""
+"""σ_g, σ_a, σ_m of the ``ahrs`` EKF: the best point of the ``AHRS_GRID`` tuning grid on Thor."""
 
 TARGET_SETS = ("auto", "thor", "swisslog1", "generic")
 """Values of ``--targets``: ``auto`` chooses by the log's content (format, and SwissLog1's signature)."""
@@ -76,7 +79,17 @@ def estimate_config(variant: str = "additive", preset: str = "thesis") -> Attitu
 
 
 def parse_window(text: str, option: str) -> tuple[float, float]:
-    """Parse one ``T0:T1`` string (seconds, ``T0 < T1``); a malformed one raises :class:`InvalidValueError`."""
+    """Parse one ``T0:T1`` string (seconds, ``T0 < T1``); a malformed one raises :class:`InvalidValueError`.
+
+    Examples
+    --------
+    >>> parse_window("300:360", "--drop-gps")
+    (300.0, 360.0)
+    >>> parse_window("360:300", "--drop-gps")
+    Traceback (most recent call last):
+    ...
+    uavtrack.errors.InvalidValueError: --drop-gps: expected finite T0 < T1, found '360:300'
+    """
     parts = text.split(":")
     try:
         t0, t1 = (float(p) for p in parts)

@@ -1,8 +1,9 @@
-"""The target tables of ``uavtrack estimate``: T1-T10 on UMN Thor, S1-S4 on SwissLog1, T9 elsewhere (spec §8.3-§8.5).
+"""The target tables of ``uavtrack estimate``: T1-T10 on UMN Thor, S1-S4 on SwissLog1, T9 elsewhere.
 
 Each check is a :class:`Target` ``{id, value, threshold, passed}``; ``threshold`` is an upper bound, a
 ``[low, high]`` pair, or ``True`` for a yes/no check. The windows and figures below are those of the
-spec's tables (Thor flight 75: wind 6.4 m/s from 276°, taken from an independent batch wind-triangle fit).
+target tables of docs/theory/attitude-filters.md (Thor flight 75: wind 6.4 m/s from 276°, taken from an
+independent batch wind-triangle fit).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ THOR_HELD_OUT = (380.0, 579.0)
 """Air window not used by the hard-iron fit of the default preparation (213-380 s)."""
 THOR_SWAPPED_FIT = (380.0, 579.0)
 THOR_SWAPPED_SCORE = (215.0, 380.0)
-"""The swapped check of spec §8.3 step 2: fit the magnetometer on 380-579 s, score on 215-380 s."""
+"""The swapped check of the Thor preparation (step 2): fit the magnetometer on 380-579 s, score on 215-380 s."""
 THOR_BIAS_WINDOW = (300.0, 579.0)
 THOR_QUIET_WINDOWS = [(15.0, 20.0), (110.0, 120.0), (130.0, 175.0), (640.0, 650.0), (675.0, 685.0)]
 THOR_WIND_WINDOW = (240.0, 530.0)
@@ -219,7 +220,7 @@ def _comparison_targets(result: AttitudeResult, log: FlightLog, compared: dict[s
 def thor_targets(result: AttitudeResult, log: FlightLog, *, drop_gps: list[tuple[float, float]] | None = None,
                  compared: dict[str, AttitudeResult] | None = None,
                  swapped: tuple[AttitudeResult, FlightLog] | None = None) -> list[Target]:
-    """T1-T10 of spec §8.3 on the prepared Thor log (T10 only with ``compared``).
+    """T1-T10 (Thor targets, docs/theory/attitude-filters.md) on the prepared Thor log (T10 only with ``compared``).
 
     T1 is also scored on the air window the magnetometer fit did not see (``T1.held_out``) and, with
     ``swapped`` (the run on the log prepared with the fit on 380-579 s), on 215-380 s (``T1.swapped_fit``).
@@ -271,7 +272,7 @@ def is_swisslog1(log: FlightLog) -> bool:
 
 
 def swisslog_targets(result: AttitudeResult) -> list[Target]:
-    """S1-S4 of spec §8.4 (SwissLog1: irregular dt, degraded start, airspeed take-off)."""
+    """S1-S4 of the SwissLog1 log (docs/theory/attitude-filters.md; irregular dt, degraded start, airspeed take-off)."""
     initialized = result.mode != int(Mode.INIT)
     finite = bool(np.isfinite(result.q_wxyz[initialized]).all() and np.isfinite(result.bias[initialized]).all())
     degraded = bool(np.any(result.flags & int(StatusFlag.INIT_DEGRADED)))

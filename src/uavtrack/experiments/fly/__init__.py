@@ -1,1 +1,4 @@
-"""``uavtrack fly``: the nonlinear 6-DOF flight of the Ultrastick 25e through a flight plan (flight-simulation spec)."""
+"""``uavtrack fly``: the nonlinear 6-DOF flight of the Ultrastick 25e through a flight plan.
+
+See docs/theory/nonlinear-flight.md.
+"""

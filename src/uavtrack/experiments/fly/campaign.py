@@ -1,11 +1,11 @@
-"""The synthetic estimator campaign of attitude spec §8.2 (``uavtrack fly --campaign``).
+"""The synthetic estimator campaign of thesis Sections 4.4.1 and 4.5 (``uavtrack fly --campaign``).
 
 The plan is flown once per wind setting (NW, W); each of the six cases applies its noise and bias to that
 flight's sensors, with 5 seeds for the noisy cases and one for NN. Every case log is run through our EKF
 without (``ours``) and with (``ours-wind``) the wind correction, ref. [42] and, with the ``[compare]``
 extra, ``ahrs``. The tables follow thesis Tables 4.3-4.5 (:mod:`uavtrack.analysis.attitude_campaign`);
 the claims C2-C4, the init-offset runs, B-late, the 1.05 pitot scale and the provisional goal are
-evaluated as in the spec's "Pass criteria".
+evaluated by the pass criteria of docs/theory/attitude-filters.md (synthetic campaign).
 """
 
 from __future__ import annotations
@@ -33,11 +33,11 @@ __all__ = ["ESTIMATORS", "INIT_BIAS", "INIT_OFFSETS_DEG", "CampaignResult", "Cla
            "score_campaign"]
 
 ESTIMATORS = ("ours", "ours-wind", "ref42", "ahrs")
-"""Estimator ids of the campaign tables (flight-simulation spec, "Output")."""
+"""Estimator ids of the campaign tables (docs/theory/nonlinear-flight.md, outputs)."""
 NOISY_SEEDS = 5
-"""Seeds of each noisy case (§8.2)."""
+"""Seeds of each noisy case (docs/theory/attitude-filters.md, synthetic campaign)."""
 INIT_BIAS = (0.007, 0.004, 0.011)
-"""The bias estimate forced at the end of mode 1 in the init-offset runs [rad/s] (thesis §4.4.1) [R]."""
+"""The bias estimate forced at the end of mode 1 in the init-offset runs [rad/s] (thesis Section 4.4.1) [R]."""
 INIT_OFFSETS_DEG = ((0.0, 0.0, 0.0), (10.0, 10.0, 20.0))
 """Initial attitude errors of the two init-offset runs [deg] [R]."""
 INIT_BIAS_LIMIT = 0.002
@@ -48,7 +48,7 @@ ProgressCallback = Callable[[str], None]
 
 @dataclass(frozen=True)
 class Claim:
-    """One pass criterion of §8.2: its id, whether it holds, and the numbers behind the verdict."""
+    """One pass criterion of the synthetic campaign: its id, whether it holds, and the numbers behind the verdict."""
 
     name: str
     holds: bool
@@ -94,7 +94,7 @@ def run_estimators(log: FlightLog, names: Sequence[str], *, backend: str | None 
 
 def score_campaign(flights: Mapping[str, FlightRecord], setup: FlightSetup, *, seeds: int = NOISY_SEEDS,
                    progress: ProgressCallback | None = None, backend: str | None = None) -> CampaignResult:
-    """Run every case, seed and estimator on the two flights (``{"NW": ..., "W": ...}``) and judge §8.2.
+    """Run every case, seed and estimator on the two flights (``{"NW": ..., "W": ...}``) and judge the claims.
 
     Parameters
     ----------
@@ -103,7 +103,7 @@ def score_campaign(flights: Mapping[str, FlightRecord], setup: FlightSetup, *, s
     setup
         The sensor configuration and seed the logs are drawn with.
     seeds
-        Seeds of each noisy case (5 in the spec; fewer for quick runs); NN cases have one.
+        Seeds of each noisy case (5 by default; fewer for quick runs); NN cases have one.
     """
     missing = ahrs_missing_reason()
     names = tuple(n for n in ESTIMATORS if n != "ahrs" or missing is None)
@@ -243,7 +243,8 @@ def _extra_runs(flights: Mapping[str, FlightRecord], setup: FlightSetup, names: 
 
 
 def _estimator_effects(result: AttitudeResult, log: FlightLog, record: FlightRecord) -> list[Claim]:
-    """The lag T_e and the saw of our roll estimate over the roll doublets (§8.2, for robustness.md §1.6)."""
+    """The lag T_e and the saw of our roll estimate over the roll doublets (for the robustness campaign's
+    estimator effects, thesis Section 5.1 and Fig. 5.1; docs/theory/robustness-campaign.md)."""
     truth = reference_at(result.t, log.reference, max_gap_s=0.011)[:, 0]
     index = np.clip(np.searchsorted(record.t, result.t), 0, record.t.size - 1)
     doublets = record.phase_mask("doublet")[index] & (np.asarray(result.mode) > 1)

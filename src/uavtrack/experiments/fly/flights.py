@@ -1,4 +1,4 @@
-"""Fly the plan once per wind setting and turn the flight into estimator-case logs (flight-simulation spec).
+"""Fly the plan once per wind setting and turn the flight into estimator-case logs (docs/theory/nonlinear-flight.md).
 
 The thesis added noise and bias to recorded HIL data with one trajectory for all cases; so does this
 module: :func:`fly_wind_setting` flies the plan once for NW and once for W (the autopilot is fed the true
@@ -46,7 +46,7 @@ class FlightSetup:
 
 
 def controller_of(name: str) -> Controller:
-    """The tuned lateral controller with id ``name`` (``fixed-wing-model.md`` controller ids)."""
+    """The tuned lateral controller with id ``name`` (the controller ids of ``uavtrack compare``)."""
     if name not in CONFIGS:
         raise InvalidValueError(f"controller must be one of {', '.join(CONFIGS)}; got {name!r}")
     return CONFIGS[name]().controller()
@@ -77,7 +77,7 @@ def _command_channels(record: FlightRecord) -> dict[str, TimedChannel]:
 
 def case_log(record: FlightRecord, case: EstimatorCase | str, *, seed: int, repetition: int = 0,
              sensors: SensorConfig | None = None, **sensor_changes: Any) -> FlightLog:
-    """The log of one estimator case on a flight: its sensors with the case's noise and bias (§8.2).
+    """The log of one estimator case on a flight: its sensors with the case's noise and bias (thesis Section 4.5).
 
     ``sensor_changes`` override fields of ``sensors`` (for example ``pitot_scale=1.05`` or
     ``gyro_bias_step_s`` for B-late).

@@ -32,7 +32,7 @@ def save_truth(record: FlightRecord, path: Path) -> Path:
 
 
 def flight_summary_json(flights: Mapping[str, FlightRecord]) -> dict[str, Any]:
-    """``flight.json``: the spec's keys over every flight flown (all must hold) and each flight's own summary.
+    """``flight.json``: the summary keys over every flight flown (all must hold) and each flight's own summary.
 
     ``lifted_off``, ``landed``, ``stopped`` hold when they hold for every flight; ``max_sink_rate_mps`` is the
     largest, ``waypoints_passed`` the smallest and ``realtime_factor`` the slowest of them.
@@ -79,7 +79,7 @@ def _estimator_table(rows: Sequence[CampaignRow], estimator: str, window: str) -
 def campaign_markdown(result: CampaignResult, flights: Mapping[str, FlightRecord], seeds: int) -> str:
     """``campaign.md``: the claims, one table per estimator and window (thesis Tables 4.3-4.5), the extra runs."""
     lines = [
-        "# Synthetic estimator campaign (attitude spec §8.2)",
+        "# Synthetic estimator campaign (thesis Sections 4.4.1 and 4.5)",
         "",
         "Our JSBSim model of the Ultrastick 25e, our autopilot and our sensor noise levels, not the thesis' HIL "
         "data: the numbers may legitimately differ from Tables 4.3-4.5. MIN and MAX are the signed extremes of "

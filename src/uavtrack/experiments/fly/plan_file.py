@@ -1,4 +1,4 @@
-"""Flight-plan files of ``uavtrack fly`` (``flight-simulation.md``: "The plan is a TOML file users can edit").
+"""Flight-plan files of ``uavtrack fly``: the plan is a TOML file users can edit (docs/theory/nonlinear-flight.md).
 
 The packaged :data:`DEFAULT_PLAN_FILE` (``default_plan.toml`` next to this module) spells out
 :func:`uavtrack.sim.fixed_wing.plan.default_plan`; a user copies and edits it. :func:`load_plan` reads

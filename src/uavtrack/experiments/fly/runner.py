@@ -1,9 +1,11 @@
-"""``uavtrack fly``: fly the plan, write the logs, the truth, the figures and ``flight.json`` (flight-simulation spec).
+"""``uavtrack fly``: fly the plan, write the logs, the truth, the figures and ``flight.json``.
+
+The flight, autopilot, sensors and wind are described in docs/theory/nonlinear-flight.md.
 
 :func:`run_fly` flies the plan once per wind setting the requested cases need, writes one log per case
 (``log_<case>.npz`` + its JSON sidecar, readable by ``uavtrack estimate``), the 200 Hz truth per flight,
 the figures, ``flight.json`` and ``meta.json``, and scores our EKF on each log (RMS against the truth,
-mode switches). :func:`run_fly_campaign` flies NW and W and runs the §8.2 campaign.
+mode switches). :func:`run_fly_campaign` flies NW and W and runs the synthetic estimator campaign.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ Progress = Callable[[str], None]
 
 
 class FlyConfig(BaseModel):
-    """Settings of ``uavtrack fly`` (flight-simulation spec; attitude spec §8.2)."""
+    """Settings of ``uavtrack fly`` (docs/theory/nonlinear-flight.md; docs/theory/attitude-filters.md)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -203,7 +205,7 @@ def run_fly(config: FlyConfig, out: Path, *, progress: Progress | None = None, f
 
 def run_fly_campaign(config: FlyConfig, out: Path, *, progress: Progress | None = None,
                      figures: bool = True) -> FlyRun:
-    """Fly NW and W and run the six cases of attitude spec §8.2; write the campaign tables and the flights."""
+    """Fly NW and W and run the six cases of thesis Section 4.5; write the campaign tables and the flights."""
     prepare_output_dir(out)
     setup = config.setup()
     flights = _fly_all(setup, ["NW", "W"], progress)

@@ -1,4 +1,5 @@
-"""Quadrotor experiments (``quadrotor.md`` sections 6-7): scenario registry, configuration, runner, outputs."""
+"""Quadrotor experiments (docs/theory/quadrotor-experiments.md, scenarios and outputs): registry, configuration,
+runner, outputs."""
 
 from .config import SCENARIOS, QuadrotorConfig
 from .scenarios import REGISTRY, ScenarioResult, Table, run_scenario

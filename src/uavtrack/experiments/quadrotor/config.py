@@ -1,4 +1,4 @@
-"""Frozen configuration and the weights of the quadrotor experiments (``quadrotor.md`` sections 4 and 6)."""
+"""Frozen configuration and the weights of the quadrotor experiments (docs/theory/quadrotor-experiments.md)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from ...models.quadrotor import LUUKKONEN_2011, SAMPLE_TIME
 
 SCENARIOS = ("open-loop", "lqr-finite", "lqr-steady", "track-waypoint", "track-sine", "track-sine-noise",
              "causal-vs-preview", "lqg", "track-yaw", "saturation")
-"""Scenario ids in the order of spec section 6."""
+"""Scenario ids in the order A-E of docs/theory/quadrotor-experiments.md (scenarios)."""
 DEFAULT_HORIZONS = {"open-loop": 20.0, "lqr-finite": 20.0, "lqr-steady": 20.0}
 """Scenario horizons [s] other than the default 30 s (A-C run 20 s, D and E 30 s)."""
 PlantName = Literal["linear", "nonlinear"]
@@ -21,7 +21,7 @@ PLANT_CHOICES: dict[str, tuple[PlantName, ...]] = {
     "linear": ("linear",), "nonlinear": ("nonlinear",), "both": ("linear", "nonlinear")}
 """Values of ``--plant`` and the plants they select."""
 
-# --- initial states (spec section 6) ------------------------------------------------------------
+# --- initial states (the paper's Section III) ---------------------------------------------------
 X0_PAPER = np.zeros(12)
 X0_PAPER[0:6] = (10.0, 10.0, 10.0, 0.5, 0.5, 0.05)
 X0_PAPER.setflags(write=False)
@@ -50,7 +50,7 @@ def bryson(ranges: list[float] | tuple[float, ...]) -> FloatArray:
     return np.diag(1.0 / np.asarray(ranges, dtype=float) ** 2)
 
 
-# --- weights (spec section 4) -------------------------------------------------------------------
+# --- weights (Bryson's rule, our ranges; docs/theory/quadrotor-experiments.md) ------------------
 Q_REG = bryson([5.0] * 3 + [0.5] * 3 + [5.0] * 3 + [1.0] * 3)
 """REG state weight ``diag(0.04 I3, 4 I3, 0.04 I3, I3)``."""
 R_REG = bryson([1.0, 0.1, 0.1, 0.02])

@@ -1,4 +1,4 @@
-"""Writing a quadrotor scenario's folder ``DIR/<scenario>/`` (``quadrotor.md`` section 7).
+"""Writing a quadrotor scenario's folder ``DIR/<scenario>/`` (docs/theory/quadrotor-experiments.md, outputs).
 
 ``meta.json``, ``metrics.json`` (metrics plus the ``checks`` list), ``trajectory_<plant>.csv``, the
 tables (CSV and Markdown) and the figures (PNG and PDF).

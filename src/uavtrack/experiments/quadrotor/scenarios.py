@@ -1,8 +1,9 @@
-"""The quadrotor scenario registry (``quadrotor.md`` section 6): frozen configs in, frozen results out.
+"""The quadrotor scenario registry (the paper's Section III, Figs. 1-9, and our extensions): frozen configs in,
+frozen results out.
 
 Every scenario function takes a :class:`~.config.QuadrotorConfig` and returns a
-:class:`ScenarioResult` holding the runs, the metrics (section 7), the checks of section 6 and any
-tables. Nothing here writes files; see :mod:`.outputs`.
+:class:`ScenarioResult` holding the runs, the metrics, the checks of each scenario and any
+tables (docs/theory/quadrotor-experiments.md). Nothing here writes files; see :mod:`.outputs`.
 """
 
 from __future__ import annotations
@@ -78,9 +79,9 @@ class ScenarioResult:
     runs : tuple of Run
         Every closed-loop run (the trajectories).
     metrics : Mapping
-        JSON-ready metrics (section 7).
+        JSON-ready metrics (docs/theory/quadrotor-experiments.md, metrics).
     checks : tuple of Check
-        The checks of section 6.
+        The checks of the scenario (docs/theory/quadrotor-experiments.md, scenarios).
     tables : tuple of Table
         Extra tables (the causal-vs-preview comparison and sweep).
     plotted : tuple of int
@@ -144,13 +145,13 @@ def sine_values(steps: int, outputs: tuple[int, ...], x0: FloatArray, amp: float
 
 def preview_tracker(model: LinearSystem, outputs: tuple[int, ...], Q_y: FloatArray, values: FloatArray,
                     steps: int) -> OutputTracker:
-    """The TRK / TRK7 preview tracker (section 5.3) with ``Q_f = 100 Q_y``, ``Q_aux = 0`` and ``R_trk``."""
+    """The TRK / TRK7 preview tracker (paper eqs. 8-9) with ``Q_f = 100 Q_y``, ``Q_aux = 0`` and ``R_trk``."""
     return finite_horizon_output_tracker(_with_outputs(model, outputs), Q_y=Q_y, R=R_TRK, Q_f=QF_FACTOR * Q_y,
                                          reference=values[: steps + 1])
 
 
 def causal_tracker(model: LinearSystem) -> LQTracker:
-    """CAUSAL (section 5.4): ``K1 = K_ss(REG)``, ``Q2 = Q_y``, ``Q1 = 0``, ``R_trk``, on the TRK outputs."""
+    """CAUSAL (thesis eqs. 2.6-2.23): ``K1 = K_ss(REG)``, ``Q2 = Q_y``, ``Q1 = 0``, ``R_trk``, on the TRK outputs."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LeastSquaresTrackingWarning)
         return design_lq_tracker(_with_outputs(model, OUTPUTS_TRK), Q1=np.zeros((12, 12)), Q2=Q_Y_TRK, R=R_TRK,
@@ -183,7 +184,7 @@ def _finite(value: float | None) -> float | None:
 
 
 def run_metrics(run: Run, R: FloatArray, dt: float) -> dict[str, Any]:
-    """The section-7 metrics of one run (JSON-ready)."""
+    """The metrics of one run (JSON-ready; docs/theory/quadrotor-experiments.md, metrics)."""
     t, x, ref = run.t, run.x, run.reference
     e = qm.tracking_error(x, ref, run.outputs)
     tilt = np.arccos(np.clip(np.cos(x[:, 3]) * np.cos(x[:, 4]), -1.0, 1.0))
@@ -280,7 +281,7 @@ def open_loop(cfg: QuadrotorConfig) -> ScenarioResult:
 
 # --- B. finite-horizon LQR --------------------------------------------------------------------------
 def lqr_finite(cfg: QuadrotorConfig) -> ScenarioResult:
-    """B. ``lqr-finite``: REG with the time-varying gains of section 5.1 (Figs. 2-3)."""
+    """B. ``lqr-finite``: REG with the time-varying gains of the finite-horizon LQR (paper eqs. 3-4; Figs. 2-3)."""
     model, N = _model(cfg), cfg.steps
     design = finite_horizon_lqr(model, Q=Q_REG, R=R_REG, horizon=N, P_terminal=QF_FACTOR * Q_REG)
     runs = [_loop(cfg, plant, _gain_law(design.K), model=model, reference=_zero_reference(N), outputs=ALL_STATES,
@@ -311,7 +312,7 @@ def _lq_cost(model: LinearSystem, K: FloatArray, x0: FloatArray, Q: FloatArray, 
 
 # --- C. steady-state LQR ----------------------------------------------------------------------------
 def lqr_steady(cfg: QuadrotorConfig) -> ScenarioResult:
-    """C. ``lqr-steady``: the iterated steady gain of section 5.2 (Fig. 4)."""
+    """C. ``lqr-steady``: the iterated steady gain (paper eq. 5; Fig. 4)."""
     model, N, x0 = _model(cfg), cfg.steps, cfg.initial_state
     Q_f = QF_FACTOR * Q_REG
     iteration = iterate_riccati(model.A, model.B, Q_REG, R_REG, Q_f)
@@ -456,7 +457,7 @@ def _sweep(cfg: QuadrotorConfig, model: LinearSystem, causal: LQTracker) -> Tabl
 
 
 def causal_vs_preview(cfg: QuadrotorConfig) -> ScenarioResult:
-    """E1. ``causal-vs-preview``: CAUSAL (section 5.4) against TRK (5.3) on D1, D2 and D3, plus a period sweep."""
+    """E1. ``causal-vs-preview``: CAUSAL (thesis eqs. 2.6-2.23) against TRK (paper eqs. 8-9) on D1-D3, plus a sweep."""
     N, model, x0 = cfg.steps, _model(cfg), cfg.initial_state
     causal = causal_tracker(model)
     references = {"waypoint": (waypoint_values(N, OUTPUTS_TRK), False),
@@ -502,7 +503,7 @@ def causal_vs_preview(cfg: QuadrotorConfig) -> ScenarioResult:
 
 # --- E2. LQG ----------------------------------------------------------------------------------------
 def lqg(cfg: QuadrotorConfig) -> ScenarioResult:
-    """E2. ``lqg``: D3 with sensor noise, the steady Kalman filter of section 5.5 and TRK7 acting on the estimate."""
+    """E2. ``lqg``: D3 with sensor noise, the steady Kalman filter (LQG) and TRK7 acting on the estimate."""
     N, model, x0 = cfg.steps, _model(cfg), cfg.initial_state
     values = sine_values(N, OUTPUTS_TRK7, x0, cfg.amp, SINE_PERIOD, cfg.dt)
     tracker = preview_tracker(model, OUTPUTS_TRK7, Q_Y_TRK7, values, N)
@@ -572,7 +573,7 @@ def track_yaw(cfg: QuadrotorConfig) -> ScenarioResult:
 
 # --- E4. rotor saturation ---------------------------------------------------------------------------
 def saturation(cfg: QuadrotorConfig) -> ScenarioResult:
-    """E4. ``saturation``: nonlinear plant with rotor clipping (section 5.6); cases 1-3 and TRK on D2."""
+    """E4. ``saturation``: nonlinear plant with rotor clipping (rotor space); cases 1-3 and TRK on D2."""
     N, model, x0 = cfg.steps, _model(cfg), cfg.initial_state
     K_reg = np.asarray(iterate_riccati(model.A, model.B, Q_REG, R_REG, QF_FACTOR * Q_REG).K)
     K_agg = np.asarray(iterate_riccati(model.A, model.B, Q_REG_A, R_REG_A, QF_FACTOR * Q_REG_A).K)
@@ -630,5 +631,27 @@ assert tuple(REGISTRY) == SCENARIOS
 
 
 def run_scenario(cfg: QuadrotorConfig) -> ScenarioResult:
-    """Run the scenario named by ``cfg.scenario``."""
+    """Run the scenario named by ``cfg.scenario``.
+
+    Parameters
+    ----------
+    cfg : QuadrotorConfig
+        Scenario id, plants, horizon, seed and the other options.
+
+    Returns
+    -------
+    ScenarioResult
+        The runs, the metrics, the checks and any tables; nothing is written.
+
+    Examples
+    --------
+    The iterated steady LQR gain (scenario C) on the linear plant:
+
+    >>> from uavtrack.experiments.quadrotor import QuadrotorConfig
+    >>> result = run_scenario(QuadrotorConfig("lqr-steady", plants=("linear",)))
+    >>> result.passed, len(result.runs), result.config.steps
+    (True, 1, 200)
+    >>> result.metrics["riccati_iterations"], round(result.metrics["spectral_radius"], 3)
+    (203, 0.944)
+    """
     return REGISTRY[cfg.scenario](cfg)

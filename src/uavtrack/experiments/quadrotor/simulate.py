@@ -1,4 +1,4 @@
-"""Closed loops of the quadrotor scenarios on the linear and the nonlinear plant (``quadrotor.md`` section 6).
+"""Closed loops of the quadrotor scenarios on the linear and the nonlinear plant.
 
 Pure numerics: the functions return frozen :class:`Run` objects and never touch files.
 
@@ -151,7 +151,7 @@ def closed_loop(
     kalman : SteadyKalman, optional
         Steady filter; the law then acts on its posterior estimate.
     omega_max : float, optional
-        Rotor limit [rad/s]; enables rotor clipping (spec section 5.6).
+        Rotor limit [rad/s]; enables rotor clipping (docs/theory/quadrotor-experiments.md, rotor saturation).
 
     Returns
     -------

@@ -1,6 +1,7 @@
 """Robustness campaigns: chunk plan, crash-safe storage, executors and the generic driver.
 
-Spec robustness.md §4.3–§4.6 and §6. The driver is independent of the physics: it runs a list of
+Design: docs/theory/robustness-campaign.md (chunking, executors, determinism, storage and resume,
+failure behaviour). The driver is independent of the physics: it runs a list of
 :class:`ChunkSpec` through a top-level pure chunk function and stores the results crash-safely.
 """
 

@@ -1,4 +1,4 @@
-"""The robustness campaign of the LQ and minimax trackers: configuration, chunk task, summary (spec §1-§3).
+"""The robustness campaign of the LQ and minimax trackers: configuration, chunk task, summary (thesis Chapter 5).
 
 :func:`robustness_chunk` is the top-level task the driver sends to workers: a pure function of the
 campaign configuration (a JSON-ready dict) and a :class:`~.plan.ChunkSpec`. Each process builds the
@@ -35,7 +35,10 @@ CONTROLLER_PARAMETERS = {"lq-tracker": LQ_PARAMETERS, "minimax": MM_PARAMETERS}
 
 
 class RobustnessConfig(BaseModel):
-    """A robustness campaign (spec §1.3-§1.7, §3): controller, level grid, corners, effects, seed."""
+    """A robustness campaign (thesis Section 5.1): controller, level grid, corners, effects, seed.
+
+    Levels, corners, estimator effects and the roll-doublet scenario: docs/theory/robustness-campaign.md.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -44,7 +47,7 @@ class RobustnessConfig(BaseModel):
     limit_corners: int | None = Field(default=None, ge=1, description="first N corners of each level")
     seed: int = Field(default=0, ge=0)
     noise_mode: Literal["common", "per_corner", "off"] = Field(
-        default="common", description="one noise realisation for all corners, one per corner, or none (spec §1.6)")
+        default="common", description="one noise realisation for all corners, one per corner, or none")
     delay: Literal["pade2", "exact", "integer"] = Field(
         default="pade2", description="truth-plant delay model: the thesis' Padé, exact fractional or whole samples")
     saw: bool = True
@@ -73,7 +76,7 @@ class RobustnessConfig(BaseModel):
         return full if self.limit_corners is None else min(full, self.limit_corners)
 
     def max_delay(self) -> float | None:
-        """The largest ``T_d`` [s] the command register of the buffer delay models holds (spec §2.1).
+        """The largest ``T_d`` [s] the command register of the buffer delay models holds.
 
         Corners and uniform draws stay within ``T_d (1 + L scale)`` at the largest level; a normal draw is held
         to six standard deviations beyond it (its rarer tail is marked invalid, not clipped).
@@ -130,7 +133,7 @@ def campaign_setup(config_json: str) -> CampaignSetup:
 
 
 def robustness_chunk(spec: ChunkSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
-    """Per-corner arrays of one chunk (the driver's task; spec §4.4)."""
+    """Per-corner arrays of one chunk (the driver's task)."""
     settings = {key: value for key, value in config.items() if key != "engine_version"}
     setup = campaign_setup(canonical_json(settings))
     return evaluate_corners(setup, spec.level_pct, spec.start, spec.stop)
@@ -154,7 +157,7 @@ def assemble_levels(chunks: list[tuple[ChunkSpec, dict[str, np.ndarray]]]) -> di
 
 
 def summary_from_levels(config: RobustnessConfig, levels: dict[int, dict[str, np.ndarray]]) -> dict[str, Any]:
-    """``summary.json``: per-level arrays under ``levels_pct, n_all, n_valid, n_unstable, PI, ...`` (spec §3)."""
+    """``summary.json``: per-level arrays under ``levels_pct, n_all, n_valid, n_unstable, PI, ...``."""
     rows = [summarize_level(levels[i]) for i in sorted(levels)]
     summary: dict[str, Any] = {
         "controller": config.controller,

@@ -1,7 +1,7 @@
 """Generic campaign driver: runs a chunk plan through a pure chunk function, stores results crash-safely.
 
-Spec robustness.md §4.4 (executors, in-flight limit, worker death), §4.5 (determinism), §4.6
-(storage, resume, progress) and §6 (failure behaviour). The driver knows nothing of the physics: a
+Design: docs/theory/robustness-campaign.md (executors, in-flight limit, worker death; determinism;
+storage, resume, progress; failure behaviour). The driver knows nothing of the physics: a
 chunk function ``chunk_fn(spec, config) -> dict[str, ndarray]`` is a top-level (picklable) pure
 function of the campaign config and the chunk's corner range. Only the driver writes files.
 
@@ -15,7 +15,7 @@ owner exits or dies. A Dask scheduler is connected to before the folder is touch
 unreachable one costs at most ``scheduler_timeout`` seconds and leaves no manifest behind.
 
 Test hook: with ``UAVTRACK_ROBUST_KILL_AFTER=n`` in the environment the driver calls
-``os._exit(137)`` right after its n-th commit of the run, simulating a crash (§7 item 5).
+``os._exit(137)`` right after its n-th commit of the run, simulating a crash (the kill-and-resume test).
 """
 
 from __future__ import annotations
@@ -68,11 +68,11 @@ EXIT_FAILED_CHUNKS = 3
 EXIT_WRITE_ERROR = 74  # sysexits EX_IOERR
 EXIT_INTERRUPTED = 130
 KILL_AFTER_ENV = "UAVTRACK_ROBUST_KILL_AFTER"
-"""Test hook (§7 item 5): ``os._exit(137)`` after this many commits."""
+"""Test hook (kill-and-resume test): ``os._exit(137)`` after this many commits."""
 RATE_WINDOW = 20
-"""Chunks in the moving average of the corner rate (§4.6)."""
+"""Chunks in the moving average of the corner rate (progress lines)."""
 SMALL_JOB_CORNERS = 8192
-"""Below this many corners to compute, an unspecified worker count runs in-process (§4.4)."""
+"""Below this many corners to compute, an unspecified worker count runs in-process."""
 
 ChunkFn = Callable[[ChunkSpec, dict[str, Any]], Mapping[str, Any]]
 """``chunk_fn(spec, config) -> {name: ndarray}``; an optional ``"meta"`` entry (a JSON dict, e.g.
@@ -89,7 +89,7 @@ class ChunkResult:
 
 
 def execute_chunk(chunk_fn: ChunkFn, spec: ChunkSpec, config: dict[str, Any]) -> ChunkResult:
-    """Run one chunk in a worker: pin BLAS threads, call ``chunk_fn`` and time it (§4.4).
+    """Run one chunk in a worker: pin BLAS threads, call ``chunk_fn`` and time it.
 
     Top-level so that every executor can pickle it; ``chunk_fn`` must be top-level too.
     """
@@ -106,7 +106,7 @@ def execute_chunk(chunk_fn: ChunkFn, spec: ChunkSpec, config: dict[str, Any]) ->
 
 @dataclass(frozen=True)
 class Progress:
-    """State passed to the progress callback after every committed chunk (§4.6).
+    """State passed to the progress callback after every committed chunk.
 
     Attributes
     ----------
@@ -209,7 +209,7 @@ def format_progress(progress: Progress, label: str = "") -> str:
 
 
 class ProgressPrinter:
-    """Progress callback printing one line per finished chunk, at most every 2 s (§4.6).
+    """Progress callback printing one line per finished chunk, at most every 2 s.
 
     Uses ``rich`` on stderr when installed (plain stderr otherwise, or the given ``stream``). The
     last chunk's line is always printed. With ``quiet`` only :meth:`summary` prints.
@@ -338,11 +338,11 @@ def _stamp_plan(plan: Sequence[ChunkSpec], digest: str) -> list[ChunkSpec]:
 
 
 class _WriteError(Exception):
-    """A commit failed with an OSError (disk full...): stop cleanly, the chunk is not done (§6)."""
+    """A commit failed with an OSError (disk full...): stop cleanly, the chunk is not done (exit code 74)."""
 
 
 def _is_retryable(exc: BaseException) -> bool:
-    """Lost-worker errors that count as an attempt (§4.4); other exceptions are deterministic bugs."""
+    """Lost-worker errors that count as an attempt; other exceptions are deterministic bugs."""
     return isinstance(exc, MemoryError | CancelledError) or type(exc).__name__ == "KilledWorker"
 
 
@@ -403,7 +403,7 @@ def run_campaign(
     scheduler_timeout: float = DEFAULT_SCHEDULER_TIMEOUT_S,
     lock: bool = True,
 ) -> CampaignOutcome:
-    """Run every missing chunk of ``plan`` through ``chunk_fn`` and commit the results (§4.4–§4.6).
+    """Run every missing chunk of ``plan`` through ``chunk_fn`` and commit the results.
 
     Parameters
     ----------
@@ -411,11 +411,11 @@ def run_campaign(
         Campaign config (JSON data); its :func:`~.plan.campaign_hash` identifies the campaign and is
         passed unchanged to ``chunk_fn``.
     plan : sequence of ChunkSpec
-        Chunks, e.g. from :func:`~.plan.plan_chunks`; specs without a hash are stamped with it.
+        Chunks, e.g. from :func:`~.plan.plan_chunks`; chunks without a hash are stamped with it.
     chunk_fn : callable
         Top-level pure function ``chunk_fn(spec, config) -> {name: ndarray}`` (see :data:`ChunkFn`).
     out : path
-        Campaign folder (§4.6).
+        Campaign folder (manifest, chunk files, ``done.jsonl``).
     resume : bool
         Complete an existing campaign: require an equal hash and plan, delete stray tmp files, accept
         every valid chunk file, repair ``done.jsonl`` and submit only the missing chunks.
@@ -427,7 +427,7 @@ def run_campaign(
     progress : callable, optional
         Called with a :class:`Progress` after every commit (e.g. a :class:`ProgressPrinter`).
     max_attempts : int
-        Attempts per chunk before it goes to ``failed.jsonl`` (§4.4).
+        Attempts per chunk before it goes to ``failed.jsonl``.
     executor_factory : callable, optional
         Builds the executor instead of ``make_executor`` (benchmarks, tests); called again after a
         broken process pool.

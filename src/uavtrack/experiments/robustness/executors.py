@@ -1,4 +1,4 @@
-"""Executors of a campaign: in-process, local process pool, Dask cluster (spec robustness.md §4.4).
+"""Executors of a campaign: in-process, local process pool, Dask cluster (docs/theory/robustness-campaign.md).
 
 Everything is a :class:`concurrent.futures.Executor`. Selection: an explicit scheduler address wins
 over ``DASK_SCHEDULER_ADDRESS``, which wins over the worker count; one worker (or a small job)
@@ -35,7 +35,7 @@ __all__ = [
 T = TypeVar("T")
 
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-"""Environment variables that pin BLAS/OpenMP thread pools (§4.4)."""
+"""Environment variables that pin BLAS/OpenMP thread pools (one thread per worker)."""
 
 _threadpool_limiter: Any = None
 
@@ -46,7 +46,7 @@ DEFAULT_SCHEDULER_TIMEOUT_S = 10.0
 
 
 class ClusterUnavailableError(UavtrackError, ImportError):
-    """A Dask scheduler was requested but ``distributed`` is not installed (§6)."""
+    """A Dask scheduler was requested but ``distributed`` is not installed (install ``uavtrack[cluster]``)."""
 
 
 class SchedulerUnreachableError(UavtrackError, ConnectionError):
@@ -70,7 +70,7 @@ def _exit_when_orphaned(driver_pid: int) -> None:
 
 
 def start_pool_worker(driver_pid: int) -> None:
-    """Process-pool initializer: pin BLAS, and end this worker when the driver dies (§4.6).
+    """Process-pool initializer: pin BLAS, and end this worker when the driver dies.
 
     A driver killed by SIGKILL cannot shut its pool down; its idle workers would otherwise live on with
     init as their parent. A daemon thread notices the new parent within :data:`ORPHAN_POLL_S` and exits.
@@ -80,7 +80,7 @@ def start_pool_worker(driver_pid: int) -> None:
 
 
 def pin_blas_threads() -> None:
-    """Pin BLAS and OpenMP to one thread in this process (idempotent; §4.4).
+    """Pin BLAS and OpenMP to one thread in this process (idempotent).
 
     Sets ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS`` and ``MKL_NUM_THREADS`` to 1 (effective for
     libraries loaded later and for child processes) and, when ``threadpoolctl`` is importable, limits
@@ -98,7 +98,7 @@ def pin_blas_threads() -> None:
 
 
 class InlineExecutor(Executor):
-    """Runs each task in the calling process at submit time: no processes, no pickling (§4.4).
+    """Runs each task in the calling process at submit time: no processes, no pickling.
 
     Exceptions go into the future like in any executor, except ``KeyboardInterrupt`` and
     ``SystemExit``, which propagate from :meth:`submit`.
@@ -125,7 +125,7 @@ class InlineExecutor(Executor):
 
 
 class DaskExecutor(Executor):
-    """A ``distributed`` client's executor that also closes the client on shutdown (§4.4).
+    """A ``distributed`` client's executor that also closes the client on shutdown.
 
     Parameters
     ----------
@@ -171,7 +171,7 @@ def make_executor(
     *,
     timeout: float = DEFAULT_SCHEDULER_TIMEOUT_S,
 ) -> Executor:
-    """The executor of §4.4.
+    """The executor of a campaign (docs/theory/robustness-campaign.md, executors).
 
     Parameters
     ----------

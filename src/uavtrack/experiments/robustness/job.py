@@ -1,4 +1,6 @@
-"""``uavtrack robustness run``, ``report``, ``replay`` and ``export``: a whole campaign in a folder (spec §3, §4.6).
+"""``uavtrack robustness run``, ``report``, ``replay`` and ``export``: a whole campaign in a folder.
+
+Outputs, storage and resume: docs/theory/robustness-campaign.md.
 
 Faults these commands handle (issue 13): the output folder is checked before any work; the campaign
 folder is locked while a run or a report writes into it (``run`` and ``report`` refuse a folder
@@ -62,7 +64,32 @@ OPTION_OF_FIELD = {
 
 
 def levels_from_text(text: str, controller: str) -> tuple[float, ...]:
-    """``"0:90:5"`` or ``"0,35"`` validated against the controller's parameter set (spec §6)."""
+    """``"0:90:5"`` or ``"0,35"`` validated against the controller's parameter set.
+
+    Parameters
+    ----------
+    text : str
+        ``START:STOP:STEP`` (inclusive stop) or a comma list, in percent.
+    controller : str
+        ``"lq-tracker"`` or ``"minimax"``; its parameter set bounds the levels.
+
+    Returns
+    -------
+    tuple of float
+        The levels in percent, sorted and distinct.
+
+    Raises
+    ------
+    InvalidValueError
+        A malformed, unsorted, duplicated or negative grid, or a level the parameter set cannot take.
+
+    Examples
+    --------
+    >>> levels_from_text("0:20:5", "lq-tracker")
+    (0.0, 5.0, 10.0, 15.0, 20.0)
+    >>> levels_from_text("0,35", "minimax")
+    (0.0, 35.0)
+    """
     parameters = RobustnessConfig(controller=controller).parameters()  # type: ignore[arg-type]
     try:
         return tuple(float(level) for level in parse_levels(text, parameters).levels_pct)
@@ -298,7 +325,37 @@ def run_robustness(
     The options are checked and ``out`` is prepared before any work; the folder stays locked from
     before its manifest is read or written until the report is written, so a second run on the same
     folder is refused naming this one's pid. ``force_new`` moves a campaign already in ``out`` aside
-    (``<out>.old-K``) and starts afresh (spec §6).
+    (``<out>.old-K``) and starts afresh.
+
+    Parameters
+    ----------
+    config : RobustnessConfig
+        The campaign (controller, levels, corners, effects, seed), e.g. from :func:`robustness_config`.
+    out : Path
+        Campaign folder; created when missing.
+    resume : bool
+        Complete an interrupted campaign in ``out`` (its config must be equal).
+    force_new : bool
+        Move a campaign already in ``out`` aside to ``<out>.old-K`` and start afresh.
+    workers : int, optional
+        Local worker processes; ``None`` means one per CPU (in-process for small jobs), 1 means in-process.
+    scheduler : str, optional
+        Dask scheduler address ``tcp://HOST:PORT`` (the ``[cluster]`` extra).
+    scheduler_timeout : float
+        Seconds to wait for the Dask scheduler to answer (> 0).
+    progress : callable, optional
+        Called with a :class:`~.driver.Progress` after every committed chunk.
+    figures : bool
+        Write the PNG and PDF figures of the report (matplotlib).
+
+    Returns
+    -------
+    outcome : CampaignOutcome
+        Exit code (0 complete, 3 failed chunks, 74 write error, 130 interrupted) and the chunks committed,
+        resumed and failed.
+    summary : dict or None
+        The content of ``summary.json`` (per-level lists, one entry per level: ``levels_pct``, ``n_all``,
+        ``n_valid``, ``n_unstable``, ``PI``, ...) when the campaign is complete, else ``None``.
 
     Raises
     ------
@@ -310,6 +367,24 @@ def run_robustness(
         Another process holds ``out``.
     CampaignError
         ``out`` holds the output of another command, or (with ``resume``) no campaign.
+
+    Examples
+    --------
+    A tiny LQ-tracker campaign: levels 0 % and 35 %, the first 4 corners of each, in-process, NumPy loop.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> config = robustness_config(controller="lq-tracker", levels_pct=(0.0, 35.0), limit_corners=4,
+    ...                            kernel="numpy")
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     outcome, summary = run_robustness(config, Path(tmp) / "lq", workers=1, figures=False)
+    ...     written = sorted(p.name for p in (Path(tmp) / "lq").glob("*.json"))
+    >>> outcome.exit_code, len(outcome.committed)
+    (0, 2)
+    >>> summary["levels_pct"], summary["n_all"], summary["n_unstable"], summary["PI"]
+    ([0.0, 35.0], [4, 4], [0, 0], [0.0, 0.0])
+    >>> written
+    ['manifest.json', 'meta.json', 'summary.json']
     """
     if resume and force_new:
         raise InvalidValueError("--resume and --force-new exclude each other: --resume completes the campaign in "

@@ -1,8 +1,8 @@
-"""Chunk plan and campaign hash of a robustness campaign (spec robustness.md §4.3, §4.5, §4.6).
+"""Chunk plan and campaign hash of a robustness campaign (docs/theory/robustness-campaign.md, chunking and determinism).
 
 A campaign is a list of :class:`ChunkSpec`: contiguous ranges of corner ids within one uncertainty
 level. Results are a pure function of (campaign config, corner id), so the plan only decides how the
-work is cut, never what is computed (§4.5).
+work is cut, never what is computed.
 """
 
 from __future__ import annotations
@@ -31,14 +31,14 @@ __all__ = [
 ]
 
 DEFAULT_CHUNK_SIZE = 2048
-"""Default corners per chunk (§4.3): 38 chunks for LQ, 304 for MM, about 1–1.5 s of work each."""
+"""Default corners per chunk: 38 chunks for LQ, 304 for MM, about 1–1.5 s of work each."""
 DEFAULT_MEM_BUDGET = 256 * 2**20
-"""Memory budget per worker in bytes (§4.3)."""
+"""Memory budget per worker in bytes."""
 
 
 @dataclass(frozen=True)
 class ChunkSpec:
-    """One unit of work: corners ``start:stop`` of level ``level_index`` (§4.4, §4.6).
+    """One unit of work: corners ``start:stop`` of level ``level_index``.
 
     Attributes
     ----------
@@ -51,7 +51,7 @@ class ChunkSpec:
     start, stop : int
         Corner ids ``c`` of the chunk, ``start <= c < stop``.
     attempt : int
-        Execution attempt, 1 for the first; bumped by the driver after a worker death (§4.4).
+        Execution attempt, 1 for the first; bumped by the driver after a worker death.
         It never enters a result, so a retried chunk reproduces its file byte for byte.
     """
 
@@ -64,7 +64,7 @@ class ChunkSpec:
 
     @property
     def chunk_id(self) -> str:
-        """File-name id, e.g. ``"L07_C002048-004096"`` (§4.6); unique within a campaign."""
+        """File-name id, e.g. ``"L07_C002048-004096"``; unique within a campaign."""
         return f"L{self.level_index:02d}_C{self.start:06d}-{self.stop:06d}"
 
     @property
@@ -99,14 +99,15 @@ class ChunkSpec:
 def effective_chunk_size(
     requested: int, bytes_per_corner: float | None = None, mem_budget: int = DEFAULT_MEM_BUDGET
 ) -> int:
-    """``min(requested, mem_budget // bytes_per_corner)``, at least 1 (§4.3).
+    """``min(requested, mem_budget // bytes_per_corner)``, at least 1.
 
     Parameters
     ----------
     requested : int
         Requested corners per chunk (``--chunk``).
     bytes_per_corner : float, optional
-        Peak bytes per corner, ``B_corner`` of §4.3; ``None`` applies no memory cap.
+        Peak bytes per corner, ``B_corner`` (docs/theory/robustness-campaign.md, chunking and memory);
+        ``None`` applies no memory cap.
     mem_budget : int
         Memory budget per worker in bytes.
     """
@@ -126,12 +127,12 @@ def plan_chunks(
     *,
     campaign_hash: str = "",
 ) -> list[ChunkSpec]:
-    """Cut every level into chunks of at most ``chunk_size`` corners, in (level, corner) order (§4.3).
+    """Cut every level into chunks of at most ``chunk_size`` corners, in (level, corner) order.
 
     Parameters
     ----------
     levels : sequence of float
-        Uncertainty levels in percent: sorted, distinct, non-negative (§6).
+        Uncertainty levels in percent: sorted, distinct, non-negative.
     corners_per_level : int
         Corners per level (2^n in corners mode, the sample count in Monte Carlo mode).
     chunk_size : int
@@ -187,7 +188,7 @@ def _json_default(value: Any) -> Any:
 
 
 def canonical_json(obj: Any) -> str:
-    """Canonical JSON text: sorted keys, no whitespace, UTF-8, no NaN or infinity (§4.6).
+    """Canonical JSON text: sorted keys, no whitespace, UTF-8, no NaN or infinity.
 
     NumPy arrays and scalars, paths, sets and dataclasses are converted to JSON data first; tuples
     become lists. Floats use Python's shortest round-trip form, so the text is reproducible.
@@ -201,7 +202,7 @@ def canonical_json(obj: Any) -> str:
 
 
 def campaign_hash(config: dict[str, Any]) -> str:
-    """SHA-256 (hex) of the canonical JSON of the campaign config (§4.6).
+    """SHA-256 (hex) of the canonical JSON of the campaign config.
 
     The config should hold everything a result depends on: engine version, model, gains, grid,
     seeds and chunk size.

@@ -1,9 +1,9 @@
-"""Self-test workload of the campaign driver (spec robustness.md §4.4–§4.6, §7 items 4 and 5).
+"""Self-test workload of the campaign driver (the chunk-invariance and kill-and-resume tests).
 
 :func:`fake_chunk` is a deterministic, physics-free chunk function: every corner's values come from
 ``SeedSequence(seed, spawn_key=(i, c))``, so results depend only on (config, corner id), exactly like
-the real engine (§4.5). It can sleep per chunk and simulate worker deaths, which makes it the
-workload of the driver tests and of ``benchmarks/bench_parallel.py``.
+the real engine (docs/theory/robustness-campaign.md, determinism). It can sleep per chunk and simulate
+worker deaths, which makes it the workload of the driver tests and of ``benchmarks/bench_parallel.py``.
 
 Run a self-test campaign from the command line (used by the kill/resume tests)::
 

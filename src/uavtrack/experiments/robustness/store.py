@@ -1,11 +1,11 @@
-"""Crash-safe result storage of a robustness campaign (spec robustness.md §4.6).
+"""Crash-safe result storage of a robustness campaign (docs/theory/robustness-campaign.md, storage and resume).
 
 Layout of a campaign folder::
 
     <out>/manifest.json                 config, campaign hash, chunk plan; written once, atomically
     <out>/chunks/L07_C002048-004096.npz per-chunk arrays and ``meta`` (JSON string); no pickles
     <out>/done.jsonl                    one line per committed chunk: id, sha256, counts, wall time
-    <out>/failed.jsonl                  chunks that failed in the latest run (§4.4)
+    <out>/failed.jsonl                  chunks that failed in the latest run
 
 A chunk file is written to ``*.npz.tmp-<pid>``, fsynced, renamed onto its final name with
 ``os.replace`` and the directory fsynced; only then is its ``done.jsonl`` line appended (flush +
@@ -78,7 +78,7 @@ class CampaignExistsError(CampaignError, FileExistsError):
 
 
 class ConfigMismatchError(CampaignError, ValueError):
-    """Resume was asked but the stored campaign differs (§4.6, §6).
+    """Resume was asked but the stored campaign differs.
 
     Attributes
     ----------
@@ -92,7 +92,7 @@ class ConfigMismatchError(CampaignError, ValueError):
 
 
 class DeterminismError(CampaignError):
-    """A re-executed chunk gave bytes other than the committed file: a determinism bug (§4.6)."""
+    """A re-executed chunk gave bytes other than the committed file: a determinism bug."""
 
 
 @dataclass(frozen=True)
@@ -217,7 +217,7 @@ def _identity_problem(arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
 
 
 def encode_chunk(spec: ChunkSpec, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> bytes:
-    """The npz bytes of a chunk: arrays in sorted name order, then ``meta`` as a JSON string (§4.6).
+    """The npz bytes of a chunk: arrays in sorted name order, then ``meta`` as a JSON string.
 
     ``meta`` is extended with the chunk identity (id, campaign hash, level, corner range), never with
     the attempt or any time, so the bytes are a pure function of the content.
@@ -288,7 +288,7 @@ class ChunkCheck:
 
 
 class CampaignStore:
-    """Files of one campaign folder (§4.6). Only the driver process writes them.
+    """Files of one campaign folder. Only the driver process writes them.
 
     Parameters
     ----------
@@ -312,7 +312,7 @@ class CampaignStore:
         return self.manifest_path.exists()
 
     def write_manifest(self, config: Mapping[str, Any], campaign_hash: str, plan: Sequence[ChunkSpec]) -> None:
-        """Write ``manifest.json`` once, atomically (§4.6).
+        """Write ``manifest.json`` once, atomically.
 
         Raises
         ------
@@ -431,7 +431,7 @@ class CampaignStore:
         return recorded
 
     def check_chunks(self, campaign_hash: str, chunk_ids: Iterable[str]) -> ChunkCheck:
-        """Check the files of ``chunk_ids`` against their id, the campaign hash and ``done.jsonl`` (§4.6).
+        """Check the files of ``chunk_ids`` against their id, the campaign hash and ``done.jsonl``.
 
         Parameters
         ----------
@@ -485,7 +485,7 @@ class CampaignStore:
         *,
         wall_s: float | None = None,
     ) -> ChunkRecord:
-        """Write a chunk file crash-safely, then append its ``done.jsonl`` line (§4.6).
+        """Write a chunk file crash-safely, then append its ``done.jsonl`` line.
 
         Parameters
         ----------
@@ -537,7 +537,7 @@ class CampaignStore:
         return {str(row.get("chunk_id")) for row in _read_jsonl(self.done_path)}
 
     def completed_chunks(self, campaign_hash: str) -> dict[str, str]:
-        """Chunk id → sha256 of every chunk file in the folder that a resumed run keeps (§4.6).
+        """Chunk id → sha256 of every chunk file in the folder that a resumed run keeps.
 
         A file is kept when it loads, carries its id and this hash, and either matches the sha256 of
         its ``done.jsonl`` line or has no line (the crash window; see the module docstring). Damaged
@@ -549,7 +549,7 @@ class CampaignStore:
         return self.check_chunks(campaign_hash, ids).usable
 
     def repair_index(self, completed: Mapping[str, str]) -> None:
-        """Rewrite ``done.jsonl`` to list exactly the ``completed`` chunks, once each (§4.6).
+        """Rewrite ``done.jsonl`` to list exactly the ``completed`` chunks, once each.
 
         Lines whose id and sha256 match a completed chunk keep their counts and wall time; missing
         lines are rebuilt from the file with ``wall_s = None``; stale, torn and duplicate lines go.
@@ -579,7 +579,7 @@ class CampaignStore:
         return _read_jsonl(self.done_path)
 
     def remove_stray_tmp(self) -> list[Path]:
-        """Delete leftover ``*.tmp-*`` files of killed writers; return the paths removed (§4.6)."""
+        """Delete leftover ``*.tmp-*`` files of killed writers; return the paths removed."""
         removed = []
         for folder in (self.out, self.chunks_dir):
             if not folder.is_dir():
@@ -598,7 +598,7 @@ class CampaignStore:
             self.failed_path.unlink()
 
     def record_failure(self, spec: ChunkSpec, error: str) -> None:
-        """Append a chunk that exhausted its attempts (or raised) to ``failed.jsonl`` (§4.4)."""
+        """Append a chunk that exhausted its attempts (or raised) to ``failed.jsonl``."""
         self.out.mkdir(parents=True, exist_ok=True)
         _append_line(
             self.failed_path, canonical_json({"chunk_id": spec.chunk_id, "attempts": spec.attempt, "error": error})
@@ -651,5 +651,5 @@ class CampaignStore:
         return loaded
 
     def assemble(self, key: str, chunk_ids: Iterable[str] | None = None) -> np.ndarray:
-        """Per-corner array ``key`` of every chunk concatenated along axis 0 in chunk order (§4.5)."""
+        """Per-corner array ``key`` of every chunk concatenated along axis 0 in chunk order."""
         return np.concatenate([arrays[key] for arrays in self.load_chunks(chunk_ids).values()], axis=0)

@@ -1,4 +1,4 @@
-"""Nonlinear 6-DOF flight of the Ultrastick 25e through JSBSim (flight-simulation.md).
+"""Nonlinear 6-DOF flight of the Ultrastick 25e through JSBSim (docs/theory/nonlinear-flight.md).
 
 ``jsbsim`` (the ``[sim]`` extra) is imported only when a :class:`JSBSimAircraft` is built, so this
 package imports without it.

@@ -1,4 +1,4 @@
-"""Second-order surface actuators with position limits (fixed-wing-model.md §2).
+"""Second-order surface actuators with position limits (docs/theory/ultrastick-model.md, actuator).
 
 Each surface follows ``x'' = wn^2 (u - x) - 2 zeta wn x'`` (default 4 Hz, ``zeta = 0.7``), discretized
 exactly (zero-order hold of the command) at the simulation step. The command is clipped to the
@@ -18,9 +18,9 @@ from ..._types import FloatArray
 __all__ = ["ACTUATOR_DAMPING", "ACTUATOR_NATURAL_FREQUENCY", "SurfaceActuators"]
 
 ACTUATOR_NATURAL_FREQUENCY = 2.0 * np.pi * 4.0
-"""Natural frequency of every surface actuator, ``2 pi 4 Hz`` rad/s (fixed-wing-model.md §2)."""
+"""Natural frequency of every surface actuator, ``2 pi 4 Hz`` rad/s (docs/theory/ultrastick-model.md)."""
 ACTUATOR_DAMPING = 0.7
-"""Damping ratio of every surface actuator (fixed-wing-model.md §2)."""
+"""Damping ratio of every surface actuator (docs/theory/ultrastick-model.md)."""
 
 
 @dataclass
@@ -34,7 +34,7 @@ class SurfaceActuators:
     limits : tuple of float
         Position limits [rad], one per surface.
     natural_frequency, damping : float
-        Actuator dynamics (fixed-wing-model.md §2).
+        Actuator dynamics (docs/theory/ultrastick-model.md, actuator).
     """
 
     dt: float

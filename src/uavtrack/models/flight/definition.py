@@ -1,8 +1,8 @@
-"""The packaged JSBSim definition of the Ultrastick 25e (flight-simulation.md, "Aircraft definition").
+"""The packaged JSBSim definition of the Ultrastick 25e (docs/theory/nonlinear-flight.md, aircraft definition).
 
 This module is the only place that locates the package data of the aircraft: the JSBSim root folder
 holding ``aircraft/ultrastick25e/ultrastick25e.xml`` and its ``engine/`` folder (the motor and the
-propeller). It is an I/O edge in the sense of ``architecture.md``: it returns paths, nothing reads the
+propeller). It is an I/O edge in the sense of docs/architecture.md: it returns paths, nothing reads the
 files but JSBSim itself. The constants below are the figures the wrapper shares with the XML.
 """
 
@@ -26,11 +26,11 @@ AIRCRAFT_NAME = "ultrastick25e"
 """Model name: the folder and file name of the definition under ``aircraft/``."""
 
 AILERON_LIMIT_RAD = 25.0 * DEG
-"""Aileron limit ±25° (fixed-wing-model.md §2)."""
+"""Aileron limit ±25° (docs/theory/ultrastick-model.md, limits)."""
 ELEVATOR_LIMIT_RAD = 25.0 * DEG
 """Elevator limit ±25° (ours; the data give none)."""
 RUDDER_LIMIT_RAD = 10.0 * DEG
-"""Rudder limit ±10° (fixed-wing-model.md §2)."""
+"""Rudder limit ±10° (docs/theory/ultrastick-model.md, limits)."""
 SURFACE_LIMITS_RAD = (AILERON_LIMIT_RAD, ELEVATOR_LIMIT_RAD, RUDDER_LIMIT_RAD)
 """Limits of ``(delta_a, delta_e, delta_r)``; the XML channels use the same numbers (``<gain>``)."""
 

@@ -1,17 +1,18 @@
-"""JSBSim 6-DOF flight of the Ultrastick 25e (flight-simulation.md, "Aircraft definition").
+"""JSBSim 6-DOF flight of the Ultrastick 25e (docs/theory/nonlinear-flight.md, aircraft definition).
 
 :class:`JSBSimAircraft` wraps ``jsbsim.FGFDMExec`` loaded with the packaged definition
 (:mod:`uavtrack.models.flight.definition`). Everything it takes and returns is SI, radians, NED / FRD
-and in the package's surface signs (``conventions.py``, fixed-wing-model.md §1):
+and in the package's surface signs (docs/conventions.md; docs/theory/ultrastick-model.md, signs; thesis eq. 1.3):
 
 - ``delta_a > 0`` gives a positive roll rate, ``delta_e > 0`` is trailing edge down (nose-down
   moment, ``Cmde < 0``), ``delta_r > 0`` is trailing edge left (negative yaw moment); throttle and
   brake are normalized to ``[0, 1]``.
-- The surface actuators (2nd order, 4 Hz, damping 0.7, limits ±25° / ±25° / ±10°, fixed-wing-model.md
-  §2) run here in Python at the JSBSim step (:mod:`uavtrack.models.flight.actuators`); the XML maps
-  their actual positions to the aerodynamic surfaces and steers the tail wheel with the rudder.
-- Wind is the NED vector the air moves toward [m/s] (flight-simulation.md, "Sensors and
-  environment"); JSBSim gets it in ft/s.
+- The surface actuators (2nd order, 4 Hz, damping 0.7, limits ±25° / ±25° / ±10°,
+  docs/theory/ultrastick-model.md) run here in Python at the JSBSim step
+  (:mod:`uavtrack.models.flight.actuators`); the XML maps their actual positions to the aerodynamic
+  surfaces and steers the tail wheel with the rudder.
+- Wind is the NED vector the air moves toward [m/s] (docs/theory/nonlinear-flight.md, sensors and
+  environment); JSBSim gets it in ft/s.
 
 The state is read through cached property nodes, one call per property (JSBSim has no call that
 reads several): :meth:`JSBSimAircraft.sample` returns the raw row, :meth:`JSBSimAircraft.state_of`
@@ -136,7 +137,7 @@ def _quiet_console() -> Iterator[None]:
 
 @dataclass(frozen=True)
 class Turbulence:
-    """JSBSim turbulence settings (flight-simulation.md, "Sensors and environment").
+    """JSBSim turbulence settings (docs/theory/nonlinear-flight.md, wind and turbulence).
 
     Parameters
     ----------
@@ -243,7 +244,7 @@ class AircraftState:
 
 
 class JSBSimAircraft:
-    """The Ultrastick 25e in JSBSim (flight-simulation.md, "Aircraft definition").
+    """The Ultrastick 25e in JSBSim (docs/theory/nonlinear-flight.md, aircraft definition).
 
     Parameters
     ----------
@@ -412,7 +413,7 @@ class JSBSimAircraft:
     def reset_trimmed(
         self, airspeed_mps: float = 17.0, altitude_m: float = 100.0, heading_rad: float = 0.0
     ) -> TrimPoint:
-        """Start in trimmed, wings-level, straight and level flight (flight-simulation.md, "Autopilot and flight plan").
+        """Start in trimmed, wings-level, straight and level flight (docs/theory/nonlinear-flight.md, flight plan).
 
         JSBSim's full trim adjusts angle of attack, elevator and throttle (the longitudinal trim)
         together with aileron, rudder and bank against the propeller torque. The trimmed commands are
@@ -509,7 +510,7 @@ class JSBSimAircraft:
     def command(
         self, aileron_rad: float, elevator_rad: float, rudder_rad: float, throttle: float, brake: float = 0.0
     ) -> None:
-        """Set the held commands (package signs, fixed-wing-model.md §1-2).
+        """Set the held commands (package signs and limits; docs/theory/ultrastick-model.md).
 
         Surface commands beyond the limits (±25°, ±25°, ±10°) are saturated; the actuators move the
         surfaces toward them at the next :meth:`step`.

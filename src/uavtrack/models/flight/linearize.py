@@ -1,10 +1,10 @@
-"""Lateral derivatives of the trimmed JSBSim Ultrastick by central differences (flight-simulation.md).
+"""Lateral derivatives of the trimmed JSBSim Ultrastick by central differences (docs/theory/nonlinear-flight.md).
 
 The aircraft is trimmed in level flight in still air (:meth:`JSBSimAircraft.reset_trimmed`); each
 state or surface is then perturbed by ``±step`` in JSBSim's initial condition and the body
 accelerations ``v', p', r'`` that JSBSim computes at that point (``run_ic``, no integration) are
 differenced. The result holds the 4-state model ``x = [v, p, r, phi]``, ``u = [delta_a, delta_r]``
-(the structure of the UMN ``latmod``, fixed-wing-model.md §3 "sideslip") and its truncation to the
+(the structure of the UMN ``latmod``, the "sideslip" model of docs/theory/ultrastick-model.md) and its truncation to the
 package's 3-state derivatives ``Lp ... Ndr`` (thesis eq. 1.3, package signs: ``delta_a > 0`` rolls
 right, ``delta_r > 0`` is trailing edge left). :func:`compare_lateral` sets them against ``NOMINAL``.
 """
@@ -149,7 +149,7 @@ def compare_lateral(
     """Every derivative and the roll mode of ``linearization`` against ``reference`` (default ``NOMINAL``).
 
     The roll mode of the nonlinear aircraft is that of its 4-state model; the reference's is the roll
-    eigenvalue of its 3-state model (fixed-wing-model.md §1).
+    eigenvalue of its 3-state model (thesis eq. 1.3).
     """
     if not isinstance(linearization, LateralLinearization):
         raise InvalidValueError(f"linearization must be a LateralLinearization; got {type(linearization).__name__}")

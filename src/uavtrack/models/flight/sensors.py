@@ -1,8 +1,8 @@
-"""Sensor models of the nonlinear 6-DOF flight (flight-simulation spec "Sensors and environment").
+"""Sensor models of the nonlinear 6-DOF flight (docs/theory/nonlinear-flight.md, sensors and environment).
 
 The simulator samples the aircraft's exact state at its integration rate (200 Hz) into a
 :class:`FlightTruthRecord`; :func:`simulate_sensors` turns that record into the measurements of the sensors
-of the thesis' HIL-like test bench, in the conventions of attitude spec §2 (NED world, FRD body, Hamilton
+of the thesis' HIL-like test bench, in the conventions of docs/conventions.md (NED world, FRD body, Hamilton
 ``q_wxyz`` body to NED, SI units, the accelerometer reading the specific force, ``(0, 0, −g)`` at rest and
 level). The packing of those readings into a :class:`~uavtrack.estimation.logs.types.FlightLog` lives one
 layer up, in :func:`uavtrack.sim.flight_log.sensor_log` (imports flow ``models -> estimation -> sim``).
@@ -10,23 +10,23 @@ layer up, in :func:`uavtrack.sim.flight_log.sensor_log` (imports flow ``models -
 Sensors (every rate a whole number of record steps):
 
 * IMU at ``imu_rate_hz`` (50 Hz: every 4th record sample, starting with the first): gyro ``ω + b(t) + n``
-  with the gyro bias ``b`` constant or stepping on at ``gyro_bias_step_s`` (the B-late case of §8.2);
+  with the gyro bias ``b`` constant or stepping on at ``gyro_bias_step_s`` (the B-late case of the synthetic campaign);
   accelerometer ``f + n``, the specific force of the record at the IMU location;
 * magnetometer at the IMU times: ``R_bn m_n + n`` with the constant earth field ``m_n`` of strength, dip and
-  declination (default 0.54 G, 72°, 0°: Thor's in-flight values, attitude spec §8.3);
+  declination (default 0.54 G, 72°, 0°: Thor's in-flight values, docs/theory/attitude-filters.md);
 * pitot at the IMU times: ``IAS = V_a / k_pitot + n``, clipped at 0, so that the wind filter's
-  ``TAS = k·IAS`` (attitude spec §6) estimates ``k_pitot``;
+  ``TAS = k·IAS`` (docs/theory/attitude-filters.md, wind EKF) estimates ``k_pitot``;
 * GPS at ``gps_rate_hz`` (4 Hz: every 50th record sample): NED velocity ``v + n`` and the position ``p + n``
   (NED, m) as flat-earth latitude, longitude and altitude about the runway origin
   (:func:`uavtrack.models.earth.ned_to_geodetic`), a time of week ``tow0 + t`` and fix 3; the epochs inside
   a dropout ``[start, start + duration)`` are removed.
 
-Estimator cases (attitude spec §8.2, :class:`EstimatorCase`): NN sets every noise level to zero except the
+Estimator cases (thesis Section 4.5, :class:`EstimatorCase`): NN sets every noise level to zero except the
 GPS position, which keeps ``sigma_gps_pos_nn`` (0.01 m): a standing receiver that repeats its position
-fails the frozen-receiver test of attitude spec §5.3. NB sets the gyro bias to zero. W / NW say whether
-the flight had wind; the wind itself is in the record (it moved the aircraft).
+fails the frozen-receiver test of the mode transitions (docs/theory/attitude-filters.md). NB sets the gyro
+bias to zero. W / NW say whether the flight had wind; the wind itself is in the record (it moved the aircraft).
 
-Randomness (flight-simulation spec, "Randomness"): every noise stream is its own generator,
+Randomness (docs/theory/nonlinear-flight.md, randomness): every noise stream is its own generator,
 
 ``SeedSequence(seed).spawn(8)[case.code].spawn(repetition + 1)[repetition].spawn(6)[k]``
 
@@ -77,7 +77,7 @@ SENSOR_STREAMS: tuple[str, ...] = ("gyro", "accel", "mag", "gps_pos", "gps_vel",
 """The noise streams in spawn order (append new sensors at the end; never reorder)."""
 
 CASE_BIAS_RAD_S = (0.010, 0.008, 0.011)
-"""Gyro bias (p, q, r) [rad/s] of the B cases (attitude spec §8.2)."""
+"""Gyro bias (p, q, r) [rad/s] of the B cases (thesis Section 4.5)."""
 
 GPS_FIX_3D = 3.0
 """The fix quality written for every GPS epoch (a 3-D fix in the u-blox / ArduPilot numbering)."""
@@ -93,7 +93,7 @@ _CASE_TOKENS = (("noise", "NN", "N"), ("bias", "NB", "B"), ("wind", "NW", "W"))
 
 @dataclass(frozen=True)
 class EstimatorCase:
-    """An estimator test case in the thesis' naming (attitude spec §8.2).
+    """An estimator test case in the thesis' naming (thesis Section 4.5).
 
     Attributes
     ----------
@@ -131,7 +131,7 @@ class EstimatorCase:
 
 
 def parse_case(case: str | EstimatorCase) -> EstimatorCase:
-    """Parse a case name ``NOISE/BIAS/WIND`` such as ``"N/NB/W"`` (attitude spec §8.2, ``--case``).
+    """Parse a case name ``NOISE/BIAS/WIND`` such as ``"N/NB/W"`` (thesis Section 4.5; ``--case``).
 
     Parameters
     ----------
@@ -169,7 +169,7 @@ def parse_case(case: str | EstimatorCase) -> EstimatorCase:
 ESTIMATOR_CASES: tuple[EstimatorCase, ...] = tuple(
     parse_case(name) for name in ("NN/NB/NW", "NN/NB/W", "N/NB/NW", "N/NB/W", "N/B/NW", "N/B/W")
 )
-"""The six runs of the synthetic campaign, in the order of attitude spec §8.2."""
+"""The six runs of the synthetic campaign, in the order of docs/theory/attitude-filters.md (synthetic campaign)."""
 
 
 # ----------------------------------------------------------------------------------------- truth record
@@ -198,7 +198,7 @@ def _record_array(name: str, value: Any, columns: int | None, length: int | None
 
 @dataclass(frozen=True)
 class FlightTruthRecord:
-    """The exact state of a simulated flight at the integration rate (flight-simulation spec "Output").
+    """The exact state of a simulated flight at the integration rate (docs/theory/nonlinear-flight.md, output).
 
     Every array is copied to float64 (``on_ground`` to bool) and made read-only. Times are uniformly spaced
     (the simulator's fixed step, 1/200 s for JSBSim) so that the sensor rates fall on whole steps.
@@ -212,15 +212,15 @@ class FlightTruthRecord:
     vel_ned : numpy.ndarray (N, 3)
         Velocity over the ground [m/s], NED.
     q_wxyz : numpy.ndarray (N, 4)
-        Attitude, unit Hamilton quaternion body (FRD) to NED, scalar first (attitude spec §2).
+        Attitude, unit Hamilton quaternion body (FRD) to NED, scalar first (docs/conventions.md).
     omega_body : numpy.ndarray (N, 3)
         Body angular rate (p, q, r) [rad/s], FRD.
     specific_force_body : numpy.ndarray (N, 3)
-        Specific force at the IMU [m/s²], FRD: ``(g sin θ, 0, −g cos θ)`` for an aircraft at rest (§2).
+        Specific force at the IMU [m/s²], FRD: ``(g sin θ, 0, −g cos θ)`` for an aircraft at rest.
     airspeed : numpy.ndarray (N,)
         True airspeed V_a [m/s], ``>= 0``.
     wind_ned : numpy.ndarray (N, 3)
-        Wind [m/s], the NED vector the air moves toward (attitude spec §2).
+        Wind [m/s], the NED vector the air moves toward (docs/conventions.md).
     on_ground : numpy.ndarray (N,) of bool
         True while a wheel touches the ground (0/1 numbers are accepted).
     origin_lat_deg, origin_lon_deg, origin_alt_m : float
@@ -358,7 +358,7 @@ def _dropouts(value: Any) -> tuple[tuple[float, float], ...]:
 
 @dataclass(frozen=True)
 class SensorConfig:
-    """Sensor rates, noise levels, biases and the earth field (flight-simulation spec "Sensors").
+    """Sensor rates, noise levels, biases and the earth field (docs/theory/nonlinear-flight.md, sensors).
 
     The default σ (white, per sample and axis) come from the quiet-ground windows of the Thor log.
 
@@ -381,7 +381,7 @@ class SensorConfig:
     sigma_ias : float
         Indicated airspeed noise [m/s] (0.45).
     sigma_gps_pos_nn : float
-        GPS position noise [m] kept in the no-noise case NN (0.01; the frozen-receiver test, §5.3).
+        GPS position noise [m] kept in the no-noise case NN (0.01; the frozen-receiver test).
     gyro_bias : tuple of 3 float
         Gyro bias (p, q, r) [rad/s] of the B cases; (0.010, 0.008, 0.011).
     gyro_bias_step_s : float or None
@@ -480,7 +480,7 @@ class SensorConfig:
 
 @dataclass(frozen=True)
 class SensorReadings:
-    """The sensor streams of one flight and case (flight-simulation spec "Sensors"); arrays read-only.
+    """The sensor streams of one flight and case (docs/theory/nonlinear-flight.md); arrays read-only.
 
     Attributes
     ----------
@@ -577,7 +577,7 @@ def simulate_sensors(
     seed: int,
     repetition: int = 0,
 ) -> SensorReadings:
-    """Sensor readings of a simulated flight in one estimator case (flight-simulation spec "Sensors").
+    """Sensor readings of a simulated flight in one estimator case (docs/theory/nonlinear-flight.md, sensors).
 
     Parameters
     ----------

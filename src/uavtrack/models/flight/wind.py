@@ -1,8 +1,8 @@
-"""Steady wind of the 6-DOF flight (flight-simulation spec "Sensors and environment"; attitude spec §2, §8.2).
+"""Steady wind of the 6-DOF flight (docs/theory/nonlinear-flight.md, wind; docs/conventions.md).
 
 A steady wind is given as a speed and the meteorological direction it blows **from** (``6 m/s from 277°``,
-the W case of §8.2). The simulator, JSBSim and the truth use the NED vector the air moves **toward**
-(attitude spec §2, "Wind direction"): ``w_n = V (cos ψ_W, sin ψ_W, 0)`` with ``ψ_W = from − 180°``.
+the W case of thesis Section 4.5). The simulator, JSBSim and the truth use the NED vector the air moves **toward**
+(docs/conventions.md, wind direction): ``w_n = V (cos ψ_W, sin ψ_W, 0)`` with ``ψ_W = from − 180°``.
 JSBSim takes that vector in ft/s (:func:`wind_ned_fps`); the truth stores it in m/s.
 """
 
@@ -28,10 +28,10 @@ __all__ = [
 ]
 
 THESIS_WIND_SPEED_MPS = 6.0
-"""Wind speed [m/s] of the W cases (attitude spec §8.2), close to Thor's 6.4 m/s."""
+"""Wind speed [m/s] of the W cases (thesis Section 4.5), close to Thor's 6.4 m/s."""
 
 THESIS_WIND_FROM_DEG = 277.0
-"""Direction the W-case wind blows from [deg] (attitude spec §8.2), close to Thor's 276°."""
+"""Direction the W-case wind blows from [deg] (thesis Section 4.5), close to Thor's 276°."""
 
 FOOT_M = 0.3048
 """One international foot in metres (JSBSim's length unit)."""
@@ -50,7 +50,7 @@ def steady_wind_ned(speed_mps: float, from_deg: float) -> FloatArray:
     Returns
     -------
     numpy.ndarray (3,)
-        ``V (cos ψ_W, sin ψ_W, 0)`` with ``ψ_W = from − 180°`` (attitude spec §2).
+        ``V (cos ψ_W, sin ψ_W, 0)`` with ``ψ_W = from − 180°`` (docs/conventions.md).
 
     Raises
     ------

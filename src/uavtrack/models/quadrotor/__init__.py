@@ -1,11 +1,11 @@
 """Nonlinear quadrotor model of Luukkonen (2011), its hover linearization and a ZOH simulator.
 
-Implements ``shared/spec/quadrotor.md`` sections 0-3 and 8 (T. Luukkonen, "Modelling and control
+Implements the model part of docs/theory/quadrotor-experiments.md (T. Luukkonen, "Modelling and control
 of quadcopter", Aalto University, 2011; reproduced in A. Ganlath, "Application of Linear Quadratic
 Regulation and Tracking for Optimal Control of Quadrotor UAV").
 
-Conventions (spec section 0): SI units and radians; world frame inertial with **z up** and gravity
-``-g e3``; body frame with ``z_B`` along the thrust and ``x_B`` towards rotor 1; "+" configuration.
+Conventions (docs/theory/quadrotor-experiments.md, conventions): SI units and radians; world frame inertial with
+**z up** and gravity ``-g e3``; body frame with ``z_B`` along the thrust and ``x_B`` towards rotor 1; "+" configuration.
 The state is ``x = [x, y, z, phi, theta, psi, x', y', z', phi', theta', psi'] = [xi; eta; xi'; eta']``
 (ZYX Euler angles and their rates) and the input is ``u = [T, tau_phi, tau_theta, tau_psi]``
 (thrust along ``z_B`` [N] and body torques [N m]). Note this z-up world frame differs from the

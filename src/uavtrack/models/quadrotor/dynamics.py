@@ -1,4 +1,4 @@
-"""Nonlinear Newton-Euler model ``x' = f(x, u)`` through ``W`` (spec sections 1.3-1.4; Luukkonen 2011)."""
+"""Nonlinear Newton-Euler model ``x' = f(x, u)`` via ``W`` (Luukkonen 2011; docs/theory/quadrotor-experiments.md)."""
 
 from __future__ import annotations
 
@@ -52,12 +52,12 @@ def dynamics(
     *,
     omega_gamma: float | None = None,
 ) -> FloatArray:
-    """Nonlinear model ``x' = f(x, u)`` in body-rate Newton-Euler form through ``W`` (spec section 1.4).
+    """Nonlinear model ``x' = f(x, u)`` in body-rate Newton-Euler form through ``W`` (Luukkonen 2011).
 
     ``m xi'' = -m g e3 + R(eta) T e3 - A_D xi'``; ``nu = W eta'``;
     ``I nu' = tau - nu x (I nu) - nu x h`` with ``h = -I_M omega_Gamma e3``; and
     ``eta'' = W^-1 (nu' - W' eta')`` computed with ``solve`` (Luukkonen 2011, with the gyroscopic sign
-    fixed by angular-momentum conservation, spec section 1.4).
+    fixed by angular-momentum conservation, docs/theory/quadrotor-experiments.md).
 
     Parameters
     ----------
@@ -84,6 +84,21 @@ def dynamics(
         Wrong shapes or non-finite entries of ``x`` or ``u``.
     SingularAttitudeError
         When ``|cos theta| < 1e-6``.
+
+    Examples
+    --------
+    Hover is an equilibrium, and a positive pitch tilts the thrust towards ``+x``:
+
+    >>> import numpy as np
+    >>> from uavtrack.models.quadrotor import dynamics, hover_input, hover_state
+    >>> x, u = hover_state((0.0, 0.0, 10.0)), hover_input()
+    >>> round(float(u[0]), 5)  # thrust m g [N]
+    4.59108
+    >>> bool(np.allclose(dynamics(x, u), 0.0))
+    True
+    >>> x[4] = 0.1  # theta [rad]
+    >>> bool(dynamics(x, u)[6] > 0.0)  # x'' > 0
+    True
     """
     state = _check_state(x)
     inputs = _check_input(u)

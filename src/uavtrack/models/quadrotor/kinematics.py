@@ -1,4 +1,4 @@
-"""ZYX Euler kinematics: ``R(eta)``, ``W(eta)``, ``W^-1`` and ``W'`` (spec section 1.1; Luukkonen 2011)."""
+"""ZYX Euler kinematics: ``R(eta)``, ``W(eta)``, ``W^-1`` and ``W'`` (docs/theory/quadrotor-experiments.md)."""
 
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ def _check_cos_theta(theta: float) -> float:
 
 
 def rotation(eta: ArrayLike) -> FloatArray:
-    """Body-to-world rotation ``R(eta) = R_z(psi) R_y(theta) R_x(phi)`` (spec section 1.1).
+    """Body-to-world rotation ``R(eta) = R_z(psi) R_y(theta) R_x(phi)`` (Luukkonen 2011).
 
     Parameters
     ----------
@@ -67,7 +67,7 @@ def rotation(eta: ArrayLike) -> FloatArray:
 
 
 def euler_rate_matrix(eta: ArrayLike) -> FloatArray:
-    """``W(eta)`` with body rates ``nu = W(eta) eta'`` (Luukkonen 2011; spec section 1.1).
+    """``W(eta)`` with body rates ``nu = W(eta) eta'`` (Luukkonen 2011; quadrotor paper Section II.A).
 
     Parameters
     ----------
@@ -79,7 +79,7 @@ def euler_rate_matrix(eta: ArrayLike) -> FloatArray:
 
 
 def euler_rate_matrix_inverse(eta: ArrayLike) -> FloatArray:
-    """Closed-form ``W(eta)^-1`` mapping body rates to Euler rates (spec section 1.1).
+    """Closed-form ``W(eta)^-1`` mapping body rates to Euler rates (Luukkonen 2011).
 
     Raises
     ------
@@ -93,7 +93,7 @@ def euler_rate_matrix_inverse(eta: ArrayLike) -> FloatArray:
 
 
 def euler_rate_matrix_derivative(eta: ArrayLike, eta_dot: ArrayLike) -> FloatArray:
-    """``W' = dW/dphi phi' + dW/dtheta theta'`` along ``(eta, eta')`` (spec section 1.1).
+    """``W' = dW/dphi phi' + dW/dtheta theta'`` along ``(eta, eta')`` (docs/theory/quadrotor-experiments.md).
 
     ``W'`` is linear in ``eta'``, so ``euler_rate_matrix_derivative(eta, e_j)`` is ``dW/deta_j``.
     """

@@ -1,4 +1,4 @@
-"""Hover equilibrium, hover linearization and its ZOH discretization (spec sections 2-3)."""
+"""Hover equilibrium, hover linearization and its ZOH discretization (quadrotor paper eqs. 1-2)."""
 
 from __future__ import annotations
 
@@ -18,12 +18,12 @@ from .params import (
 
 
 def hover_input(params: QuadrotorParams = LUUKKONEN_2011) -> FloatArray:
-    """Hover input ``u* = [m g, 0, 0, 0]`` (spec section 2); ``4.59108 N`` for :data:`LUUKKONEN_2011`."""
+    """Hover input ``u* = [m g, 0, 0, 0]`` (Luukkonen 2011); ``4.59108 N`` for :data:`LUUKKONEN_2011`."""
     return np.array([params.hover_thrust, 0.0, 0.0, 0.0])
 
 
 def hover_state(position: ArrayLike = (0.0, 0.0, 0.0), psi: float = 0.0) -> FloatArray:
-    """Hover state at ``position`` [m] and yaw ``psi`` [rad] (level, zero rates; spec section 2)."""
+    """Hover state at ``position`` [m] and yaw ``psi`` [rad] (level, zero rates)."""
     xi = as_vector("position", position, 3, "(the world position x, y, z)")
     yaw = float(as_vector("psi", psi, 1)[0])
     state = np.zeros(12)
@@ -33,7 +33,7 @@ def hover_state(position: ArrayLike = (0.0, 0.0, 0.0), psi: float = 0.0) -> Floa
 
 
 def linearize_hover(params: QuadrotorParams = LUUKKONEN_2011, psi: float = 0.0) -> LinearSystem:
-    """Continuous hover linearization ``x' = A_c x + B_c δu`` at yaw ``psi`` (spec section 2).
+    """Continuous hover linearization ``x' = A_c x + B_c δu`` at yaw ``psi`` (quadrotor paper eq. 1).
 
     With ``a_i = A_i / m``: ``x'' = g (s_psi phi + c_psi theta) - a_x x'``,
     ``y'' = g (-c_psi phi + s_psi theta) - a_y y'``, ``z'' = δT / m - a_z z'`` and
@@ -69,6 +69,34 @@ def linearize_hover(params: QuadrotorParams = LUUKKONEN_2011, psi: float = 0.0) 
 def discrete_hover_model(
     params: QuadrotorParams = LUUKKONEN_2011, dt: float = SAMPLE_TIME, psi: float = 0.0
 ) -> LinearSystem:
-    """ZOH discretization of :func:`linearize_hover` at sample time ``dt`` (default 0.1 s; spec section 3)."""
+    """ZOH discretization of :func:`linearize_hover` at sample time ``dt`` (quadrotor paper eq. 2).
+
+    Parameters
+    ----------
+    params : QuadrotorParams
+        Physical parameters (default :data:`LUUKKONEN_2011`).
+    dt : float
+        Sample time [s] (default 0.1 s, the paper's).
+    psi : float
+        Yaw [rad] of the hover point (default 0).
+
+    Returns
+    -------
+    LinearSystem
+        ``A`` of shape (12, 12) and ``B`` of shape (12, 4) for ``δu = u - u*``, sample time ``dt``.
+
+    Examples
+    --------
+    The pair ``(A, B)`` is reachable (the paper's check before the LQ designs):
+
+    >>> import numpy as np
+    >>> from uavtrack.models.quadrotor import discrete_hover_model
+    >>> model = discrete_hover_model()
+    >>> model.A.shape, model.B.shape, model.dt
+    ((12, 12), (12, 4), 0.1)
+    >>> blocks = [np.linalg.matrix_power(model.A, k) @ model.B for k in range(12)]
+    >>> int(np.linalg.matrix_rank(np.hstack(blocks)))
+    12
+    """
     return linearize_hover(params, psi).discretize(dt)
 

@@ -1,4 +1,4 @@
-"""Quadrotor constants, parameters (Luukkonen 2011; spec sections 0 and 1.5) and ``SingularAttitudeError``."""
+"""Quadrotor constants, parameters (Luukkonen 2011; quadrotor paper Section II.A) and ``SingularAttitudeError``."""
 
 from __future__ import annotations
 
@@ -13,22 +13,22 @@ from ...conventions import DEG
 from ...errors import InvalidValueError, UavtrackError
 
 SAMPLE_TIME = 0.1
-"""Control sample time Δt [s] (spec section 0)."""
+"""Control sample time Δt [s] (quadrotor paper Section III)."""
 STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "x_dot", "y_dot", "z_dot", "phi_dot", "theta_dot", "psi_dot")
-"""Names of the 12 states ``[xi; eta; xi'; eta']`` (spec section 0)."""
+"""Names of the 12 states ``[xi; eta; xi'; eta']`` (docs/theory/quadrotor-experiments.md, conventions)."""
 INPUT_NAMES = ("T", "tau_phi", "tau_theta", "tau_psi")
 """Names of the 4 absolute inputs of the nonlinear model."""
 DELTA_INPUT_NAMES = ("dT", "tau_phi", "tau_theta", "tau_psi")
 """Names of the inputs ``δu = u - u*`` of the hover linearization."""
 ROTOR_SPINS = np.array([-1.0, 1.0, -1.0, 1.0])
-"""Spin signs ``s_i`` of rotors 1..4 about ``z_B`` implied by the yaw-torque row (spec section 1.2)."""
+"""Spin signs ``s_i`` of rotors 1..4 about ``z_B`` implied by the yaw-torque row (Luukkonen 2011)."""
 ROTOR_SPINS.setflags(write=False)
 SINGULAR_COS_THETA = 1e-6
 """:func:`dynamics` raises :class:`SingularAttitudeError` when ``|cos theta|`` is below this."""
 PITCH_LIMIT = 85.0 * DEG
-"""Pitch magnitude at which :func:`simulate_nonlinear` stops with ``SingularAttitude`` (spec section 8.1)."""
+"""Pitch magnitude at which :func:`simulate_nonlinear` stops with ``SingularAttitude`` (an integrator event)."""
 DIVERGENCE_POSITION = 1e3
-"""Position norm [m] beyond which :func:`simulate_nonlinear` stops with ``diverged`` (spec section 8.1)."""
+"""Position norm [m] beyond which :func:`simulate_nonlinear` stops with ``diverged``."""
 
 Status = Literal["ok", "SingularAttitude", "diverged"]
 
@@ -41,13 +41,13 @@ class SingularAttitudeError(UavtrackError, ArithmeticError):
     """
 
 
-# --- parameters (spec section 1.5) ------------------------------------------------------------
+# --- parameters (Luukkonen 2011) ---------------------------------------------------------------
 _NONNEGATIVE = ("I_M", "A_x", "A_y", "A_z")
 
 
 @dataclass(frozen=True)
 class QuadrotorParams:
-    """Physical parameters of the quadrotor (Luukkonen 2011; spec section 1.5).
+    """Physical parameters of the quadrotor (Luukkonen 2011; docs/theory/quadrotor-experiments.md, parameters).
 
     Parameters
     ----------
@@ -81,7 +81,7 @@ class QuadrotorParams:
 
     g: float = 9.81
     m: float = 0.468
-    l: float = 0.225  # noqa: E741 (the spec's symbol)
+    l: float = 0.225  # noqa: E741 (Luukkonen's symbol)
     k: float = 2.980e-6
     b: float = 1.140e-7
     I_M: float = 3.357e-5
@@ -132,5 +132,5 @@ def _nonnegative_scalar(name: str, value: float) -> float:
 
 
 LUUKKONEN_2011 = QuadrotorParams()
-"""The parameter set of Luukkonen (2011), table of spec section 1.5, with ``omega_max = 1000 rad/s``."""
+"""The parameter set of Luukkonen (2011) (docs/theory/quadrotor-experiments.md), ``omega_max = 1000 rad/s``."""
 

@@ -1,4 +1,4 @@
-"""Nonlinear simulation with zero-order-hold inputs and terminal guards (spec sections 1.4 and 8)."""
+"""Nonlinear simulation with zero-order-hold inputs and terminal guards (docs/theory/quadrotor-experiments.md)."""
 
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ class NonlinearResult:
     u : ndarray, shape (K, 4)
         Absolute inputs held over ``[t_k, t_{k+1})``.
     status : {"ok", "SingularAttitude", "diverged"}
-        Terminal status (spec section 7).
+        Terminal status (docs/theory/quadrotor-experiments.md, metrics and outputs).
     reason : str
         Human-readable explanation of the status (empty when ``ok``).
     """
@@ -90,11 +90,11 @@ def simulate_nonlinear(
     atol: float = 1e-11,
     pitch_limit: float = PITCH_LIMIT,
 ) -> NonlinearResult:
-    """Integrate :func:`dynamics` with a zero-order-hold input (spec sections 1.4 and 8).
+    """Integrate :func:`dynamics` with a zero-order-hold input (Luukkonen 2011; docs/theory/quadrotor-experiments.md).
 
     RK45 (``scipy.integrate.solve_ivp``) is restarted at every sample because the held input jumps
-    there (spec section 8.4). Terminal events stop the run at ``|theta| = pitch_limit``
-    (status ``SingularAttitude``, section 8.1) and at ``||xi|| > 1e3 m`` or ``|phi| > pi``
+    there. Terminal events stop the run at ``|theta| = pitch_limit``
+    (status ``SingularAttitude``) and at ``||xi|| > 1e3 m`` or ``|phi| > pi``
     (status ``diverged``).
 
     Parameters

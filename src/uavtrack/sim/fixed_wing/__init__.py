@@ -1,4 +1,5 @@
-"""Closed-loop nonlinear flight of the Ultrastick 25e in JSBSim (``flight-simulation.md``, ``fixed-wing-model.md`` §3).
+"""Closed-loop nonlinear flight of the Ultrastick 25e in JSBSim
+(docs/theory/nonlinear-flight.md; plant ``nonlinear`` of docs/theory/ultrastick-model.md).
 
 - :mod:`.plan`: the flight plan (:class:`FlightPlan`, :func:`default_plan`, :func:`plan_from_mapping`);
 - :mod:`.guidance`: waypoint legs to bounded roll commands (L1 guidance);

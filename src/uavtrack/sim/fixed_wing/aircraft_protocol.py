@@ -17,7 +17,7 @@ __all__ = ["FlightAircraft", "FlightState", "SampledAircraft", "airspeed_of"]
 
 @runtime_checkable
 class FlightState(Protocol):
-    """One sample of the aircraft's exact state (``flight-simulation.md``, "Output": the truth)."""
+    """One sample of the aircraft's exact state (docs/theory/nonlinear-flight.md, output: the truth)."""
 
     t: float
     pos_ned: FloatArray

@@ -1,6 +1,6 @@
 """The 25 Hz autopilot of the nonlinear flight: phase logic around the roll channel and our loops.
 
-``flight-simulation.md`` ("Autopilot and flight plan"): the roll channel is a ``design/`` lateral
+docs/theory/nonlinear-flight.md (autopilot and flight plan): the roll channel is a ``design/`` lateral
 controller (:class:`~uavtrack.sim.fixed_wing.lateral.LateralChannel`, with its 5-sample command
 delay and saturation); pitch / altitude hold and airspeed hold are the loops of
 :mod:`~uavtrack.sim.fixed_wing.loops`; guidance (:mod:`~uavtrack.sim.fixed_wing.guidance`) turns the
@@ -75,10 +75,11 @@ PHASES = ("stand", "takeoff", "climb", "cruise", "doublet", "approach", "flare",
 STAND, TAKEOFF, CLIMB, CRUISE, DOUBLET, APPROACH, FLARE, ROLLOUT, FINAL_STAND, DONE = range(len(PHASES))
 
 UMN_TRIM = LongitudinalTrim(theta=0.05506, elevator=-0.0972, throttle=0.569)
-"""UMN's 17 m/s level trim (``provenance.md`` §2.3), the default operating point of the loops."""
+"""UMN's 17 m/s level trim (docs/theory/ultrastick-model.md, data provenance), the loops' default operating
+point."""
 Vector3 = tuple[float, float, float]
 LIFTOFF_CONFIRM_S = 1.0
-"""All wheels off the ground this long counts as lifted off (``flight-simulation.md``, "Output")."""
+"""All wheels off the ground this long counts as lifted off (docs/theory/nonlinear-flight.md, output)."""
 
 
 class NavInput(NamedTuple):
@@ -337,7 +338,7 @@ class Autopilot:
         ``(delta_a0, delta_r0)`` of the trimmed flight [rad]; the roll controller's commands are
         deviations from it (:class:`~uavtrack.sim.fixed_wing.lateral.LateralChannel`).
     dt
-        Control sample time [s] (25 Hz, ``fixed-wing-model.md`` §2).
+        Control sample time [s] (25 Hz, docs/theory/ultrastick-model.md: sampling).
     """
 
     def __init__(self, plan: FlightPlan, controller: Controller, *, gains: AutopilotGains | None = None,

@@ -1,6 +1,7 @@
-"""The roll-doublet scenario on the nonlinear 6-DOF aircraft (plant ``nonlinear``, ``fixed-wing-model.md`` §3).
+"""The roll-doublet scenario on the nonlinear 6-DOF aircraft (plant ``nonlinear``,
+docs/theory/ultrastick-model.md).
 
-:func:`fly_roll_doublet` trims the aircraft in level flight at 17 m/s, then flies the §4 scenario
+:func:`fly_roll_doublet` trims the aircraft in level flight at 17 m/s, then flies the thesis' Fig. 2.3 scenario
 (``phi_ref`` 0 until 5 s, +20 deg from 5 s, -20 deg from 32 s; 50 s at 25 Hz) with the lateral
 controller under test on ``(p, r, phi)`` through the same loop as the linear truth plants
 (saturation, 5-sample command delay; :class:`~uavtrack.sim.fixed_wing.lateral.LateralChannel`), while
@@ -29,7 +30,7 @@ from .trim import lateral_trim_of, trim_of
 __all__ = ["DOUBLET_STATE_NAMES", "TRIM_AIRSPEED", "fly_roll_doublet"]
 
 TRIM_AIRSPEED = 17.0
-"""Airspeed of the trimmed level flight [m/s] (``fixed-wing-model.md``: the 17 m/s operating point)."""
+"""Airspeed of the trimmed level flight [m/s] (docs/theory/ultrastick-model.md: the 17 m/s operating point)."""
 DOUBLET_ALTITUDE = 100.0
 """Altitude of the trimmed flight [m]."""
 DOUBLET_STATE_NAMES = ("p", "r", "phi", "beta", "theta", "psi", "airspeed", "altitude")

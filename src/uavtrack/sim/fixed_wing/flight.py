@@ -1,4 +1,4 @@
-"""Closed-loop flight of a plan: JSBSim at 200 Hz, the autopilot at 25 Hz (``flight-simulation.md``).
+"""Closed-loop flight of a plan: JSBSim at 200 Hz, the autopilot at 25 Hz (docs/theory/nonlinear-flight.md).
 
 :func:`fly` puts the aircraft on the runway, runs the :class:`~uavtrack.sim.fixed_wing.autopilot.Autopilot`
 every 8th integration step (25 Hz control on the 200 Hz integration, so the 50 Hz IMU, the 25 Hz
@@ -9,7 +9,7 @@ an airframe part other than the wheels touches the ground (``"crashed"``), or at
 
 ``feedback = "estimate"``: a ``phi_feedback`` callable, given the state at a control sample, returns
 the roll angle fed to the roll controller (an estimator's); by default the controller gets the true
-roll angle, so every estimator case flies the same trajectory (``flight-simulation.md``).
+roll angle, so every estimator case flies the same trajectory, as in the thesis' HIL tests (Sec. 4.5).
 """
 
 from __future__ import annotations
@@ -98,29 +98,64 @@ def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
 
     Parameters
     ----------
-    aircraft
-        The 6-DOF aircraft (``models.flight`` JSBSim wrapper) with a 200 Hz step; it is reset onto the
-        runway at the plan's heading.
-    plan
+    aircraft : FlightAircraft
+        The 6-DOF aircraft (``models.flight`` JSBSim wrapper, e.g.
+        :class:`~uavtrack.models.flight.JSBSimAircraft`) with a 200 Hz step (``dt`` must divide the 0.04 s
+        control step); it is reset onto the runway at the plan's heading.
+    plan : FlightPlan
         The flight plan (:func:`~uavtrack.sim.fixed_wing.plan.default_plan`).
-    controller
-        A lateral controller (measurement ``(p, r, phi)``, reference ``(phi_ref, 0)``).
-    progress
-        Optional ``progress(t, max_duration_s)``, called about once per simulated second.
-    phi_feedback
-        With ``plan.feedback == "estimate"``: the roll angle fed to the controller, from the state
-        at the control sample. Ignored with ``"truth"``.
-    gains
+    controller : Controller
+        A lateral controller: measurement ``(3,)`` = ``(p, r, phi)`` [rad/s, rad/s, rad], reference
+        ``(2,)`` = ``(phi_ref, 0)``, demand ``(2,)`` = ``(delta_a, delta_r)`` [rad].
+    progress : callable or None
+        Optional ``progress(t, max_duration_s)`` (two floats, seconds), called about once per simulated
+        second.
+    phi_feedback : callable or None
+        With ``plan.feedback == "estimate"``: the roll angle [rad] (a float) fed to the controller, from
+        the state at the control sample. Ignored with ``"truth"``.
+    gains : AutopilotGains or None
         Autopilot gains (default :class:`AutopilotGains`).
-    trim
-        Operating point of the longitudinal loops and the lateral trim ``(delta_a0, delta_r0)``;
+    trim : tuple (LongitudinalTrim, tuple of 2 floats) or None
+        Operating point of the longitudinal loops and the lateral trim ``(delta_a0, delta_r0)`` [rad];
         default: the aircraft's own level trim at the plan's cruise speed
         (``aircraft.reset_trimmed``, before it is put on the runway).
 
     Returns
     -------
     FlightRecord
-        The 200 Hz record and its summary (``flight.json``).
+        The 200 Hz record (arrays ``(T,)`` or ``(T, k)``, e.g. ``pos_ned (T, 3)``, ``euler (T, 3)``) and its
+        summary (``flight.json``).
+
+    Raises
+    ------
+    InvalidValueError
+        ``plan.feedback == "estimate"`` without ``phi_feedback``, or an ``aircraft.dt`` that does not divide
+        the control step.
+
+    Examples
+    --------
+    The first 3 s of the default plan with the LQ tracker in the roll channel (needs JSBSim, the ``[sim]``
+    extra): the aircraft stands on the runway, tail-dragger nose-up, and the plan times out in its first
+    phase:
+
+    >>> import dataclasses
+    >>> import numpy as np
+    >>> from uavtrack.design import PolePlacement, design_lq_tracker
+    >>> from uavtrack.models.flight import JSBSimAircraft
+    >>> from uavtrack.models.ultrastick import INPUT_LIMITS, design_model
+    >>> from uavtrack.sim.fixed_wing import default_plan, fly
+    >>> tracker = design_lq_tracker(
+    ...     design_model(), Q1=[0.003, 0, 0, 0, 0, 0, 0, 0], Q2=[8.0, 0.1], R=[7000.0, 130.0],
+    ...     prestabilize=PolePlacement(poles=(0.22, 0.37, 0.45, 0.49, 0.55, 0.56, 0.79, 0.86)))
+    >>> controller = tracker.controller(measured=(0, 1, 2), input_limits=INPUT_LIMITS)
+    >>> plan = dataclasses.replace(default_plan(), max_duration_s=3.0)
+    >>> record = fly(JSBSimAircraft(seed=0), plan, controller)
+    >>> record.summary.status, record.summary.lifted_off
+    ('timeout', False)
+    >>> record.summary.reason
+    'the plan did not finish within max_duration_s = 3 s (phase stand)'
+    >>> bool(record.wheels_on_ground[-1].all()), bool(8.0 < np.rad2deg(record.euler[-1, 1]) < 11.0)
+    (True, True)
     """
     if plan.feedback == "estimate" and phi_feedback is None:
         raise InvalidValueError("plan.feedback = 'estimate' needs a phi_feedback callable; got None")

@@ -4,7 +4,7 @@ The law is the nonlinear L1 guidance of Park, Deyst and How (AIAA GNC 2004): a r
 on the leg at the distance ``L1`` ahead of the aircraft, the angle ``eta`` between the ground
 velocity and the line of sight to it, the lateral acceleration ``a = 2 V^2 sin(eta) / L1`` and the
 coordinated-turn roll angle ``phi = atan(a / g)``, bounded by the plan's largest bank
-(``flight-simulation.md``, "Autopilot and flight plan": guidance turns waypoints into roll
+(docs/theory/nonlinear-flight.md, autopilot and flight plan: guidance turns waypoints into roll
 commands). Positive roll is right wing down, i.e. a right turn (``conventions.py``: NED, FRD).
 All functions are pure; positions and velocities are ``(north, east)`` pairs in metres.
 """

@@ -1,8 +1,8 @@
 """The roll channel: a ``design/`` lateral controller in the loop it was designed for.
 
-The lateral controllers of ``fixed-wing-model.md`` measure ``(p, r, phi)``, track
-``(phi_ref, r_bar_ref = 0)`` and return ``(delta_a, delta_r)`` commands; they assume (§2) that the
-loop saturates their demand to +-25 deg / +-10 deg and that the saturated command reaches the
+The lateral controllers of docs/theory/ultrastick-model.md measure ``(p, r, phi)``, track
+``(phi_ref, r_bar_ref = 0)`` and return ``(delta_a, delta_r)`` commands; they assume (that page, limits and delay)
+that the loop saturates their demand to +-25 deg / +-10 deg and that the saturated command reaches the
 surfaces 5 samples (0.2 s) later. :class:`LateralChannel` provides exactly that loop around the
 nonlinear aircraft, as :func:`uavtrack.sim.simulate` does around the linear truth plants: the
 demand is clipped, pushed into a command buffer, and the command of 5 samples ago is the one sent
@@ -73,7 +73,7 @@ class LateralChannel:
         :meth:`~uavtrack.design.controller.ModelBasedController.affine_step`) is stepped on floats,
         the others through their array ``step``.
     limits
-        Surface bounds ``(aileron, rudder)`` [rad] (default ``fixed-wing-model.md`` §2).
+        Surface bounds ``(aileron, rudder)`` [rad] (default: thesis Sec. 2.5.1, +-25 deg / +-10 deg).
     delay
         Command delay in samples (default 5).
     trim

@@ -1,4 +1,4 @@
-"""Trimmed level flight under the autopilot (``flight-simulation.md``, "Checks").
+"""Trimmed level flight under the autopilot (docs/theory/nonlinear-flight.md, checks).
 
 The check: "A trimmed level flight at 17 m/s holds altitude and heading within small bounds for
 60 s without the autopilot's integrators saturating." :func:`fly_level` starts the aircraft in its

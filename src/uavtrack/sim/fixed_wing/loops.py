@@ -1,8 +1,8 @@
 """The autopilot's own longitudinal loops: altitude / climb-rate / pitch hold and airspeed hold.
 
-``flight-simulation.md`` ("Autopilot and flight plan") asks for pitch / altitude hold and airspeed
+docs/theory/nonlinear-flight.md (autopilot and flight plan) asks for pitch / altitude hold and airspeed
 hold as simple loops of our own next to the ``design/`` roll controller. They are cascaded
-proportional-integral loops, sampled at the control rate (``fixed-wing-model.md`` §2, 25 Hz):
+proportional-integral loops, sampled at the control rate (docs/theory/ultrastick-model.md: sampling, 25 Hz):
 
 - altitude -> climb-rate demand ``hdot_ref = sat(k_h (h_ref - h) + hdot_ff)``, bounded by the
   largest sink and climb rates (the sink bound is the plan's sink-rate limit on the approach);

@@ -1,4 +1,5 @@
-"""The flight plan of the nonlinear 6-DOF flight (``flight-simulation.md``, "Autopilot and flight plan").
+"""The flight plan of the nonlinear 6-DOF flight (docs/theory/nonlinear-flight.md,
+autopilot and flight plan).
 
 A :class:`FlightPlan` is the thesis' HIL path as data: standing on the runway, full-throttle
 take-off roll with the rudder holding the runway heading, rotation, climb to the cruise altitude,
@@ -101,7 +102,7 @@ class Waypoint:
 
 @dataclass(frozen=True)
 class FlightPlan:
-    """Every number of the test flight (``flight-simulation.md``, "Autopilot and flight plan").
+    """Every number of the test flight (docs/theory/nonlinear-flight.md, autopilot and flight plan).
 
     Attributes
     ----------
@@ -154,7 +155,7 @@ class FlightPlan:
         Final standing time after the stop [s] (at least :data:`MIN_FINAL_STAND_S`).
     sink_rate_limit_mps : float
         Largest acceptable sink rate in the second before touchdown [m/s] (the check of
-        ``flight-simulation.md``; 1.5 m/s, our choice).
+        docs/theory/nonlinear-flight.md; 1.5 m/s, our choice).
     max_duration_s : float
         Safety bound on the whole flight [s].
     feedback : {"truth", "estimate"}
@@ -361,7 +362,7 @@ def figure_eight(center: tuple[float, float], half_length_m: float, axis_deg: fl
 
 DEFAULT_RUNWAY_HEADING_DEG = 270.0
 """Runway heading of the default plan [deg]: west, into the default wind of the flights (about
-6 m/s from 277 deg, the Thor flight's; ``flight-simulation.md``), as a pilot picks the runway."""
+6 m/s from 277 deg, the Thor flight's; docs/theory/nonlinear-flight.md), as a pilot picks the runway."""
 
 
 def _runway_point(along: float, right: float, heading_deg: float) -> tuple[float, float]:

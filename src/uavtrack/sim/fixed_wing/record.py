@@ -1,4 +1,5 @@
-"""The record of a nonlinear flight and its summary (``flight-simulation.md``, "Output" and "Checks").
+"""The record of a nonlinear flight and its summary (docs/theory/nonlinear-flight.md, output
+and checks).
 
 :class:`FlightRecord` holds every field of the aircraft's state at the integration rate (200 Hz),
 the commands sent, the autopilot's phase and roll reference, and a :class:`FlightSummary` with the
@@ -45,7 +46,7 @@ STATUS_TIMEOUT = "timeout"
 
 @dataclass(frozen=True)
 class FlightSummary:
-    """The keys of ``flight.json`` (``flight-simulation.md``, "Output").
+    """The keys of ``flight.json`` (docs/theory/nonlinear-flight.md, output).
 
     Attributes
     ----------
@@ -96,7 +97,7 @@ class FlightSummary:
 
     @property
     def completed(self) -> bool:
-        """The plan's checks all hold (``flight-simulation.md``, "Checks"), sink-rate limit aside."""
+        """The plan's checks all hold (docs/theory/nonlinear-flight.md, checks), sink-rate limit aside."""
         return (self.lifted_off and self.landed and self.stopped
                 and self.waypoints_passed == self.waypoints_total and self.status == STATUS_COMPLETED)
 
@@ -183,7 +184,7 @@ def _first_run(flags: NDArray[np.bool_], length: int) -> int | None:
 
 @dataclass(frozen=True, eq=False)
 class FlightRecord:
-    """Everything a nonlinear flight produced, at the integration rate (``flight-simulation.md``, "Output").
+    """Everything a nonlinear flight produced, at the integration rate (docs/theory/nonlinear-flight.md, output).
 
     Attributes
     ----------

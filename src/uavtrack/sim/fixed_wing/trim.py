@@ -1,4 +1,5 @@
-"""Operating points of the loops from the wrapper's trim point (``fixed-wing-model.md``: the 17 m/s trim)."""
+"""Operating points of the loops from the wrapper's trim point (docs/theory/ultrastick-model.md:
+the 17 m/s trim)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Discrete H-infinity tracker through an ideal model (``baselines.md`` item 7, thesis Section 2.5).
+"""Discrete H-infinity tracker through an ideal model (thesis Section 2.5; docs/theory/baseline-controllers.md).
 
 The roll reference drives an ideal model ``T_ry = 1 / (tau s + 1)``; the weighted errors and
 inputs form the performance output ``z`` of a discrete generalized plant built around the

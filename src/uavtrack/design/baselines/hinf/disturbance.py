@@ -1,4 +1,4 @@
-"""The H-infinity roll tracker of the disturbance runs (``baselines.md`` item 7, last sentence):
+"""The H-infinity roll tracker of the disturbance runs (thesis Section 3.4; docs/theory/baseline-controllers.md):
 :func:`design_hinf_disturbance`, its result and its controller with the inversion UDE."""
 
 from __future__ import annotations
@@ -232,7 +232,7 @@ def design_hinf_disturbance(
     reduce_to: int | None = 4,
     max_norm_increase: float = 0.1,
 ) -> HinfDisturbanceDesign:
-    """Design the H-infinity roll tracker of the disturbance runs (``baselines.md`` item 7, last sentence).
+    """Design the H-infinity roll tracker of the disturbance runs (thesis Section 3.4).
 
     The generalized plant of :func:`design_hinf` is extended (package docstring, "Disturbance
     variant") by the torques ``d = [d_L, d_N]``, shaped by the low-pass ``W_d`` and entering through

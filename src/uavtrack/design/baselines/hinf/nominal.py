@@ -123,7 +123,7 @@ def design_hinf(
     reduce_to: int | None = 4,
     max_norm_increase: float = 0.1,
 ) -> HinfDesign:
-    """Design the discrete H-infinity roll tracker (``baselines.md`` item 7, thesis Section 2.5).
+    """Design the discrete H-infinity roll tracker (thesis Section 2.5; docs/theory/baseline-controllers.md).
 
     The generalized plant (package docstring) puts the ideal model ``T_ry = 1 / (tau s + 1)`` and the
     weights around the design model; ``sb10dd`` gives the central controller of inputs

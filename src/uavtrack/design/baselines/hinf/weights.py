@@ -64,7 +64,7 @@ class HinfWeights:
         }
 
 
-# --- defaults of the disturbance variant (baselines.md item 7, last sentence) ------------------
+# --- defaults of the disturbance variant (thesis Section 3.4) ---------------------------------------
 # Tuning of the disturbance variant (by hand, scripted grid searches on the controller with its UDE): from the
 # nominal weights, the Wd_shape gain (0.1 - 3 N m) and corner (0.3 - 3 rad/s), Wn_d (0.005 - 0.3 N m) and the
 # W_e1 zero (1.7 - 4.5 rad/s) were swept on the "thesis" truth plant with roll_doublet(disturbances=True), and
@@ -73,8 +73,9 @@ class HinfWeights:
 # truth plants goes unstable (at 3.7 Hz); Wn_d <= 0.03 leaves a slow loop mode (|z| > 0.99). The defaults sit in
 # the middle of the box gain 0.2 - 0.3 N m, corner 0.8 - 1.25 rad/s, Wn_d 0.08 - 0.12 N m, zero 1.7 - 2.4 rad/s,
 # where every grid point passes (|e_phi| at 31 s and at the end < 0.09 deg, commands < 50 % of the limits),
-# and settle fastest there. W_e1's zero moved to 2 rad/s (the spec's k (0.5 s + 1) / (5 s + 1) shape); its DC
-# gain 10 and pole 0.09 rad/s (near-integral action) and all the other weights are the nominal ones.
+# and settle fastest there. W_e1's zero moved to 2 rad/s (the k (0.5 s + 1) / (5 s + 1) shape of
+# docs/theory/baseline-controllers.md); its DC gain 10 and pole 0.09 rad/s (near-integral action) and all the
+# other weights are the nominal ones.
 DISTURBANCE_DEFAULT_WEIGHTS: dict[str, float] = {**DEFAULT_WEIGHTS, "We1_zero": 2.0}
 """Scalar default weights of :func:`design_hinf_disturbance` (the nominal ones but ``We1_zero = 2``)."""
 DISTURBANCE_DEFAULT_WU = DEFAULT_WU

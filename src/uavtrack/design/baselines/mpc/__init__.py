@@ -1,4 +1,6 @@
-"""Static-gain, unconstrained MPC in Maciejowski's Delta-u form (``baselines.md`` item 6, id ``mpc``).
+"""Static-gain, unconstrained MPC in Maciejowski's Delta-u form (thesis Section 2.5; id ``mpc``).
+
+See docs/theory/baseline-controllers.md (MPC).
 
 Controlled outputs ``z = C_z x = [p, phi, r_bar]`` of the design model with references
 ``T = [0, phi_ref, r_bar_ref]``; the decision variable is ``DeltaU = [du[k]; ...; du[k+Hu-1]]``
@@ -21,7 +23,7 @@ known (the controller protocol gives ``ref_now`` and ``ref_next``), so the targe
 is minimized by ``DeltaU* = H^-1 (Theta^T Q eps - L^T S 1 u[k-1])``, ``H = Theta^T Q Theta + R +
 L^T S L`` (``Q``, ``R``, ``S`` block-diagonal over the horizons, ``L`` the lower block-triangular
 matrix of identities that sums the moves, ``1`` the stacked identities) and
-``eps = T - Psi x[k] - Upsilon u[k-1]``. For ``S = 0`` this is ``baselines.md``'s
+``eps = T - Psi x[k] - Upsilon u[k-1]``. For ``S = 0`` this is the thesis' textbook
 ``(Theta^T Q Theta + R)^-1 Theta^T Q eps``. The first block gives ``u[k] = u[k-1] + M1 eps - N1 u[k-1]``
 (``M1``, ``N1`` the first ``m`` rows of ``H^-1 Theta^T Q`` and ``H^-1 L^T S 1``), which collapses
 into the static gains::
@@ -31,7 +33,7 @@ into the static gains::
 ``K_x = M1 Psi``, ``K_u = I - M1 Upsilon - N1``, ``K_r1 = M1 Lambda_1``, ``K_r2 = M1 Lambda_2``,
 where ``T = Lambda_1 r[k+1] - Lambda_2 r[k]`` and ``r = [phi_ref, r_bar_ref]``.
 
-Why the input-level weight ``S`` (an addition to ``baselines.md``; ``S = 0`` is the literal
+Why the input-level weight ``S`` (an addition to the thesis' design; ``S = 0`` is the literal
 design):
 
 - With ``S = 0`` the loop on the augmented state ``[x, u[k-1]]`` has an eigenvalue at exactly 1,
@@ -58,8 +60,8 @@ stable, well-damped rudder-only design was found at ``Hp = 2``. (The pure Delta-
 disturbance integral action either: without a disturbance term in the prediction the trim mode
 at 1 drifts under a constant torque.)
 
-The disturbance variant (:func:`design_mpc_disturbance`; ``baselines.md`` item 6, last sentence)
---------------------------------------------------------------------------------------------------
+The disturbance variant (:func:`design_mpc_disturbance`; thesis Section 3.4, MPC)
+----------------------------------------------------------------------------------
 
 Prediction model, state ``xi = [p, r, phi, x_w, u[k-D], ..., u[k-1]]`` (``D = 5`` at 25 Hz): the
 ZOH 3-state aircraft driven by the oldest slot of an exact delay line (a shift register of the past

@@ -1,4 +1,4 @@
-"""The static-gain MPC of the disturbance run (``baselines.md`` item 6, last sentence): the
+"""The static-gain MPC of the disturbance run (thesis Section 3.4; docs/theory/baseline-controllers.md, MPC): the
 prediction model with the exact delay line, :func:`design_mpc_disturbance`, its tuned defaults, its
 result and its controller with the inversion UDE."""
 
@@ -255,7 +255,7 @@ def design_mpc_disturbance(
     washout_corner: float = DISTURBANCE_WASHOUT_CORNER,
     lowpass_time_constant: float = LOWPASS_TIME_CONSTANT,
 ) -> MPCDisturbanceDesign:
-    """Design the static-gain MPC of the disturbance run (``baselines.md`` item 6, last sentence).
+    """Design the static-gain MPC of the disturbance run (thesis Section 3.4; docs/theory/baseline-controllers.md, MPC).
 
     The prediction model is the ZOH 3-state aircraft, the digital washout of the sampled yaw rate
     and an exact delay line of ``delay_steps`` samples per input (not the Padé model, which made

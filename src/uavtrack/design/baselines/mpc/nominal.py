@@ -1,5 +1,5 @@
-"""The nominal static-gain MPC (``baselines.md`` item 6): :func:`design_mpc`, its tuned defaults,
-its result and its controller."""
+"""The nominal static-gain MPC (thesis Section 2.5; docs/theory/baseline-controllers.md): :func:`design_mpc`,
+its tuned defaults, its result and its controller."""
 
 from __future__ import annotations
 
@@ -173,7 +173,7 @@ def design_mpc(
     horizon_control: int = DEFAULT_HORIZON,
     S: ArrayLike = DEFAULT_S,
 ) -> MPCDesign:
-    """Design the static-gain unconstrained MPC (``baselines.md`` item 6).
+    """Design the static-gain unconstrained MPC (thesis Section 2.5; docs/theory/baseline-controllers.md, MPC).
 
     Maciejowski's Delta-u formulation (J. M. Maciejowski, *Predictive Control with Constraints*,
     Prentice Hall, 2002, Sections 2.6 and 3.1) solved in closed form and collapsed into
@@ -199,7 +199,7 @@ def design_mpc(
         ``1 <= Hu <= Hp``: free moves ``du[k] .. du[k+Hu-1]``.
     S
         ``(m, m)`` PSD weight on the input levels ``u[k] .. u[k+Hu-1]``; a length-``m`` vector is the
-        diagonal (default :data:`DEFAULT_S`). ``S = 0`` is the literal ``baselines.md`` cost, which leaves an
+        diagonal (default :data:`DEFAULT_S`). ``S = 0`` is the thesis' literal cost, which leaves an
         eigenvalue at 1 on the Ultrastick model and is rejected.
 
     Returns

@@ -2,14 +2,14 @@
 <!--
   E-flite Ultrastick 25e (UMN UAV lab "Thor"), JSBSim flight dynamics model of uavtrack.
 
-  Written by the uavtrack team from the public UMN figures in shared/data/ultrastick25e/
-  (flight-simulation.md, "Aircraft definition"). UMN's own JSBSim files are not used.
+  Written by the uavtrack team from the public UMN figures (docs/theory/ultrastick-model.md, data
+  provenance; docs/theory/nonlinear-flight.md, aircraft definition). UMN's own JSBSim files are not used.
 
-  Figures taken from the data (ultrastick25e_lateral_models.json, provenance.md section 2.2):
+  Figures taken from the data (the UMN lateral models, docs/theory/ultrastick-model.md, data provenance):
     mass 1.959 kg; Ixx 0.07151, Iyy 0.08636, Izz 0.15364 kg m^2, Ixz +0.014 kg m^2 in the data's sign
       (inertia-tensor off-diagonal = -Ixz), written below as ixz = -0.014: with JSBSim's default
       reading of the products of inertia this reproduces UMN's Ldr = -5.0 (the other sign gives +28,
-      provenance.md section 4);
+      docs/theory/ultrastick-model.md, inertia sign);
     wing area 0.3097 m^2, span 1.27 m, chord 0.25 m;
     CG at x 0.222 m, aero reference at x 0.2175 m (structural frame: x aft, y right, z up, z 0.046 m);
     lift   CL0 0.1086, CLalpha 4.58, CLq 6.1639 (per rad, q_hat = q c / 2V);
@@ -19,8 +19,8 @@
     roll   Clb -0.0545, Clp -0.4496, Clr 0.1086, Clda +0.1646, Cldr 0.0115;
     yaw    Cnb 0.0723, Cnp 0.1180, Cnr -0.1833, Cnda -0.0574, Cndr -0.1811
     (rates p_hat = p b / 2V, r_hat = r b / 2V; Clda and Cnda negated from UMN so that delta_a > 0
-    gives a positive roll rate, fixed-wing-model.md section 1; delta_r > 0 is trailing edge left).
-  Surface limits: aileron +-25 deg, rudder +-10 deg (fixed-wing-model.md section 2).
+    gives a positive roll rate, docs/theory/ultrastick-model.md, signs; delta_r > 0 is trailing edge left).
+  Surface limits: aileron +-25 deg, rudder +-10 deg (docs/theory/ultrastick-model.md, limits).
 
   Numbers that are ours (no public source gives them for this airframe):
     CL_de 0.30 per rad (= -Cmde c / l_t with a tail arm l_t of about 0.7 m);
