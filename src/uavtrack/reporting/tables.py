@@ -130,6 +130,6 @@ def comparison_markdown(comparison: Comparison, design_notes: Sequence[str] = ()
         lines += ["", "## Designs", "", *design_notes]
     if findings:
         lines += ["", "## Thesis findings, side by side", "",
-                  "The thesis' findings (fixed-wing-model.md section 5) checked on our rows.", "",
+                  "The thesis' findings (thesis Tables 2.1-2.2, 3.1-3.2) checked on our rows.", "",
                   *findings_markdown(findings), *(["", *finding_notes] if finding_notes else [])]
     return "\n".join(lines) + "\n"
