@@ -124,3 +124,17 @@ def test_design_minimax_json_keys(tmp_path):
     assert payload["gamma"] > payload["gamma_critical"] > 0
     assert np.array(payload["G"]).shape == (8, 2) and np.array(payload["R_d"]).shape == (4, 4)
     assert np.array(payload["K_d"]).shape == (2, 2)
+
+
+def test_design_json_is_the_design_model_then_the_results_to_json(tmp_path):
+    from uavtrack.cli import design_json
+    from uavtrack.experiments.config import CONFIGS
+
+    config = CONFIGS["lq-tracker"]()
+    design = config.design()
+    result = runner.invoke(app, ["design", "lq-tracker", "--json", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.output)
+    assert payload == json.loads(json.dumps(design_json(config, design)))
+    assert {k: payload[k] for k in design.to_json()} == design.to_json()
+    assert json.loads((tmp_path / "lq-tracker.json").read_text()) == payload

@@ -7,9 +7,10 @@ message names the argument, the expected shape in problem terms and what was fou
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from ._types import FloatArray
 from .conventions import DEFINITENESS_RTOL, SYMMETRY_RTOL
@@ -232,8 +233,38 @@ def names_tuple(name: str, value: Sequence[str] | None, size: int, default_prefi
     return names
 
 
-def readonly(array: FloatArray) -> FloatArray:
-    """Return ``array`` marked read-only (the arrays inside frozen result objects)."""
-    array = np.array(array, dtype=array.dtype)
-    array.setflags(write=False)
-    return array
+def readonly(array: ArrayLike, dtype: DTypeLike | None = None, *, copy: bool = True) -> NDArray[Any]:
+    """Return ``array`` as a read-only NumPy array (the arrays inside frozen result objects).
+
+    Parameters
+    ----------
+    array : array_like
+        The values, any shape.
+    dtype : data-type, optional
+        Cast to this type; ``None`` keeps the array's own dtype (or NumPy's choice for a list).
+    copy : bool, default True
+        ``True`` always makes a new array, so the caller's array stays writeable. ``False`` copies
+        only when ``np.asarray`` must (a list, or a dtype cast) and otherwise marks ``array`` itself
+        read-only; for arrays built just for the result.
+
+    Returns
+    -------
+    ndarray
+        Same shape as ``array``, ``flags.writeable`` false.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from uavtrack._validation import readonly
+    >>> source = np.arange(3.0)
+    >>> frozen = readonly(source)
+    >>> frozen.flags.writeable, source.flags.writeable, frozen.dtype
+    (False, True, dtype('float64'))
+    >>> readonly([1, 0], bool)
+    array([ True, False])
+    >>> readonly(source, copy=False) is source, source.flags.writeable
+    (True, False)
+    """
+    out = np.array(array, dtype=dtype) if copy else np.asarray(array, dtype=dtype)
+    out.setflags(write=False)
+    return out

@@ -23,12 +23,14 @@ from .design.minimax import MinimaxTracker
 from .errors import InvalidValueError, UavtrackError
 from .experiments import resolve_plants, run_comparison
 from .experiments.compare import default_configs
-from .experiments.config import CONFIGS, ControllerConfig, load_config
+from .experiments.config import CONFIGS, load_config
+from .experiments.design_output import design_json, design_notes
 from .experiments.outputs import write_comparison, write_meta
 from .experiments.quadrotor import SCENARIOS as QUADROTOR_SCENARIOS
 from .experiments.quadrotor import QuadrotorConfig
 from .experiments.quadrotor.config import PLANT_CHOICES
 from .experiments.quadrotor.runner import resolve_scenarios, run_and_write
+from .experiments.toml_output import config_toml
 from .experiments.tuning import start_point
 from .experiments.tuning import tune as tune_config
 from .reporting.tables import DISPLAY_COLUMNS, TABLE_LEGEND, display_rows
@@ -79,26 +81,6 @@ def guarded(command: Callable[_P, _R]) -> Callable[_P, _R]:
     return run
 
 
-def _design_notes(configs: dict[str, ControllerConfig]) -> list[str]:
-    notes = []
-    for name, config in configs.items():
-        try:
-            design = config.design()
-        except ImportError:
-            continue
-        eigenvalues = getattr(design, "closed_loop_eigenvalues", None)
-        if eigenvalues is None:
-            notes.append(f"- {name}: {config.summary()}")
-            continue
-        poles = ", ".join(_complex_text(z) for z in sorted(eigenvalues, key=abs, reverse=True)[:4])
-        notes.append(f"- {name}: {config.summary()}; slowest closed-loop poles on the design model: {poles}")
-    return notes
-
-
-def _complex_text(z: complex) -> str:
-    return f"{z.real:.4f}" if abs(z.imag) < 1e-12 else f"{z.real:.4f}{z.imag:+.4f}j"
-
-
 @app.command()
 @guarded
 def compare(
@@ -120,7 +102,7 @@ def compare(
             plants, disturbances=disturbances, configs=configs,
             progress=lambda text: bar.update(task, advance=1, description=text),
         )
-    written = write_comparison(comparison, out, _design_notes(configs))
+    written = write_comparison(comparison, out, design_notes(configs))
     table = Table(title="Roll-doublet comparison", caption=escape(TABLE_LEGEND))
     for _, heading in DISPLAY_COLUMNS:
         table.add_column(escape(heading), justify="right", no_wrap=True)
@@ -131,36 +113,6 @@ def compare(
         console.print(f"{name}: {reason}")
     if not quiet:
         console.print(f"wrote {len(written)} files to {out}/")
-
-
-def _matrix(value: object) -> object:
-    return np.asarray(value).tolist()
-
-
-def design_json(config: ControllerConfig, design: object) -> dict[str, object]:
-    """The ``--json`` object of ``uavtrack design``: the design model, weights, gains, diagnostics."""
-    model = config.model()
-    payload: dict[str, object] = {"dt": model.dt, "A": _matrix(model.A), "B": _matrix(model.B),
-                                  "C_r": _matrix(model.C)}
-    if isinstance(design, LQTracker | MinimaxTracker):
-        w = design.weights
-        payload.update({"Q1": _matrix(w.Q1), "Q2": _matrix(w.Q2), "R": _matrix(w.R), "K_x1": _matrix(design.K_x1),
-                        "K_x": _matrix(design.K_x), "K_S2": _matrix(design.K_S2), "K_r": _matrix(design.K_r)})
-    if isinstance(design, LQTracker):
-        payload["dare_residual"] = design.dare_residual
-    if isinstance(design, MinimaxTracker):
-        payload.update({"dare_residual": design.game_dare_residual, "K_d": _matrix(design.K_d),
-                        "gamma": design.gamma, "gamma_critical": design.gamma_critical,
-                        "G": _matrix(design.system.G), "R_d": _matrix(design.R_d)})
-    gains = design.gains() if hasattr(design, "gains") else {}
-    for key in ("K_x", "K_x1", "Q", "R"):
-        if key in gains and key not in payload:
-            payload[key] = _matrix(gains[key])
-    if not isinstance(design, LQTracker | MinimaxTracker):
-        payload["gains"] = {name: _matrix(value) for name, value in gains.items()}
-    eigenvalues = np.asarray(getattr(design, "closed_loop_eigenvalues", []), dtype=complex)
-    payload["closed_loop_eigenvalues"] = [[float(z.real), float(z.imag)] for z in eigenvalues]
-    return payload
 
 
 @app.command()
@@ -186,7 +138,7 @@ def design(
         typer.echo(json.dumps(payload))
         return
     console.print(f"[bold]{name}[/] on the {settings.parameters} design model, dt = {settings.dt} s")
-    for line in _design_notes({name: settings}):
+    for line in design_notes({name: settings}):
         console.print(line, highlight=False)
     if isinstance(result, LQTracker):
         console.print(f"DARE residual {result.dare_residual:.2e}", highlight=False)
@@ -228,7 +180,7 @@ def tune(
                              progress=lambda count, cost: bar.update(task, completed=count,
                                                                      description=f"tuning {name}: {cost:.3f}"))
     tuned = result.config.model_dump()
-    toml_text = _to_toml(tuned)
+    toml_text = config_toml(tuned)
     atomic_write_text(out / f"{name}.toml", toml_text)
     write_meta(out, f"tune {name}", {"start": start.model_dump(), "plant": plant, "budget": budget,
                                      "tuned": tuned, "evaluations": result.evaluations})
@@ -237,18 +189,6 @@ def tune(
                   f"tuned: Ts1 = {e1.Ts1_s:.2f} s, Ts2 = {e1.Ts2_s:.2f} s, overshoot {100 * e1.overshoot:.1f} % "
                   f"({e1.reason}) after {result.evaluations} simulations", highlight=False)
     typer.echo(toml_text)
-
-
-def _to_toml(data: dict[str, object], prefix: str = "") -> str:
-    """A flat TOML rendering of a configuration (tables for nested models)."""
-    lines, tables = [], []
-    for key, value in data.items():
-        if isinstance(value, dict):
-            tables.append(_to_toml(value, f"{prefix}{key}."))
-        elif value is not None:
-            lines.append(f"{key} = {json.dumps(value)}")
-    head = f"[{prefix[:-1]}]\n" if prefix else ""
-    return head + "\n".join(lines) + "\n" + "".join("\n" + t for t in tables)
 
 
 class QuadrotorPlant(StrEnum):

@@ -24,7 +24,13 @@ Ultrastick lateral channel
 
 from __future__ import annotations
 
+import math
+from typing import Literal, overload
+
 import numpy as np
+from numpy.typing import ArrayLike
+
+from .errors import InvalidValueError
 
 DEG = np.pi / 180.0
 """One degree in radians: ``angle_rad = angle_deg * DEG``."""
@@ -33,7 +39,28 @@ RAD_TO_DEG = 180.0 / np.pi
 """Factor from radians to degrees for reports."""
 
 SCHUR_MARGIN = 1e-9
-"""A discrete eigenvalue counts as stable when its modulus is below ``1 - SCHUR_MARGIN``."""
+"""A discrete eigenvalue counts as stable when its modulus is below ``1 - SCHUR_MARGIN``.
+
+Also the margin of the closed-loop checks of the DARE and game-DARE solutions (``A - B K`` and
+``Phi - B K_x2`` must have spectral radius below ``1 - SCHUR_MARGIN``)."""
+
+RICCATI_SYMMETRY_RTOL = 1e-8
+"""A Riccati solver's ``P`` counts as symmetric when ``||P - P^T||_F <= RICCATI_SYMMETRY_RTOL * max(1, ||P||_F)``.
+
+Bounds the asymmetry the DARE and the game-DARE checks accept before they symmetrize ``P``."""
+
+RICCATI_PSD_RTOL = 1e-8
+"""A Riccati solution ``P`` counts as positive semidefinite when its smallest eigenvalue is at least
+``-RICCATI_PSD_RTOL * max(1, ||P||_F)``.
+
+Bounds the negative rounding the DARE and the game-DARE checks accept, on the solver's ``P`` and on the
+Newton-refined one."""
+
+RICCATI_RESIDUAL_RTOL = 1e-8
+"""Largest relative residual (:func:`uavtrack.linalg.dare_residual`) of an accepted DARE or game-DARE solution."""
+
+RICCATI_REFINE_RESIDUAL = 1e-12
+"""Above this relative residual the solver's ``P`` (DARE or game DARE) gets Newton refinement steps."""
 
 UNIT_CIRCLE_TOL = 1e-6
 """An eigenvalue counts as being on the unit circle when ``| |lambda| - 1 | <= UNIT_CIRCLE_TOL``."""
@@ -47,13 +74,54 @@ SYMMETRY_RTOL = 1e-10
 DEFINITENESS_RTOL = 1e-12
 """Relative tolerance (to the matrix norm) of the (semi)definiteness checks of weights."""
 
+_TWO_PI = 2.0 * math.pi  # == 2.0 * np.pi, the period of wrap_angle
+
 STANDARD_GRAVITY = 9.80665
 """Standard gravity g in m/s^2; the accelerometer reads the specific force ``(0, 0, -g)`` at rest, level."""
 
 
-def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
-    """Wrap angles to ``[-pi, pi)``: ``wrap(a) = (a + pi) mod 2 pi - pi`` (docs/conventions.md)."""
-    return np.mod(np.asarray(angle, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+@overload
+def wrap_angle(angle: float, closed: Literal["left", "right"] = "left") -> float: ...
+@overload
+def wrap_angle(angle: ArrayLike, closed: Literal["left", "right"] = "left") -> np.ndarray: ...
+def wrap_angle(angle: ArrayLike, closed: Literal["left", "right"] = "left") -> np.ndarray | float:
+    """Wrap angles to ``[-pi, pi)`` (default) or ``(-pi, pi]``; the package's one wrapping rule (docs/conventions.md).
+
+    ``wrap(a) = (a + pi) mod 2 pi - pi`` with the floored ``mod`` of Python's ``%`` (the result has the
+    sign of ``2 pi``; an angle a rounding step below ``-pi`` can still give ``+pi``). With ``closed="right"``
+    a result of exactly ``-pi`` is reported as ``+pi``. NaN stays NaN, ``±inf`` gives NaN.
+
+    Parameters
+    ----------
+    angle : float or array_like
+        Angles [rad], any shape. A Python ``float`` takes a ``math``-only path (for the control loops) and
+        gives a ``float`` bit-identical to the array path; anything else goes through NumPy.
+    closed : {"left", "right"}
+        Which end of the interval is closed: ``"left"`` gives ``[-pi, pi)``, ``"right"`` gives ``(-pi, pi]``.
+
+    Returns
+    -------
+    float or ndarray
+        ``float`` for a ``float`` input, else an array (a NumPy scalar for a 0-d input) of ``angle``'s shape.
+
+    Examples
+    --------
+    >>> wrap_angle(3.0 * math.pi / 2.0) == -math.pi / 2.0
+    True
+    >>> wrap_angle(math.pi), wrap_angle(math.pi, closed="right")
+    (-3.141592653589793, 3.141592653589793)
+    >>> wrap_angle(np.array([0.5, 7.0])).round(4)
+    array([0.5   , 0.7168])
+    """
+    if closed not in ("left", "right"):
+        raise InvalidValueError(f"closed must be 'left' or 'right'; got {closed!r}")
+    if type(angle) is float:
+        wrapped = (angle + math.pi) % _TWO_PI - math.pi
+        return math.pi if closed == "right" and wrapped == -math.pi else wrapped
+    wrapped_array = np.mod(np.asarray(angle, dtype=float) + np.pi, _TWO_PI) - np.pi
+    if closed == "right":
+        return np.where(wrapped_array == -np.pi, np.pi, wrapped_array)
+    return wrapped_array
 
 
 def rotation_body_to_ned(q_wxyz: np.ndarray) -> np.ndarray:

@@ -19,6 +19,7 @@ __all__ = [
     "InfeasibleAttenuationError",
     "InvalidValueError",
     "LogFormatError",
+    "MissingDependencyError",
     "NotStabilizableError",
     "OutputPathError",
     "RiccatiError",
@@ -67,6 +68,20 @@ class InfeasibleAttenuationError(UavtrackError, np.linalg.LinAlgError):
 
 class LogFormatError(UavtrackError, ValueError):
     """A flight log does not have the layout its reader expects."""
+
+
+class MissingDependencyError(UavtrackError, ImportError):
+    """An optional dependency (an extra such as ``[compare]`` or ``[logs]``) is not installed.
+
+    The message names the package and the ``pip install`` command that adds it. It is also an
+    :class:`ImportError`, so ``except ImportError`` keeps catching it.
+
+    Examples
+    --------
+    >>> err = MissingDependencyError("needs pyulog: pip install 'uavtrack[logs]'")
+    >>> isinstance(err, ImportError) and isinstance(err, UavtrackError)
+    True
+    """
 
 
 class TrimError(UavtrackError, RuntimeError):

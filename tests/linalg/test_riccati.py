@@ -114,3 +114,16 @@ def test_unstabilizable_pair_is_reported():
     assert not report.stabilizable
     assert report.unreachable_unstable_modes == (pytest.approx(1.2),)
     assert "no input reaches" in report.suggestion
+
+
+def test_validity_tolerances_are_shared_by_the_dare_and_the_game_dare():
+    import uavtrack.conventions as conventions
+    import uavtrack.linalg.game_riccati as game
+    import uavtrack.linalg.riccati as riccati
+
+    assert riccati.ACCEPTED_RESIDUAL == game.GAME_RESIDUAL_RTOL == conventions.RICCATI_RESIDUAL_RTOL == 1e-8
+    assert riccati.REFINE_RESIDUAL == game.GAME_REFINE_RESIDUAL == conventions.RICCATI_REFINE_RESIDUAL == 1e-12
+    assert conventions.RICCATI_PSD_RTOL == conventions.RICCATI_SYMMETRY_RTOL == 1e-8
+    scale = 10.0  # ||P||_F of diag(10, eps) is 10
+    assert not riccati._not_psd(np.diag([scale, -0.5 * conventions.RICCATI_PSD_RTOL * scale]))
+    assert riccati._not_psd(np.diag([scale, -2.0 * conventions.RICCATI_PSD_RTOL * scale]))

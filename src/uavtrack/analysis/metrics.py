@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .._types import FloatArray
 from ..conventions import RAD_TO_DEG
@@ -40,21 +42,107 @@ class RollDoubletMetrics:
     e_phi_end_deg: float
 
 
-def settling_time(t: FloatArray, y: FloatArray, target: float, start: int, stop: int,
-                  band: float = SETTLING_BAND) -> float:
-    """Time after sample ``start`` until ``y`` enters ``target +- band |target|`` for good.
+def settling_index(y: ArrayLike, target: float, start: int, stop: int, *, band: float = SETTLING_BAND,
+                   band_kind: Literal["relative", "absolute"] = "relative") -> NDArray[np.int64]:
+    """Sample from which ``y`` stays inside the settling band up to sample ``stop`` (exclusive).
 
-    "For good" means it does not leave the band again before sample ``stop`` (exclusive).
-    Returns ``inf`` when ``y`` is outside the band at ``stop - 1`` (it never settles).
+    The one definition of "settled" shared by every settling time of the package: inside means
+    ``|y - target| <= band |target|`` (``band_kind="relative"``) or ``|y - target| <= band``
+    (``"absolute"``); non-finite samples count as outside.
+
+    Parameters
+    ----------
+    y : array_like, shape (..., K)
+        Responses, one per leading index; samples along the last axis.
+    target : float
+        Value the response settles to.
+    start, stop : int
+        The window is samples ``start <= k < stop`` with ``0 <= start < stop <= K``.
+    band : float
+        Half-width of the band, a fraction of ``|target|`` or an absolute value (see ``band_kind``).
+    band_kind : {"relative", "absolute"}
+        How ``band`` is read.
+
+    Returns
+    -------
+    ndarray of int64, shape (...)
+        ``start`` when ``y`` is inside over the whole window, the sample after its last one outside
+        otherwise, and ``stop`` when it is outside at ``stop - 1`` (it never settles).
+
+    Examples
+    --------
+    >>> settling_index([0.0, 0.5, 0.97, 1.2, 0.99, 1.01], 1.0, 0, 6).item()
+    4
     """
-    if not 0 <= start < stop <= len(y):
-        raise InvalidValueError(f"need 0 <= start < stop <= {len(y)}; got start={start}, stop={stop}")
-    inside = np.abs(y[start:stop] - target) <= band * abs(target)
-    if not inside[-1]:
-        return float("inf")
-    outside = np.flatnonzero(~inside)
-    first_good = 0 if outside.size == 0 else int(outside[-1]) + 1
-    return float(first_good * (t[1] - t[0]))
+    values = np.asarray(y, dtype=float)
+    if values.ndim == 0 or not 0 <= start < stop <= values.shape[-1]:
+        raise InvalidValueError(f"need 0 <= start < stop <= {values.shape[-1] if values.ndim else 0}; "
+                                f"got start={start}, stop={stop}")
+    if band_kind not in ("relative", "absolute"):
+        raise InvalidValueError(f"band_kind must be 'relative' or 'absolute'; got {band_kind!r}")
+    width = band * abs(target) if band_kind == "relative" else band
+    with np.errstate(invalid="ignore"):
+        outside = ~(np.abs(values[..., start:stop] - target) <= width)
+    last = (stop - 1) - np.argmax(outside[..., ::-1], axis=-1)
+    return np.asarray(np.where(outside.any(axis=-1), last + 1, start), dtype=np.int64)
+
+
+def settling_time(t: FloatArray, y: FloatArray, target: float, start: int = 0, stop: int | None = None,
+                  band: float = SETTLING_BAND, *, band_kind: Literal["relative", "absolute"] = "relative",
+                  never: Literal["inf", "final"] = "inf", clock: Literal["steps", "samples"] = "steps") -> float:
+    """Time after sample ``start`` until ``y`` enters the band around ``target`` for good.
+
+    "For good" means it does not leave the band again before sample ``stop`` (exclusive); the band
+    is that of :func:`settling_index`. The roll-doublet metrics (thesis Tables 2.1 and 3.1) use the
+    defaults; the quadrotor metrics pass ``band_kind="absolute", never="final", clock="samples"``.
+
+    Parameters
+    ----------
+    t : ndarray, shape (K,)
+        Sample times [s].
+    y : ndarray, shape (K,)
+        Response.
+    target : float
+        Value the response settles to.
+    start, stop : int
+        Window ``start <= k < stop`` (``stop`` defaults to ``K``).
+    band : float
+        Half-width of the band (relative to ``|target|`` or absolute, see ``band_kind``).
+    band_kind : {"relative", "absolute"}
+        How ``band`` is read.
+    never : {"inf", "final"}
+        Result when ``y`` is outside at ``stop - 1``: ``inf``, or the elapsed time of sample ``stop - 1``.
+    clock : {"steps", "samples"}
+        Elapsed time of sample ``k``: ``(k - start) (t[1] - t[0])`` (uniform sampling) or ``t[k] - t[start]``.
+
+    Returns
+    -------
+    float
+        0 when ``y`` is inside over the whole window.
+
+    Examples
+    --------
+    >>> t = np.arange(6) * 0.1
+    >>> y = np.array([0.0, 0.5, 0.97, 1.2, 0.99, 1.01])
+    >>> round(settling_time(t, y, 1.0), 12)
+    0.4
+    >>> settling_time(t, y, 1.0, stop=4), settling_time(t, y, 1.0, stop=4, never="final", clock="samples")
+    (inf, 0.30000000000000004)
+    >>> settling_time(t, y, 1.0, band=0.25, band_kind="absolute", clock="samples")
+    0.2
+    """
+    end = len(y) if stop is None else stop
+    if never not in ("inf", "final") or clock not in ("steps", "samples"):
+        raise InvalidValueError(f"never must be 'inf' or 'final' and clock 'steps' or 'samples'; got {never!r}, "
+                                f"{clock!r}")
+    first_good = int(settling_index(y, target, start, end, band=band, band_kind=band_kind))
+    if first_good >= end:
+        if never == "inf":
+            return float("inf")
+        first_good = end - 1
+    if clock == "steps":
+        return float((first_good - start) * (t[1] - t[0]))
+    return float(t[first_good] - t[start])
 
 
 def washout(r: FloatArray, dt: float, corner: float = WASHOUT_CORNER) -> FloatArray:

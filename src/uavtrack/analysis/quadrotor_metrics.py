@@ -14,6 +14,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._types import FloatArray
+from ..conventions import wrap_angle as _wrap_angle
+from .metrics import settling_time as _settling_time
 
 STEADY_START = 7.0
 """Start of the steady window [s] (docs/theory/quadrotor-experiments.md, scenarios)."""
@@ -53,8 +55,14 @@ class Check:
     relation: str
     passed: bool
 
-    def as_dict(self) -> dict[str, Any]:
-        """The JSON form ``{name, value, threshold, relation, passed}``."""
+    def to_json(self) -> dict[str, Any]:
+        """The JSON form ``{name, value, threshold, relation, passed}`` (plain JSON types).
+
+        Examples
+        --------
+        >>> Check("rms error", 0.1, 0.5, "<=", True).to_json()["passed"]
+        True
+        """
         return {"name": self.name, "value": self.value, "threshold": self.threshold, "relation": self.relation,
                 "passed": self.passed}
 
@@ -91,10 +99,14 @@ def status_check(name: str, status: str, allowed: Sequence[str]) -> Check:
 
 
 def wrap_angle(angle: ArrayLike) -> FloatArray:
-    """Wrap angles to ``(-pi, pi]``."""
-    a = np.asarray(angle, dtype=float)
-    wrapped = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
-    return np.where(wrapped == -np.pi, np.pi, wrapped)
+    """Wrap angles to ``(-pi, pi]``: :func:`uavtrack.conventions.wrap_angle` with ``closed="right"``.
+
+    Examples
+    --------
+    >>> float(wrap_angle(-np.pi))
+    3.141592653589793
+    """
+    return np.asarray(_wrap_angle(np.asarray(angle, dtype=float), closed="right"))
 
 
 def tracking_error(x: ArrayLike, reference: ArrayLike, outputs: Sequence[int]) -> FloatArray:
@@ -142,13 +154,23 @@ def position_max(x: ArrayLike, reference: ArrayLike, t: ArrayLike, start: float 
 
 
 def settling_time(x: ArrayLike, reference: ArrayLike, t: ArrayLike, band: float = SETTLING_BAND) -> float:
-    """Last time ``max_i |e_pos,i|`` exceeds ``band`` (0 if never; the final time if it never settles)."""
+    """Time from which ``max_i |e_pos,i| <= band`` [m] holds to the end (0 if always; the final time if never).
+
+    :func:`uavtrack.analysis.metrics.settling_time` with an absolute band around 0, the final time for
+    "never settles" and times ``t_k - t_0`` (the runs start at ``t_0 = 0``). A NaN error counts as inside
+    here (as this metric always did), unlike the roll-doublet settling times.
+
+    Examples
+    --------
+    >>> t = np.arange(4) * 1.0
+    >>> x = np.zeros((4, 12)); x[:, 0] = [1.0, 0.2, 0.01, 0.0]
+    >>> settling_time(x, np.zeros((4, 12)), t)
+    2.0
+    """
     e = np.max(np.abs(tracking_error(x, reference, POSITION)), axis=1)
-    times = np.asarray(t, dtype=float)
-    outside = np.nonzero(e > band)[0]
-    if outside.size == 0:
-        return 0.0
-    return float(times[min(outside[-1] + 1, times.size - 1)])
+    e = np.where(np.isnan(e), 0.0, e)
+    return _settling_time(np.asarray(t, dtype=float), e, 0.0, band=band, band_kind="absolute", never="final",
+                          clock="samples")
 
 
 def control_energy(du: ArrayLike, R: ArrayLike, dt: float) -> float:

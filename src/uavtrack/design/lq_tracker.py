@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -26,6 +27,7 @@ from ..linalg import is_schur_stable, solve_dare
 from ..models.linear import LinearSystem
 from .controller import ModelBasedController, StateReconstruction
 from .dc_gain import zero_dc_gain_outputs
+from .json_values import eigenvalues_json, matrix_json
 from .prestabilize import Prestabilization, prestabilizing_gain
 from .weights import TrackingWeights, tracking_weights
 
@@ -83,6 +85,37 @@ class LQTracker:
         u_ff = r @ self.K_r.T
         x_ss = np.linalg.solve(closed, (u_ff @ self.system.B.T).T).T
         return x_ss, u_ff - x_ss @ self.K_x.T
+
+    def to_json(self) -> dict[str, Any]:
+        """The weights, gains and diagnostics as plain JSON types (what :func:`json.dumps` writes).
+
+        Returns
+        -------
+        dict
+            ``Q1``, ``Q2``, ``R``, ``K_x1``, ``K_x``, ``K_S2``, ``K_r`` as nested lists (rows),
+            ``dare_residual`` (float) and ``closed_loop_eigenvalues`` as ``[real, imag]`` pairs
+            (:mod:`uavtrack.design.json_values`); ``uavtrack design lq-tracker`` writes this mapping.
+
+        Examples
+        --------
+        >>> import json
+        >>> import numpy as np
+        >>> from uavtrack.design import PolePlacement, design_lq_tracker
+        >>> from uavtrack.models.ultrastick import design_model
+        >>> tracker = design_lq_tracker(
+        ...     design_model(), Q1=[0.003, 0, 0, 0, 0, 0, 0, 0], Q2=[8.0, 0.1], R=[7000.0, 130.0],
+        ...     prestabilize=PolePlacement(poles=(0.22, 0.37, 0.45, 0.49, 0.55, 0.56, 0.79, 0.86)))
+        >>> data = json.loads(json.dumps(tracker.to_json()))
+        >>> list(data)
+        ['Q1', 'Q2', 'R', 'K_x1', 'K_x', 'K_S2', 'K_r', 'dare_residual', 'closed_loop_eigenvalues']
+        >>> bool(np.array_equal(data["K_x"], tracker.K_x))
+        True
+        """
+        w = self.weights
+        return {"Q1": matrix_json(w.Q1), "Q2": matrix_json(w.Q2), "R": matrix_json(w.R),
+                "K_x1": matrix_json(self.K_x1), "K_x": matrix_json(self.K_x), "K_S2": matrix_json(self.K_S2),
+                "K_r": matrix_json(self.K_r), "dare_residual": float(self.dare_residual),
+                "closed_loop_eigenvalues": eigenvalues_json(self.closed_loop_eigenvalues)}
 
     def controller(self, measured: tuple[int, ...] | None = None, input_limits: ArrayLike | None = None,
                    name: str = "lq-tracker") -> LQTrackerController:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -31,6 +32,7 @@ from ..linalg.game_riccati import GameDareSolution, solve_game_dare
 from ..models.linear import LinearSystem
 from .controller import ModelBasedController, StateReconstruction
 from .dc_gain import zero_dc_gain_outputs
+from .json_values import eigenvalues_json, matrix_json
 from .prestabilize import Prestabilization, prestabilizing_gain
 from .weights import TrackingWeights, tracking_weights
 
@@ -92,6 +94,40 @@ class MinimaxTracker:
         """Every gain by name (for JSON)."""
         return {"K_x1": self.K_x1, "K_x": self.K_x, "K_S2": self.K_S2, "K_r": self.K_r, "K_d": self.K_d,
                 "R_d": self.R_d, "G": self.system.G}
+
+    def to_json(self) -> dict[str, Any]:
+        """The weights, gains, gammas and diagnostics as plain JSON types (what :func:`json.dumps` writes).
+
+        Returns
+        -------
+        dict
+            ``Q1``, ``Q2``, ``R``, ``K_x1``, ``K_x``, ``K_S2``, ``K_r`` as nested lists (rows),
+            ``dare_residual`` (the game DARE's, float), ``K_d``, ``gamma``, ``gamma_critical``, the
+            disturbance input ``G`` and weight ``R_d``, and ``closed_loop_eigenvalues`` as ``[real, imag]``
+            pairs (:mod:`uavtrack.design.json_values`); ``uavtrack design minimax`` writes this mapping.
+
+        Examples
+        --------
+        >>> import json
+        >>> import numpy as np
+        >>> from uavtrack.design import PolePlacement
+        >>> from uavtrack.design.minimax import design_minimax_tracker
+        >>> from uavtrack.models.ultrastick import design_model
+        >>> tracker = design_minimax_tracker(
+        ...     design_model(), Q1=[0.003, 0, 0, 0, 0, 0, 0, 0], Q2=[8.0, 0.1], R=[7000.0, 130.0], R_d=np.ones(4),
+        ...     prestabilize=PolePlacement(poles=(0.22, 0.37, 0.45, 0.49, 0.55, 0.56, 0.79, 0.86)),
+        ...     gamma_factor=10.0)
+        >>> data = json.loads(json.dumps(tracker.to_json()))
+        >>> data["gamma"] == tracker.gamma and bool(np.array_equal(data["K_d"], tracker.K_d))
+        True
+        """
+        w = self.weights
+        return {"Q1": matrix_json(w.Q1), "Q2": matrix_json(w.Q2), "R": matrix_json(w.R),
+                "K_x1": matrix_json(self.K_x1), "K_x": matrix_json(self.K_x), "K_S2": matrix_json(self.K_S2),
+                "K_r": matrix_json(self.K_r), "dare_residual": float(self.game_dare_residual),
+                "K_d": matrix_json(self.K_d), "gamma": float(self.gamma), "gamma_critical": float(self.gamma_critical),
+                "G": matrix_json(self.system.G), "R_d": matrix_json(self.R_d),
+                "closed_loop_eigenvalues": eigenvalues_json(self.closed_loop_eigenvalues)}
 
     def controller(self, estimator: InversionUDE, measured: tuple[int, ...] | None = None,
                    input_limits: ArrayLike | None = None, estimator_states: tuple[int, ...] = (0, 1),

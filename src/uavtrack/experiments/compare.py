@@ -17,6 +17,7 @@ from ..models.ultrastick import SAMPLE_TIME, TRUTH_PLANTS, truth_plant
 from ..sim import roll_doublet, simulate
 from ..sim.result import SimulationResult
 from ..sim.scenario import Scenario
+from ..status import RunStatus
 from .config import CONFIGS, ControllerConfig
 
 COMPARED = ("lq-tracker", "ff", "integral-ff", "simple-lq", "pid", "lq-servo", "mpc", "hinf", "minimax")
@@ -148,7 +149,7 @@ def run_comparison(
                     progress(f"{name} on {plant_id}{' (disturbed)' if disturbed else ''}")
                 result = _fly_nonlinear(controller, scenario) if plant is None else simulate(plant, controller,
                                                                                              scenario)
-                metrics = roll_doublet_metrics(result) if result.status == "ok" else None
+                metrics = roll_doublet_metrics(result) if result.status == RunStatus.OK else None
                 runs.append(ComparisonRun(name, plant_id, disturbed, controller.state_dim, metrics, result,
                                           getattr(controller, "state_description", "")))
     settings_used: dict[str, object] = {

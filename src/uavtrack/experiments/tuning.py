@@ -26,6 +26,7 @@ from ..errors import InvalidValueError, UavtrackError
 from ..models.ultrastick import AILERON_LIMIT, RUDDER_LIMIT, truth_plant
 from ..sim import roll_doublet, simulate
 from ..sim.scenario import ROLL_DOUBLET_TIMES
+from ..status import RunStatus
 from .config import ControllerConfig, Tunable
 
 AILERON_LIMIT_DEG = AILERON_LIMIT * RAD_TO_DEG
@@ -204,7 +205,7 @@ def evaluate(config: ControllerConfig, plant_id: str = "thesis") -> Evaluation:
     plant = truth_plant(plant_id)
     scenario = roll_doublet(plant.dt)
     result = simulate(plant, controller, scenario)
-    if result.status != "ok":
+    if result.status != RunStatus.OK:
         return Evaluation(2 * INFEASIBLE, False, str(result.reason))
     metrics = roll_doublet_metrics(result)
     over = overshoot(result.output("phi"), result.ref[:, 0], plant.dt)

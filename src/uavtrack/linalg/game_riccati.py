@@ -15,14 +15,23 @@ import numpy as np
 import scipy.linalg
 
 from .._types import FloatArray
+from ..conventions import (
+    RICCATI_PSD_RTOL,
+    RICCATI_REFINE_RESIDUAL,
+    RICCATI_RESIDUAL_RTOL,
+    RICCATI_SYMMETRY_RTOL,
+    SCHUR_MARGIN,
+)
 from .riccati import dare_residual, input_weight_problem, refine_dare
 from .structure import spectral_radius
 
-GAME_RESIDUAL_RTOL = 1e-8
-"""Largest relative residual (:func:`game_dare_residual`) of an accepted game-DARE solution."""
+GAME_RESIDUAL_RTOL = RICCATI_RESIDUAL_RTOL
+"""Largest relative residual (:func:`game_dare_residual`) of an accepted game-DARE solution
+(:data:`uavtrack.conventions.RICCATI_RESIDUAL_RTOL`, 1e-8, as for the DARE)."""
 
-GAME_REFINE_RESIDUAL = 1e-12
-"""Above this relative residual the solver's ``P`` gets Newton refinement steps."""
+GAME_REFINE_RESIDUAL = RICCATI_REFINE_RESIDUAL
+"""Above this relative residual the solver's ``P`` gets Newton refinement steps
+(:data:`uavtrack.conventions.RICCATI_REFINE_RESIDUAL`, 1e-12, as for the DARE)."""
 
 
 @dataclass(frozen=True)
@@ -66,10 +75,10 @@ def solve_game_dare(Phi: FloatArray, B: FloatArray, B_d: FloatArray, Q: FloatArr
     if not np.all(np.isfinite(P)):
         return None, "non-finite solution"
     scale = max(1.0, float(np.linalg.norm(P)))
-    if np.linalg.norm(P - P.T) > 1e-8 * scale:
+    if np.linalg.norm(P - P.T) > RICCATI_SYMMETRY_RTOL * scale:
         return None, "P not symmetric"
     P = 0.5 * (P + P.T)
-    if np.linalg.eigvalsh(P)[0] < -1e-9 * scale:
+    if np.linalg.eigvalsh(P)[0] < -RICCATI_PSD_RTOL * scale:
         return None, "P not positive semidefinite"
     steps = 0
     try:
@@ -79,7 +88,7 @@ def solve_game_dare(Phi: FloatArray, B: FloatArray, B_d: FloatArray, Q: FloatArr
             residual = game_dare_residual(Phi, B_bar, Q, R_bar, P)
     except np.linalg.LinAlgError as exc:
         return None, f"R_bar + B_bar^T P B_bar is singular ({exc})"
-    if steps and np.linalg.eigvalsh(P)[0] < -1e-9 * max(1.0, float(np.linalg.norm(P))):
+    if steps and np.linalg.eigvalsh(P)[0] < -RICCATI_PSD_RTOL * max(1.0, float(np.linalg.norm(P))):
         return None, "refined P not positive semidefinite"
     if residual > GAME_RESIDUAL_RTOL:
         return None, f"residual {residual:.3g}"
@@ -91,7 +100,7 @@ def solve_game_dare(Phi: FloatArray, B: FloatArray, B_d: FloatArray, Q: FloatArr
         return None, weight_problem
     gain = np.linalg.solve(R_bar + B_bar.T @ P @ B_bar, B_bar.T @ P @ Phi)[:m]
     radius = spectral_radius(Phi - B @ gain)
-    if radius >= 1.0 - 1e-9:
+    if radius >= 1.0 - SCHUR_MARGIN:
         return None, f"control-only loop Phi - B K_x2 not Schur stable (radius {radius:.6g})"
     return GameDareSolution(P=P, K_x2=gain, residual=residual, game_margin=margin, control_only_radius=radius,
                             newton_steps=steps), ""

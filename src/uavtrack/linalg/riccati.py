@@ -10,19 +10,27 @@ import numpy as np
 import scipy.linalg
 
 from .._types import ComplexArray, FloatArray
-from ..conventions import SCHUR_MARGIN
+from ..conventions import (
+    RICCATI_PSD_RTOL,
+    RICCATI_REFINE_RESIDUAL,
+    RICCATI_RESIDUAL_RTOL,
+    RICCATI_SYMMETRY_RTOL,
+    SCHUR_MARGIN,
+)
 from ..errors import DimensionError, InvalidValueError, RiccatiError
 from .solvability import diagnose_dare
 from .structure import spectral_radius
 
-ACCEPTED_RESIDUAL = 1e-8
+ACCEPTED_RESIDUAL = RICCATI_RESIDUAL_RTOL
 """Largest relative DARE residual (:func:`dare_residual`) a solution may have to be accepted.
 
 The residual is relative to the size of the terms it balances, so rounding alone leaves it near
-``n`` machine epsilons on any scaling; the Newton refinement brings a solver's ``P`` there."""
+``n`` machine epsilons on any scaling; the Newton refinement brings a solver's ``P`` there. The value is
+:data:`uavtrack.conventions.RICCATI_RESIDUAL_RTOL` (1e-8), shared with the game DARE."""
 
-REFINE_RESIDUAL = 1e-12
-"""Above this relative residual the solver's ``P`` gets Newton (Kleinman / Hewer) refinement steps."""
+REFINE_RESIDUAL = RICCATI_REFINE_RESIDUAL
+"""Above this relative residual the solver's ``P`` gets Newton (Kleinman / Hewer) refinement steps
+(:data:`uavtrack.conventions.RICCATI_REFINE_RESIDUAL`, 1e-12)."""
 
 NEWTON_STEPS = 8
 """Most Newton refinement steps taken on one solution (each must lower the residual to be kept)."""
@@ -303,14 +311,14 @@ def _check_dare_shapes(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArra
 
 def _not_psd(P: FloatArray) -> bool:
     scale = max(1.0, float(np.linalg.norm(P)))
-    return bool(np.linalg.eigvalsh(0.5 * (P + P.T))[0] < -1e-8 * scale)
+    return bool(np.linalg.eigvalsh(0.5 * (P + P.T))[0] < -RICCATI_PSD_RTOL * scale)
 
 
 def _invalid_raw_solution(P: FloatArray) -> str:
     if not np.all(np.isfinite(P)):
         return "the solver returned non-finite entries"
     scale = max(1.0, float(np.linalg.norm(P)))
-    if np.linalg.norm(P - P.T) > 1e-8 * scale:
+    if np.linalg.norm(P - P.T) > RICCATI_SYMMETRY_RTOL * scale:
         return "the returned P is not symmetric"
     if _not_psd(P):
         return "the returned P is not positive semidefinite"

@@ -504,11 +504,11 @@ def write_estimate_figures(out: Path, result: AttitudeResult, reference_euler: n
     out.mkdir(parents=True, exist_ok=True)
     title = title or result.label
     written = [
-        save(attitude_figure(result, reference_euler, compared, title=title), out / "attitude.png"),
-        save(error_figure(result, reference_euler, compared, title=title), out / "errors.png"),
-        save(mode_figure(result, title=title), out / "modes.png"),
-        save(nis_figure(result, title=title), out / "nis.png"),
+        *save(attitude_figure(result, reference_euler, compared, title=title), out / "attitude.png"),
+        *save(error_figure(result, reference_euler, compared, title=title), out / "errors.png"),
+        *save(mode_figure(result, title=title), out / "modes.png"),
+        *save(nis_figure(result, title=title), out / "nis.png"),
     ]
     if _has_wind(result):
-        written.append(save(wind_figure(result, title=title), out / "wind.png"))
+        written += save(wind_figure(result, title=title), out / "wind.png")
     return written

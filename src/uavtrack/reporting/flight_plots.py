@@ -127,7 +127,7 @@ def write_flight_figures(record: FlightRecord, folder: Path) -> list[Path]:
     """Write ``path.png``, ``attitude.png`` and ``surfaces.png`` into ``folder``; return their paths."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    written = []
+    written: list[Path] = []
     for name, build in (("path", path_figure), ("attitude", attitude_figure), ("surfaces", surfaces_figure)):
-        written.append(save(build(record), folder / f"{name}.png"))
+        written += save(build(record), folder / f"{name}.png")
     return written

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -136,12 +137,63 @@ def plot_simulation(result: SimulationResult, *, title: str = "") -> Figure:
     return fig
 
 
-def save(fig: Figure, path: object, *, tight: bool = False) -> Path:
-    """Write ``fig`` as PNG (cropped to its contents with ``tight``), release it and return the path."""
-    target = Path(str(path))
+RASTER_DPI = 110
+"""Resolution [dots per inch] of the raster figure files (PNG)."""
+_VECTOR_FORMATS = frozenset({"pdf", "svg", "eps", "ps"})
+
+
+def save(fig: Figure, path: object, *, formats: Sequence[str] | None = None, tight: bool = False) -> list[Path]:
+    """Write ``fig`` to one file per format, atomically, then close it (the one figure writer).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure; it is closed afterwards, also when a write fails.
+    path : str or os.PathLike
+        The file to write. Without ``formats`` its suffix picks the format (``"a.png"``).
+    formats : sequence of str, optional
+        File types to write, e.g. ``("png", "pdf")``: one file each, ``path`` with that suffix, in this
+        order. ``None`` (default) writes ``path`` alone.
+    tight : bool, default False
+        Crop every file to the figure's contents (``bbox_inches="tight"``).
+
+    Returns
+    -------
+    list of Path
+        The written files, one per format (a one-element list without ``formats``). A figure that
+        fails to render leaves none of them; a failed write raises
+        :class:`~uavtrack.errors.OutputPathError`.
+
+    Notes
+    -----
+    Raster files are written at :data:`RASTER_DPI`; vector files (PDF, SVG, EPS, PS) at Matplotlib's
+    default, which matters only for images embedded in them.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import matplotlib.pyplot as plt
+    >>> from uavtrack.reporting.plots import save
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> fig, ax = plt.subplots()
+    >>> _ = ax.plot([0, 1], [1, 0])
+    >>> [p.name for p in save(fig, folder / "line.png", formats=("png", "pdf"))]
+    ['line.png', 'line.pdf']
+    >>> fig, ax = plt.subplots()
+    >>> [p.name for p in save(fig, folder / "crop.png", tight=True)]
+    ['crop.png']
+    """
+    base = Path(str(path))
+    targets = [base] if formats is None else [base.with_suffix(f".{name.lower().lstrip('.')}") for name in formats]
+    bbox = "tight" if tight else None
     try:
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, dpi=110, bbox_inches="tight" if tight else None)
+        with contextlib.ExitStack() as stack:
+            for target in targets:
+                tmp = stack.enter_context(atomic_path(target))
+                if target.suffix.lower().lstrip(".") in _VECTOR_FORMATS:
+                    fig.savefig(tmp, bbox_inches=bbox)
+                else:
+                    fig.savefig(tmp, dpi=RASTER_DPI, bbox_inches=bbox)
     finally:
         plt.close(fig)
-    return target
+    return targets

@@ -4,7 +4,8 @@
 ``tracking_error.png`` (position and velocity errors, plus the wrapped yaw error) and ``inputs.png``
 (``dT``, the torques, and the rotor speeds with the ``omega_max`` line when clipping is on). The
 functions take duck-typed runs (``label``, ``plant``, ``t``, ``x``, ``du``, ``omega``, ``reference``,
-``outputs``, ``clipping``) and return figures; :func:`save` writes them.
+``outputs``, ``clipping``) and return figures; :func:`uavtrack.reporting.plots.save` with ``formats=FORMATS``
+writes them.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from .._files import atomic_path
 from ..analysis.quadrotor_metrics import tracking_error
+from .plots import save as save_figure
 
 _GROUPS = (("position [m]", (0, 1, 2), ("x", "y", "z")),
            ("Euler angles [rad]", (3, 4, 5), ("phi", "theta", "psi")),
@@ -104,13 +105,10 @@ def inputs_figure(runs: Sequence[Any], title: str, omega_max: float | None = Non
     return fig
 
 
+FORMATS = ("png", "pdf")
+"""File types of every quadrotor figure (``states.png`` and ``states.pdf``...)."""
+
+
 def save(fig: Figure, path: Path) -> list[Path]:
-    """Save ``fig`` as ``path`` (PNG) and beside it as PDF, then close it; returns both paths."""
-    pdf = path.with_suffix(".pdf")
-    try:
-        with atomic_path(path) as png_tmp, atomic_path(pdf) as pdf_tmp:
-            fig.savefig(png_tmp, dpi=110)
-            fig.savefig(pdf_tmp)
-    finally:
-        plt.close(fig)
-    return [path, pdf]
+    """Kept for old callers: :func:`uavtrack.reporting.plots.save` with ``formats=FORMATS`` (PNG, then PDF)."""
+    return save_figure(fig, path, formats=FORMATS)

@@ -30,7 +30,7 @@ __all__ = [
 
 
 def _save(fig: Any, path: Path) -> Path:
-    """Write a figure as a cropped PNG atomically (a failed write leaves no file), creating its folder.
+    """Write a figure as a cropped PNG atomically (a failed write leaves no file), creating its folder; its path.
 
     Raises
     ------
@@ -42,7 +42,8 @@ def _save(fig: Any, path: Path) -> Path:
     except OSError as exc:
         plt.close(fig)
         raise OutputPathError(f"{path.parent}: cannot create the figure folder ({exc.strerror or exc})") from exc
-    return save(fig, path, tight=True)
+    (written,) = save(fig, path, tight=True)
+    return written
 
 
 def _array(summary: dict[str, Any], key: str) -> np.ndarray:

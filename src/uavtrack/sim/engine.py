@@ -18,8 +18,9 @@ from .._validation import as_vector
 from ..design.controller import Controller
 from ..errors import DimensionError, InvalidValueError
 from ..models.plant import SampledPlant
+from ..status import RunStatus
 from .batch import PlantBatch
-from .result import STATUS_DIVERGED, STATUS_OK, SimulationResult
+from .result import SimulationResult
 from .scenario import Scenario
 
 DIVERGENCE_BOUND = 1e6
@@ -90,7 +91,7 @@ def simulate(
     >>> scenario = roll_doublet()  # 50 s at 25 Hz: 0, then +20 deg from 5 s, -20 deg from 32 s
     >>> result = simulate(truth_plant("design"), controller, scenario)
     >>> result.status, result.x.shape, result.y.shape, result.u.shape
-    ('ok', (1250, 8), (1250, 3), (1250, 2))
+    (<RunStatus.OK: 'ok'>, (1250, 8), (1250, 3), (1250, 2))
     >>> error_deg = np.rad2deg(result.output("phi") - scenario.reference[:, 0])
     >>> bool(np.abs(error_deg[-25:]).max() < 0.01)  # the last second: on the -20 deg reference
     True
@@ -154,11 +155,12 @@ def simulate(
                             d=np.array(scenario.disturbance), status=status, reason=reason, output_names=names)
 
 
-def _statuses(diverged_at: NDArray[np.int_], dt: float) -> tuple[str | NDArray[np.str_], str | NDArray[np.str_]]:
-    def describe(k: int) -> tuple[str, str]:
+def _statuses(diverged_at: NDArray[np.int_],
+              dt: float) -> tuple[RunStatus | NDArray[np.str_], str | NDArray[np.str_]]:
+    def describe(k: int) -> tuple[RunStatus, str]:
         if k < 0:
-            return STATUS_OK, ""
-        return STATUS_DIVERGED, f"state left |x| <= {DIVERGENCE_BOUND:g} at t = {k * dt:.2f} s"
+            return RunStatus.OK, ""
+        return RunStatus.DIVERGED, f"state left |x| <= {DIVERGENCE_BOUND:g} at t = {k * dt:.2f} s"
 
     if diverged_at.ndim == 0:
         return describe(int(diverged_at))

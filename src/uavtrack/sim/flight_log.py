@@ -11,8 +11,11 @@ readers produce (docs/theory/attitude-filters.md, flight logs), so that the esti
   on-ground flag; ``reference``: the true attitude at the IMU times, label ``"truth"``, valid throughout;
 * ``extras``: the surface and throttle commands given by the caller, each with its own time base;
 * ``events``: the flight-phase times given by the caller (``liftoff``, ``touchdown``, ``stop``);
-* ``meta``: ``source`` "uavtrack fly", ``reader`` "sensor_log", the case, seed and repetition, the sensor
+* ``meta``: ``source`` "uavtrack fly", ``reader`` "sensor_log", the case label, seed and repetition, the sensor
   configuration, the applied noise levels and bias, the GPS origin, ``declination_deg`` and ``notes``.
+
+The noise, bias and wind are plain flags here; the campaign's case names (``"N/NB/W"``, thesis Section 4.5)
+are parsed one layer up, in :mod:`uavtrack.experiments.fly.cases`, which passes the flags and the label down.
 """
 
 from __future__ import annotations
@@ -38,14 +41,13 @@ from ..estimation.logs.types import (
 )
 from ..models.flight.sensors import (
     SENSOR_STREAMS,
-    EstimatorCase,
     FlightTruthRecord,
     SensorConfig,
-    parse_case,
     simulate_sensors,
+    stream_code,
 )
 
-__all__ = ["FLY_SOURCE", "WIND_CALM_MPS", "sensor_log"]
+__all__ = ["FLY_SOURCE", "WIND_CALM_MPS", "flags_label", "sensor_log"]
 
 FLY_SOURCE = "uavtrack fly"
 """``FlightLog.meta["source"]`` of a simulated flight."""
@@ -111,17 +113,32 @@ def _events(value: Mapping[str, Any] | None) -> dict[str, float]:
     return events
 
 
-def _check_wind(case: EstimatorCase, record: FlightTruthRecord) -> float:
+def flags_label(noise: bool, bias: bool, wind: bool) -> str:
+    """The default ``meta["case"]`` of :func:`sensor_log`: the three flags in words.
+
+    Examples
+    --------
+    >>> flags_label(noise=True, bias=False, wind=True)
+    'noise on, bias off, wind on'
+    """
+    stream_code(noise, bias, wind)  # checks that they are bools
+    return ", ".join(f"{name} {'on' if flag else 'off'}" for name, flag in (("noise", noise), ("bias", bias),
+                                                                          ("wind", wind)))
+
+
+def _check_wind(wind: bool, who: str, record: FlightTruthRecord) -> float:
+    """``who`` names the case ("case N/NB/W says ...") or the flags ("the flags (...) say ...")."""
     peak = float(np.max(np.linalg.norm(record.wind_ned, axis=1)))
-    if not case.wind and peak > WIND_CALM_MPS:
+    says = f"{who} says" if who.startswith("case ") else f"{who} say"
+    if not wind and peak > WIND_CALM_MPS:
         raise InvalidValueError(
-            f"case {case.label} says no wind (NW), but record.wind_ned reaches {peak:.6g} m/s; fly the NW case "
-            "without wind or name a W case"
+            f"{says} no wind (NW, wind=False), but record.wind_ned reaches {peak:.6g} m/s; fly it without wind or "
+            "pass wind=True (a W case)"
         )
-    if case.wind and peak <= WIND_CALM_MPS:
+    if wind and peak <= WIND_CALM_MPS:
         raise InvalidValueError(
-            f"case {case.label} says wind (W), but record.wind_ned is calm (at most {peak:.3g} m/s); fly the W case "
-            "with wind or name an NW case"
+            f"{says} wind (W, wind=True), but record.wind_ned is calm (at most {peak:.3g} m/s); fly it with wind or "
+            "pass wind=False (an NW case)"
         )
     return peak
 
@@ -129,8 +146,11 @@ def _check_wind(case: EstimatorCase, record: FlightTruthRecord) -> float:
 def sensor_log(
     record: FlightTruthRecord,
     *,
-    case: EstimatorCase | str,
+    noise: bool,
+    bias: bool,
+    wind: bool,
     seed: int,
+    label: str | None = None,
     config: SensorConfig | None = None,
     repetition: int = 0,
     throttle: ArrayLike | None = None,
@@ -144,11 +164,17 @@ def sensor_log(
     ----------
     record : FlightTruthRecord
         The exact state at the simulator's rate (200 Hz for JSBSim).
-    case : EstimatorCase or str
-        The estimator case, ``"N/NB/W"`` and so on (thesis Sec. 4.5). NN keeps only the GPS position noise,
-        NB zeroes the gyro bias; W / NW must agree with the record's wind (:data:`WIND_CALM_MPS`).
+    noise : bool
+        Sensor noise on; False (NN, thesis Sec. 4.5) keeps only the GPS position noise.
+    bias : bool
+        Gyro bias on; False (NB) zeroes it.
+    wind : bool
+        Whether the flight had wind (W / NW); must agree with the record's wind (:data:`WIND_CALM_MPS`).
     seed : int
         Root seed of the noise streams (:func:`uavtrack.models.flight.sensors.sensor_streams`).
+    label : str or None
+        The case name written to ``meta["case"]`` and the notes (the fly campaign passes ``"N/NB/W"`` and so
+        on); None: :func:`flags_label` of the flags.
     config : SensorConfig or None
         Sensor rates, noise levels, bias (and its step time for B-late), earth field, pitot scale and GPS
         dropouts; None: the defaults of docs/theory/nonlinear-flight.md (sensors).
@@ -177,14 +203,19 @@ def sensor_log(
     if not isinstance(record, FlightTruthRecord):
         raise InvalidValueError(f"record must be a FlightTruthRecord; got {type(record).__name__}")
     config = SensorConfig() if config is None else config
-    case = parse_case(case)
-    peak_wind = _check_wind(case, record)
+    stream_code(noise, bias, wind)  # the flags must be bools
+    case_label = flags_label(noise, bias, wind) if label is None else label
+    if not isinstance(case_label, str):
+        raise InvalidValueError(f"label must be a string or None; got {type(case_label).__name__}")
+    who = f"the flags ({case_label})" if label is None else f"case {case_label}"
+    peak_wind = _check_wind(wind, who, record)
     throttle_value = _throttle(throttle, record)
     extras = _commands(commands)
     event_times = _events(events)
     if not isinstance(notes, str):
         raise InvalidValueError(f"notes must be a string; got {type(notes).__name__}")
-    readings = simulate_sensors(record, config=config, case=case, seed=seed, repetition=repetition)
+    readings = simulate_sensors(record, config=config, noise=noise, bias=bias, wind=wind, seed=seed,
+                                repetition=repetition)
 
     imu = readings.imu_index
     truth = TruthStream(
@@ -197,20 +228,20 @@ def sensor_log(
         airspeed=record.airspeed,
         on_ground=record.on_ground,
     )
-    applied_bias = config.bias(case)
+    applied_bias = config.bias(bias)
     description = (
-        f"uavtrack fly sensors (docs/theory/nonlinear-flight.md), case {case.label}, seed {int(seed)}, repetition "
+        f"uavtrack fly sensors (docs/theory/nonlinear-flight.md), case {case_label}, seed {int(seed)}, repetition "
         f"{int(repetition)}: IMU, magnetometer and pitot at {config.imu_rate_hz:g} Hz, GPS at {config.gps_rate_hz:g} "
         f"Hz, truth at the record rate {record.rate_hz:.6g} Hz"
     )
     meta: dict[str, Any] = {
         "source": FLY_SOURCE,
         "reader": "sensor_log",
-        "case": case.label,
+        "case": case_label,
         "seed": int(seed),
         "repetition": int(repetition),
         "noise_streams": list(SENSOR_STREAMS),
-        "sensor_config": config.to_dict(),
+        "sensor_config": config.to_json(),
         "applied_sigmas": dict(readings.sigmas),
         "applied_gyro_bias": [float(x) for x in applied_bias],
         "bias_step_time": config.gyro_bias_step_s,

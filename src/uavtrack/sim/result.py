@@ -8,9 +8,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._types import FloatArray
+from ..status import RunStatus
 
-STATUS_OK = "ok"
-STATUS_DIVERGED = "diverged"
+STATUS_OK = RunStatus.OK
+"""Alias of :attr:`uavtrack.status.RunStatus.OK` (kept for old imports)."""
+STATUS_DIVERGED = RunStatus.DIVERGED
+"""Alias of :attr:`uavtrack.status.RunStatus.DIVERGED` (kept for old imports)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,8 +36,9 @@ class SimulationResult:
         Reference sequence.
     d : (T, q)
         Disturbance sequence.
-    status : str or ([N],) array of str
-        ``"ok"`` or ``"diverged"``.
+    status : RunStatus or ([N],) array of str
+        :attr:`~uavtrack.status.RunStatus.OK` (``"ok"``) or :attr:`~uavtrack.status.RunStatus.DIVERGED`
+        (``"diverged"``); a batch holds the same strings.
     reason : str or ([N],) array of str
         Why the run ended early (empty when ``ok``).
     output_names : tuple of str
@@ -48,7 +52,7 @@ class SimulationResult:
     saturated: NDArray[np.bool_]
     ref: FloatArray
     d: FloatArray
-    status: str | NDArray[np.str_]
+    status: RunStatus | NDArray[np.str_]
     reason: str | NDArray[np.str_]
     output_names: tuple[str, ...]
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from uavtrack.conventions import DEG, STANDARD_GRAVITY, euler_to_quaternion, rotation_body_to_ned, wrap_angle
-from uavtrack.errors import InvalidValueError
+from uavtrack.errors import InvalidValueError, MissingDependencyError, UavtrackError
 from uavtrack.estimation.attitude.ahrs_adapter import (
     AHRS_GRID,
     AhrsMissingError,
@@ -214,6 +214,9 @@ def test_missing_package_raises_with_the_install_hint(monkeypatch):
     with pytest.raises(ImportError, match=r"pip install 'uavtrack\[compare\]'") as caught:
         run_ahrs_ekf(log, _reference(log))
     assert isinstance(caught.value, AhrsMissingError)
+    assert isinstance(caught.value, MissingDependencyError) and isinstance(caught.value, UavtrackError)
+    with pytest.raises(MissingDependencyError, match=r"pip install 'uavtrack\[compare\]'"):
+        run_ahrs_ekf(log, _reference(log))
     reason = ahrs_missing_reason()
     assert reason is not None and "uavtrack[compare]" in reason
 

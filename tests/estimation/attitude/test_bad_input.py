@@ -518,3 +518,16 @@ def test_log_must_be_a_flight_log():
 def test_config_validation(field):
     with pytest.raises(pydantic.ValidationError, match=next(iter(field))):
         AttitudeEKFConfig(**field)
+
+
+def test_backend_names_are_checked_at_the_boundary(tmp_path):
+    from uavtrack.estimation.attitude import BACKENDS, check_backend
+    from uavtrack.experiments.estimate.runner import run_estimate
+
+    assert BACKENDS == ("auto", "numpy", "numba")
+    assert [check_backend(name) for name in BACKENDS] == list(BACKENDS)
+    for bad in ("cuda", "NUMPY", None, 1):
+        with pytest.raises(InvalidValueError, match=r"backend: expected 'auto', 'numpy' or 'numba'"):
+            check_backend(bad)
+    with pytest.raises(InvalidValueError, match=r"^--backend: expected 'auto', 'numpy' or 'numba', found 'gpu'$"):
+        run_estimate(tmp_path / "absent.csv", backend="gpu")  # checked before the log is read

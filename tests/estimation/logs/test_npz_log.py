@@ -318,8 +318,8 @@ def _kinematic_record() -> tuple[FlightTruthRecord, dict[str, float], np.ndarray
 def test_fly_log_is_estimated_like_a_real_log(tmp_path: Path):
     """sensor_log -> save -> read_log(auto) -> run_attitude_ekf: the thesis timeline and a small error."""
     record, events, throttle = _kinematic_record()
-    log = sensor_log(record, case="N/B/NW", seed=2024, throttle=throttle, events=events,
-                     commands={"cmd_throttle": (record.t[::8], throttle[::8])})
+    log = sensor_log(record, noise=True, bias=True, wind=False, label="N/B/NW", seed=2024, throttle=throttle,
+                     events=events, commands={"cmd_throttle": (record.t[::8], throttle[::8])})
     path = save_flight_log(log, tmp_path / "fly" / "log.npz")
     assert detect_format(path) == "uavtrack-npz"
     read = read_log(path)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from ulog_writer import HEADER_MAGIC, Topic, write_ulog
 
-from uavtrack.errors import LogFormatError
+from uavtrack.errors import LogFormatError, MissingDependencyError, UavtrackError
 from uavtrack.estimation.logs import PyulogMissingError, detect_format, read_log, read_ulog
 
 T0_US = 5_000_000
@@ -185,6 +185,9 @@ def test_without_pyulog(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None
     with pytest.raises(ImportError, match=r"pip install uavtrack\[logs\]") as info:
         read_ulog(path)
     assert isinstance(info.value, PyulogMissingError)
+    assert isinstance(info.value, MissingDependencyError) and isinstance(info.value, UavtrackError)
+    with pytest.raises(MissingDependencyError, match=r"pip install uavtrack\[logs\]"):
+        read_ulog(path)
 
 
 def test_missing_file(tmp_path: Path) -> None:

@@ -293,3 +293,23 @@ def test_pool_broken_at_submit_is_rebuilt(tmp_path, tmp_path_factory):
     outcome = _run(config, tmp_path, executor_factory=factory)
     assert outcome.exit_code == 0 and len(built) == 2 and outcome.retries == 0
     assert _hashes(tmp_path) == _reference(config, tmp_path_factory)
+
+
+def test_bad_arguments_and_plans_are_invalid_value_errors(tmp_path):
+    from dataclasses import replace
+
+    from uavtrack.errors import InvalidValueError, UavtrackError
+
+    config = selftest_config(corners_per_level=16)
+    plan = selftest_plan(config)
+    cases = [
+        ({"max_attempts": 0}, plan, "max_attempts"),
+        ({}, [], "plan is empty"),
+        ({}, [plan[0], plan[0]], "appears twice"),
+        ({}, [replace(plan[0], stop=plan[0].start)], "empty or negative corner range"),
+        ({}, [replace(plan[0], campaign_hash="f" * 64)], "carries campaign hash"),
+    ]
+    for kwargs, bad_plan, match in cases:
+        for expected in (InvalidValueError, ValueError, UavtrackError):
+            with pytest.raises(expected, match=match):
+                run_campaign(config, bad_plan, fake_chunk, tmp_path / "out", **kwargs)

@@ -9,7 +9,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
-from uavtrack.errors import UavtrackError
+from uavtrack.errors import InvalidValueError, UavtrackError
 from uavtrack.experiments.robustness import (
     ChunkSpec,
     ClusterUnavailableError,
@@ -59,6 +59,8 @@ def test_selection_order(clean_env):
     finally:
         pool.shutdown()
     with pytest.raises(ValueError, match="workers"):
+        make_executor(0)
+    with pytest.raises(InvalidValueError, match="workers"):
         make_executor(0)
 
 

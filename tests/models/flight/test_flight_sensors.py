@@ -2,8 +2,9 @@
 
 Properties: the noise statistics against the configured σ, the bias (constant and B-late), the standing
 accelerometer, the magnetometer's magnitude and dip, the GPS rate, time of week and dropouts, the pitot
-scale, the NN case, determinism and the independence of the noise streams, the case names, the wind and
-flat-earth helpers, and every bad-input path.
+scale, the NN case, determinism and the independence of the noise streams, the noise/bias/wind flags, the
+wind and flat-earth helpers, and every bad-input path. (The case names such as "N/NB/W" are tested with
+their module, tests/experiments/test_fly_cases.py.)
 """
 
 from __future__ import annotations
@@ -28,14 +29,12 @@ from uavtrack.models.earth import (
 )
 from uavtrack.models.flight.sensors import (
     CASE_BIAS_RAD_S,
-    ESTIMATOR_CASES,
     SENSOR_STREAMS,
-    EstimatorCase,
     FlightTruthRecord,
     SensorConfig,
-    parse_case,
     sensor_streams,
     simulate_sensors,
+    stream_code,
 )
 from uavtrack.models.flight.wind import (
     FOOT_M,
@@ -44,10 +43,21 @@ from uavtrack.models.flight.wind import (
     wind_from,
     wind_ned_fps,
 )
-from uavtrack.sim.flight_log import FLY_SOURCE, sensor_log
+from uavtrack.sim.flight_log import FLY_SOURCE, flags_label, sensor_log
 
 RATE = 200.0
 ORIGIN = (44.7, -93.0, 300.0)
+
+
+def case_args(name: str) -> dict[str, Any]:
+    """The flags and label of a case name such as ``"N/NB/W"`` (the sensor models take plain flags)."""
+    noise, bias, wind = name.split("/")
+    return {"noise": noise == "N", "bias": bias == "B", "wind": wind == "W", "label": name}
+
+
+def case_flags(name: str) -> dict[str, bool]:
+    """:func:`case_args` without the label, for the functions below the log."""
+    return {key: value for key, value in case_args(name).items() if key != "label"}
 
 
 def make_record(
@@ -108,7 +118,7 @@ def long_record() -> FlightTruthRecord:
 
 @cache
 def long_log(case: str = "N/NB/NW", seed: int = 11) -> FlightLog:
-    return sensor_log(long_record(), case=case, seed=seed)
+    return sensor_log(long_record(), **case_args(case), seed=seed)
 
 
 def gps_position_ned(log: FlightLog) -> np.ndarray:
@@ -139,7 +149,7 @@ def residuals(log: FlightLog, record: FlightTruthRecord, config: SensorConfig | 
 def test_noise_matches_the_configured_sigmas():
     """Sample σ within 3 % of the configured σ per axis, and zero mean, on a 2000 s record."""
     log = long_log()
-    sigma = SensorConfig().sigmas("N/NB/NW")
+    sigma = SensorConfig().sigmas(noise=True)
     assert sigma == {
         "gyro": 0.0035, "accel": 0.025, "mag": 0.001, "gps_pos": 0.3, "gps_vel": 0.06, "airspeed": 0.45
     }
@@ -180,7 +190,7 @@ def test_bias_mean_in_case_b():
 def test_b_late_bias_steps_on_at_the_given_time():
     record = make_record(60.0)
     config = SensorConfig(gyro_bias=(0.02, -0.01, 0.005), gyro_bias_step_s=21.6)
-    log = sensor_log(record, case="NN/B/NW", seed=1, config=config)
+    log = sensor_log(record, **case_args("NN/B/NW"), seed=1, config=config)
     assert log.truth is not None
     after = record.t >= 21.6
     assert np.array_equal(log.truth.bias[after], np.tile([0.02, -0.01, 0.005], (int(after.sum()), 1)))
@@ -202,9 +212,9 @@ def test_standing_aircraft_reads_g_sin_theta_0_minus_g_cos_theta(theta_deg):
     theta = theta_deg * DEG
     record = make_record(120.0, euler=(0.0, theta, 0.7), airspeed=0.0, on_ground=True, standing=True)
     expected = STANDARD_GRAVITY * np.array([np.sin(theta), 0.0, -np.cos(theta)])
-    clean = sensor_log(record, case="NN/NB/NW", seed=4)
+    clean = sensor_log(record, **case_args("NN/NB/NW"), seed=4)
     np.testing.assert_allclose(clean.imu.accel, np.tile(expected, (clean.imu.t.size, 1)), rtol=0, atol=1e-12)
-    noisy = sensor_log(record, case="N/NB/NW", seed=4)
+    noisy = sensor_log(record, **case_args("N/NB/NW"), seed=4)
     n = noisy.imu.t.size
     np.testing.assert_allclose(noisy.imu.accel.mean(axis=0), expected, rtol=0, atol=5 * 0.025 / np.sqrt(n))
     # the static gravity direction d_b = −f/|f| points down and aft of the body z-axis
@@ -213,7 +223,7 @@ def test_standing_aircraft_reads_g_sin_theta_0_minus_g_cos_theta(theta_deg):
 
 def test_magnetometer_magnitude_dip_and_declination():
     record = make_record(30.0)
-    log = sensor_log(record, case="NN/NB/NW", seed=2)
+    log = sensor_log(record, **case_args("NN/NB/NW"), seed=2)
     imu = np.searchsorted(record.t, log.mag.t)
     assert np.array_equal(log.mag.t, log.imu.t) and log.mag.unit == "G"
     np.testing.assert_allclose(np.linalg.norm(log.mag.field, axis=1), 0.54, rtol=0, atol=1e-12)
@@ -222,11 +232,11 @@ def test_magnetometer_magnitude_dip_and_declination():
     np.testing.assert_allclose(dip, 72.0 * DEG, rtol=0, atol=1e-12)
     np.testing.assert_allclose(field_n[:, 1], 0.0, atol=1e-12)  # declination 0: the field points north
     # level, heading north: the body reading is the NED field itself
-    level = sensor_log(make_record(5.0, euler=(0.0, 0.0, 0.0)), case="NN/NB/NW", seed=2)
+    level = sensor_log(make_record(5.0, euler=(0.0, 0.0, 0.0)), **case_args("NN/NB/NW"), seed=2)
     np.testing.assert_allclose(level.mag.field, np.tile(DEFAULT_FIELD_NED, (level.mag.t.size, 1)), atol=1e-15)
     # the three parameters
     config = SensorConfig(field_strength_g=0.5, field_dip_deg=60.0, declination_deg=12.0)
-    other = sensor_log(record, case="NN/NB/NW", seed=2, config=config)
+    other = sensor_log(record, **case_args("NN/NB/NW"), seed=2, config=config)
     other_n = np.einsum("nij,nj->ni", rotation_body_to_ned(record.q_wxyz[imu]), other.mag.field)
     np.testing.assert_allclose(np.linalg.norm(other_n, axis=1), 0.5, atol=1e-12)
     np.testing.assert_allclose(np.arctan2(other_n[:, 1], other_n[:, 0]), 12.0 * DEG, atol=1e-12)
@@ -236,7 +246,7 @@ def test_magnetometer_magnitude_dip_and_declination():
 
 def test_imu_and_gps_rates():
     record = make_record(100.0)
-    log = sensor_log(record, case="N/NB/NW", seed=5)
+    log = sensor_log(record, **case_args("N/NB/NW"), seed=5)
     np.testing.assert_allclose(np.diff(log.imu.t), 0.02, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(log.imu.t, record.t[::4])
     np.testing.assert_allclose(np.diff(log.gps.t), 0.25, rtol=0, atol=1e-12)
@@ -248,8 +258,8 @@ def test_imu_and_gps_rates():
 def test_gps_dropouts_remove_exactly_the_epochs_in_the_window():
     record = make_record(60.0)
     windows = ((10.0, 2.1), (30.3, 0.2), (59.9, 5.0))
-    full = sensor_log(record, case="N/NB/NW", seed=6)
-    cut = sensor_log(record, case="N/NB/NW", seed=6, config=SensorConfig(gps_dropouts=windows))
+    full = sensor_log(record, **case_args("N/NB/NW"), seed=6)
+    cut = sensor_log(record, **case_args("N/NB/NW"), seed=6, config=SensorConfig(gps_dropouts=windows))
     inside = np.zeros(full.gps.t.size, dtype=bool)
     for start, duration in windows:
         inside |= (full.gps.t >= start) & (full.gps.t < start + duration)
@@ -266,11 +276,11 @@ def test_gps_dropouts_remove_exactly_the_epochs_in_the_window():
 @pytest.mark.parametrize("scale", [1.0, 1.05, 0.9])
 def test_pitot_reads_airspeed_over_k(scale):
     record = make_record(200.0, airspeed=np.linspace(12.0, 24.0, 40001))
-    clean = sensor_log(record, case="NN/NB/NW", seed=3, config=SensorConfig(pitot_scale=scale))
+    clean = sensor_log(record, **case_args("NN/NB/NW"), seed=3, config=SensorConfig(pitot_scale=scale))
     assert clean.air is not None and clean.air.kind == "IAS"
     imu = np.searchsorted(record.t, clean.air.t)
     np.testing.assert_allclose(clean.air.speed * scale, record.airspeed[imu], rtol=1e-14)
-    noisy = sensor_log(record, case="N/NB/NW", seed=3, config=SensorConfig(pitot_scale=scale))
+    noisy = sensor_log(record, **case_args("N/NB/NW"), seed=3, config=SensorConfig(pitot_scale=scale))
     assert noisy.air is not None
     error = noisy.air.speed - record.airspeed[imu] / scale
     assert abs(error.mean()) < 5 * 0.45 / np.sqrt(error.size)
@@ -281,13 +291,13 @@ def test_pitot_reads_airspeed_over_k(scale):
 
 def test_pitot_never_reads_negative():
     record = make_record(50.0, airspeed=0.0, standing=True, on_ground=True)
-    log = sensor_log(record, case="N/NB/NW", seed=8)
+    log = sensor_log(record, **case_args("N/NB/NW"), seed=8)
     assert log.air is not None and np.all(log.air.speed >= 0.0) and np.any(log.air.speed > 0.0)
 
 
 def test_nn_case_is_noise_free_except_gps_position():
     record = make_record(600.0)
-    log = sensor_log(record, case="NN/NB/NW", seed=9)
+    log = sensor_log(record, **case_args("NN/NB/NW"), seed=9)
     noise = residuals(log, record)
     for name in ("gyro", "accel", "mag", "gps_vel", "airspeed"):
         assert np.max(np.abs(noise[name])) < 1e-12, name
@@ -297,7 +307,7 @@ def test_nn_case_is_noise_free_except_gps_position():
     np.testing.assert_allclose(noise["gps_pos"].std(axis=0, ddof=1), 0.01, rtol=0.05)
     # no two consecutive epochs repeat their position (the frozen-receiver test, docs/theory/attitude-filters.md)
     assert np.all(np.diff(log.gps.lat_deg) != 0.0) and np.all(np.diff(log.gps.lon_deg) != 0.0)
-    assert SensorConfig().sigmas("NN/B/W") == {
+    assert SensorConfig().sigmas(noise=False) == {
         "gyro": 0.0, "accel": 0.0, "mag": 0.0, "gps_pos": 0.01, "gps_vel": 0.0, "airspeed": 0.0
     }
     assert log.meta["applied_sigmas"]["gps_pos"] == 0.01 and log.meta["applied_sigmas"]["gyro"] == 0.0
@@ -316,14 +326,14 @@ def _arrays(log: FlightLog) -> dict[str, np.ndarray]:
 
 def test_same_seed_same_log_and_other_seeds_differ():
     record = make_record(30.0)
-    first = sensor_log(record, case="N/B/NW", seed=21)
-    again = sensor_log(record, case="N/B/NW", seed=21)
+    first = sensor_log(record, **case_args("N/B/NW"), seed=21)
+    again = sensor_log(record, **case_args("N/B/NW"), seed=21)
     for name, array in _arrays(first).items():
         assert np.array_equal(array, _arrays(again)[name]), name
     for other in (
-        sensor_log(record, case="N/B/NW", seed=22),
-        sensor_log(record, case="N/B/NW", seed=21, repetition=1),
-        sensor_log(record, case="N/NB/NW", seed=21),
+        sensor_log(record, **case_args("N/B/NW"), seed=22),
+        sensor_log(record, **case_args("N/B/NW"), seed=21, repetition=1),
+        sensor_log(record, **case_args("N/NB/NW"), seed=21),
     ):
         for name in ("accel", "mag", "gps_vel", "airspeed"):  # gyro differs by the bias in the NB case anyway
             assert not np.array_equal(_arrays(other)[name], _arrays(first)[name]), name
@@ -341,8 +351,8 @@ def test_same_seed_same_log_and_other_seeds_differ():
 )
 def test_changing_one_sigma_leaves_the_other_streams_unchanged(changed, stream):
     record = make_record(30.0)
-    base = _arrays(sensor_log(record, case="N/NB/NW", seed=5))
-    other = _arrays(sensor_log(record, case="N/NB/NW", seed=5, config=SensorConfig(**changed)))
+    base = _arrays(sensor_log(record, **case_args("N/NB/NW"), seed=5))
+    other = _arrays(sensor_log(record, **case_args("N/NB/NW"), seed=5, config=SensorConfig(**changed)))
     for name in base:
         same = np.array_equal(base[name], other[name])
         assert same == (name != stream), name
@@ -350,57 +360,47 @@ def test_changing_one_sigma_leaves_the_other_streams_unchanged(changed, stream):
 
 def test_streams_follow_the_documented_spawn_order():
     """Stream k of case c, repetition r is SeedSequence(seed).spawn(8)[c].spawn(r + 1)[r].spawn(6)[k]."""
-    seed, case, repetition = 1234, parse_case("N/B/W"), 3
-    assert case.code == 7 and parse_case("NN/NB/NW").code == 0 and parse_case("N/NB/W").code == 5
-    streams = sensor_streams(seed, case, repetition)
+    seed, code, repetition = 1234, stream_code(noise=True, bias=True, wind=True), 3
+    assert code == 7 and stream_code(False, False, False) == 0 and stream_code(True, False, True) == 5
+    codes = [stream_code(bool(n), bool(b), bool(w)) for n in (0, 1) for b in (0, 1) for w in (0, 1)]
+    assert codes == list(range(8))
+    streams = sensor_streams(seed, noise=True, bias=True, wind=True, repetition=repetition)
     assert tuple(streams) == SENSOR_STREAMS == ("gyro", "accel", "mag", "gps_pos", "gps_vel", "airspeed")
-    chain = np.random.SeedSequence(seed).spawn(8)[case.code].spawn(repetition + 1)[repetition].spawn(6)
+    chain = np.random.SeedSequence(seed).spawn(8)[code].spawn(repetition + 1)[repetition].spawn(6)
     for k, name in enumerate(SENSOR_STREAMS):
         expected = np.random.default_rng(chain[k]).standard_normal(5)
         assert np.array_equal(streams[name].standard_normal(5), expected), name
     # and the gyro noise of a log is the first draw of its stream
     record = make_record(10.0, wind=(2.0, 1.0, 0.0))
-    log = sensor_log(record, case=case, seed=seed, repetition=repetition, config=SensorConfig(gyro_bias=(0, 0, 0)))
+    log = sensor_log(record, **case_args("N/B/W"), seed=seed, repetition=repetition,
+                     config=SensorConfig(gyro_bias=(0, 0, 0)))
     m = log.imu.t.size
     gyro_noise = 0.0035 * np.random.default_rng(chain[0]).standard_normal((m, 3))
     assert np.array_equal(log.imu.gyro, record.omega_body[::4] + gyro_noise)
     assert log.meta["noise_streams"] == list(SENSOR_STREAMS)
 
 
-# ----------------------------------------------------------------------------------------------- cases
+# ----------------------------------------------------------------------------------------------- flags
 
 
-def test_case_names_and_the_six_campaign_cases():
-    assert parse_case("N/NB/W") == EstimatorCase(noise=True, bias=False, wind=True)
-    assert parse_case(" nn / b / nw ") == EstimatorCase(noise=False, bias=True, wind=False)
-    assert [case.label for case in ESTIMATOR_CASES] == [
-        "NN/NB/NW", "NN/NB/W", "N/NB/NW", "N/NB/W", "N/B/NW", "N/B/W"
-    ]
-    for case in ESTIMATOR_CASES:
-        assert parse_case(case.label) == case and parse_case(case) is case and str(case) == case.label
-    assert len({case.code for case in ESTIMATOR_CASES}) == 6
+@pytest.mark.parametrize("name", ["noise", "bias", "wind"])
+def test_flags_must_be_bool(name):
+    flags = {"noise": True, "bias": False, "wind": False} | {name: 1}
+    with pytest.raises(InvalidValueError, match=rf"{name} must be a bool; got 1"):
+        stream_code(**flags)
+    with pytest.raises(InvalidValueError, match=rf"{name} must be a bool; got 1"):
+        sensor_streams(0, **flags)
+    with pytest.raises(InvalidValueError, match=rf"{name} must be a bool; got 1"):
+        sensor_log(make_record(1.0), **flags, seed=0)
+    assert stream_code(np.bool_(True), np.bool_(False), np.bool_(True)) == 5
 
 
-@pytest.mark.parametrize(
-    ("text", "message"),
-    [
-        ("N/NB", r"three '/'-separated parts NOISE/BIAS/WIND .*got 'N/NB' \(2 parts\)"),
-        ("N/NB/W/X", r"\(4 parts\)"),
-        ("", r"\(1 part\)"),
-        ("X/NB/W", r"case 'X/NB/W': the noise part must be 'N' or 'NN'; got 'X'"),
-        ("N/W/NB", r"the bias part must be 'B' or 'NB'; got 'W'"),
-        ("N/NB/B", r"the wind part must be 'W' or 'NW'; got 'B'"),
-        (3, r"case must be a string NOISE/BIAS/WIND such as 'N/NB/W'; got 3"),
-    ],
-)
-def test_bad_case_names(text, message):
-    with pytest.raises(InvalidValueError, match=message):
-        parse_case(text)
-
-
-def test_case_fields_must_be_bool():
-    with pytest.raises(InvalidValueError, match=r"EstimatorCase.bias must be a bool; got 1"):
-        EstimatorCase(noise=True, bias=1, wind=False)  # type: ignore[arg-type]
+def test_flag_label_and_the_default_case_in_meta():
+    assert flags_label(True, False, True) == "noise on, bias off, wind on"
+    log = sensor_log(make_record(1.0), noise=False, bias=True, wind=False, seed=0)
+    assert log.meta["case"] == "noise off, bias on, wind off" and log.meta["notes"].count("noise off, bias on") == 1
+    with pytest.raises(InvalidValueError, match=r"label must be a string or None; got int"):
+        sensor_log(make_record(1.0), **case_flags("N/NB/NW"), label=3, seed=0)  # type: ignore[arg-type]
 
 
 # ------------------------------------------------------------------------------------------- the log
@@ -414,7 +414,7 @@ def test_log_structure_truth_reference_extras_events_meta():
         "cmd_throttle": (record.t[::8], throttle[::8]),
     }
     events = {"liftoff": 5.0, "touchdown": 30.0, "stop": 38.0}
-    log = sensor_log(record, case="N/B/W", seed=7, throttle=throttle, commands=commands, events=events,
+    log = sensor_log(record, **case_args("N/B/W"), seed=7, throttle=throttle, commands=commands, events=events,
                      notes="unit test")
     assert log.truth is not None and log.reference is not None and log.throttle is not None
     assert np.array_equal(log.truth.t, record.t)  # truth at the record rate
@@ -430,7 +430,7 @@ def test_log_structure_truth_reference_extras_events_meta():
     meta = log.meta
     assert meta["source"] == FLY_SOURCE == "uavtrack fly"
     assert meta["case"] == "N/B/W" and meta["seed"] == 7 and meta["repetition"] == 0
-    assert meta["sensor_config"] == SensorConfig().to_dict() and meta["declination_deg"] == 0.0
+    assert meta["sensor_config"] == SensorConfig().to_json() and meta["declination_deg"] == 0.0
     assert meta["applied_gyro_bias"] == list(CASE_BIAS_RAD_S)
     assert meta["gps_origin"] == list(ORIGIN) and meta["record_rate_hz"] == pytest.approx(200.0)
     assert "case N/B/W" in meta["notes"] and meta["notes"].endswith("unit test")
@@ -439,7 +439,7 @@ def test_log_structure_truth_reference_extras_events_meta():
 
 def test_gps_position_converts_from_the_runway_origin():
     record = make_record(20.0)
-    log = sensor_log(record, case="NN/NB/NW", seed=1)
+    log = sensor_log(record, **case_args("NN/NB/NW"), seed=1)
     gps = np.searchsorted(record.t, log.gps.t)
     pos = record.pos_ned[gps]
     north = (log.gps.lat_deg - ORIGIN[0]) * DEG * EARTH_RADIUS_M
@@ -470,14 +470,15 @@ def test_wind_helpers():
     assert speed == pytest.approx(6.0) and source == pytest.approx(277.0)
     assert wind_from(steady_wind_ned(3.0, 0.0))[1] == pytest.approx(0.0, abs=1e-9)
     np.testing.assert_allclose(steady_wind_ned(3.0, 0.0), [-3.0, 0.0, 0.0], atol=1e-12)  # from north: southward
-    assert not np.any(case_wind_ned(parse_case("N/NB/NW")))
-    np.testing.assert_allclose(case_wind_ned(parse_case("N/NB/W")), wind)
+    assert not np.any(case_wind_ned(False))
+    np.testing.assert_allclose(case_wind_ned(True), wind)
+    np.testing.assert_allclose(case_wind_ned(np.bool_(True), speed_mps=3.0, from_deg=0.0), [-3.0, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(wind_ned_fps(wind) * FOOT_M, wind)
     with pytest.raises(InvalidValueError, match=r"speed_mps must be >= 0 m/s; got -1"):
         steady_wind_ned(-1.0, 10.0)
     with pytest.raises(InvalidValueError, match=r"from_deg must be a finite number; got nan"):
         steady_wind_ned(1.0, float("nan"))
-    with pytest.raises(InvalidValueError, match=r"case must be an EstimatorCase"):
+    with pytest.raises(InvalidValueError, match=r"wind must be a bool \(True: the W wind, False: none\); got 'N/NB/W'"):
         case_wind_ned("N/NB/W")  # type: ignore[arg-type]
     with pytest.raises(DimensionError, match=r"wind_ned must be \(3,\)"):
         wind_ned_fps([1.0, 2.0])
@@ -555,9 +556,9 @@ def test_rates_must_be_whole_record_steps():
     record = make_record(2.0)
     with pytest.raises(InvalidValueError, match=r"imu_rate_hz = 60 Hz must be the record rate 200 Hz over a whole "
                                                 r"number of steps; got 3.33333 steps"):
-        simulate_sensors(record, config=SensorConfig(imu_rate_hz=60.0), case="N/NB/NW", seed=0)
+        simulate_sensors(record, config=SensorConfig(imu_rate_hz=60.0), **case_flags("N/NB/NW"), seed=0)
     with pytest.raises(InvalidValueError, match=r"gps_rate_hz = 400 Hz .* got 0.5 steps"):
-        simulate_sensors(record, config=SensorConfig(gps_rate_hz=400.0), case="N/NB/NW", seed=0)
+        simulate_sensors(record, config=SensorConfig(gps_rate_hz=400.0), **case_flags("N/NB/NW"), seed=0)
 
 
 @pytest.mark.parametrize(
@@ -565,7 +566,7 @@ def test_rates_must_be_whole_record_steps():
     [
         ({"record": "log"}, InvalidValueError, r"record must be a FlightTruthRecord; got str"),
         ({"config": {"sigma_gyro": 0.1}}, InvalidValueError, r"config must be a SensorConfig or None; got dict"),
-        ({"case": "N/X/W"}, InvalidValueError, r"the bias part must be 'B' or 'NB'"),
+        ({"bias": "B"}, InvalidValueError, r"bias must be a bool; got 'B'"),
         ({"seed": -1}, InvalidValueError, r"seed must be a whole number >= 0; got -1"),
         ({"seed": 1.5}, InvalidValueError, r"seed must be a whole number >= 0; got 1.5"),
         ({"repetition": "0"}, InvalidValueError, r"repetition must be a whole number >= 0; got '0'"),
@@ -582,25 +583,28 @@ def test_rates_must_be_whole_record_steps():
         ({"events": {3: 1.0}}, InvalidValueError, r"events: every name must be a non-empty string; got 3"),
         ({"events": [("liftoff", 1.0)]}, InvalidValueError, r"events must be a mapping name -> time in s"),
         ({"notes": 5}, InvalidValueError, r"notes must be a string; got int"),
-        ({"case": "N/NB/W"}, InvalidValueError, r"case N/NB/W says wind \(W\), but record.wind_ned is calm"),
+        ({"wind": True}, InvalidValueError, r"case N/NB/NW says wind \(W, wind=True\), but record.wind_ned is calm"),
+        ({"wind": True, "label": None}, InvalidValueError,
+         r"the flags \(noise on, bias off, wind on\) say wind \(W, wind=True\), but record.wind_ned is calm"),
     ],
 )
 def test_bad_sensor_log_arguments(options, error, message):
-    arguments: dict[str, Any] = {"record": make_record(1.0), "case": "N/NB/NW", "seed": 0} | options
+    arguments: dict[str, Any] = {"record": make_record(1.0), **case_args("N/NB/NW"), "seed": 0} | options
     with pytest.raises(error, match=message):
         sensor_log(**arguments)
 
 
 def test_windy_record_needs_a_w_case():
     record = make_record(1.0, wind=(1.0, 0.0, 0.0))
-    with pytest.raises(InvalidValueError, match=r"case N/NB/NW says no wind \(NW\), but record.wind_ned reaches 1 m/s"):
-        sensor_log(record, case="N/NB/NW", seed=0)
-    assert sensor_log(record, case="N/NB/W", seed=0).meta["case"] == "N/NB/W"
+    message = r"case N/NB/NW says no wind \(NW, wind=False\), but record.wind_ned reaches 1 m/s"
+    with pytest.raises(InvalidValueError, match=message):
+        sensor_log(record, **case_args("N/NB/NW"), seed=0)
+    assert sensor_log(record, **case_args("N/NB/W"), seed=0).meta["case"] == "N/NB/W"
 
 
 def test_simulate_sensors_rejects_non_records():
     with pytest.raises(InvalidValueError, match=r"record must be a FlightTruthRecord; got dict"):
-        simulate_sensors({}, case="N/NB/NW", seed=0)  # type: ignore[arg-type]
+        simulate_sensors({}, **case_flags("N/NB/NW"), seed=0)  # type: ignore[arg-type]
 
 
 def test_record_arrays_are_read_only_copies():
@@ -616,9 +620,9 @@ def test_record_arrays_are_read_only_copies():
 
 
 def test_config_round_trips_through_its_dict():
-    """``SensorConfig(**config.to_dict())`` rebuilds the config (how meta and callers copy it with changes)."""
+    """``SensorConfig(**config.to_json())`` rebuilds the config (how meta and callers copy it with changes)."""
     config = SensorConfig(gps_dropouts=[(100.0, 30.0)], gyro_bias=[0.01, 0.0, -0.02], gyro_bias_step_s=21.6)
-    values = config.to_dict()
+    values = config.to_json()
     assert values["gps_dropouts"] == [[100.0, 30.0]] and values["gyro_bias"] == [0.01, 0.0, -0.02]
     assert SensorConfig(**values) == config
     assert SensorConfig(**{**values, "pitot_scale": 1.05}) == dataclasses.replace(config, pitot_scale=1.05)

@@ -33,14 +33,14 @@ def test_summary_of_a_complete_flight() -> None:
     assert s.liftoff_s == pytest.approx(5.0) and s.touchdown_s == pytest.approx(15.0)
     assert s.stop_s == pytest.approx(20.0) and s.max_sink_rate_mps == pytest.approx(0.8)
     assert s.realtime_factor == pytest.approx(t[-1] / 0.5)
-    assert s.as_dict()["events"] == {"liftoff": 5.0, "touchdown": pytest.approx(15.0), "stop": pytest.approx(20.0)}
+    assert s.to_json()["events"] == {"liftoff": 5.0, "touchdown": pytest.approx(15.0), "stop": pytest.approx(20.0)}
 
 
 def test_summary_short_hop_crash_and_rolling_end() -> None:
     t, vel, wheels, contact = _arrays((5.0, 5.5))  # airborne only 0.5 s: no lift-off
     s = summarize(t, vel, wheels, contact, waypoints_passed=0, waypoints_total=3, wall_s=1.0)
     assert not s.lifted_off and not s.landed and s.touchdown_s is None and np.isnan(s.max_sink_rate_mps)
-    assert s.as_dict()["max_sink_rate_mps"] is None
+    assert s.to_json()["max_sink_rate_mps"] is None
     t, vel, wheels, contact = _arrays((5.0, 15.0), contact_at=15.0)  # wing tip touches at touchdown
     assert not summarize(t, vel, wheels, contact, waypoints_passed=3, waypoints_total=3, wall_s=1.0).landed
     t, vel, wheels, contact = _arrays((5.0, 15.0), end_speed=0.5)  # still rolling at the end

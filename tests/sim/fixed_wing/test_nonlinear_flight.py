@@ -76,7 +76,7 @@ def test_record_layout_and_ground_phases(flight: FlightRecord) -> None:
     # the roll controller's commands stay inside the limits and the airframe never touches
     assert np.all(np.abs(flight.lateral_command) <= INPUT_LIMITS + 1e-12)
     assert not np.any(flight.airframe_contact)
-    summary = flight.summary.as_dict()
+    summary = flight.summary.to_json()
     for key in ("lifted_off", "landed", "stopped", "max_sink_rate_mps", "waypoints_passed", "waypoints_total",
                 "realtime_factor", "events"):
         assert key in summary

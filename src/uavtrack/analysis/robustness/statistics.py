@@ -21,6 +21,7 @@ from ..._types import FloatArray
 from ...conventions import DEG
 from ...errors import DimensionError, InvalidValueError
 from ...models.ultrastick import SAMPLE_TIME
+from ..metrics import settling_index
 
 __all__ = [
     "DOUBLET_WINDOWS",
@@ -125,7 +126,8 @@ def settling_time(t: ArrayLike, y: ArrayLike, t_change: float, t_end: float, tar
         New reference value (nonzero).
     band : float
         Relative half-width: inside means ``|y - target| <= band |target|`` (so ±1° around
-        −20°). Non-finite samples count as outside.
+        −20°). Non-finite samples count as outside (the band test of
+        :func:`uavtrack.analysis.metrics.settling_index`).
 
     Returns
     -------
@@ -150,11 +152,7 @@ def settling_time(t: ArrayLike, y: ArrayLike, t_change: float, t_end: float, tar
     stop = min(int(np.searchsorted(times, float(t_end) - _TIME_TOL * dt, side="left")), times.size)
     if not start < stop:
         raise InvalidValueError(f"settling window [{t_change}, {t_end}) holds no sample of t")
-    with np.errstate(invalid="ignore"):
-        outside = ~(np.abs(rows[:, start:stop] - goal) <= width * abs(goal))
-    any_outside = outside.any(axis=1)
-    last = (stop - 1) - np.argmax(outside[:, ::-1], axis=1)
-    first_good = np.where(any_outside, last + 1, start)
+    first_good = settling_index(rows, goal, start, stop, band=width)
     result = _settled(first_good, stop, times[np.minimum(first_good, times.size - 1)], float(t_change))
     return float(result[0]) if single else result
 

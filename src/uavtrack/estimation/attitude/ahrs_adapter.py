@@ -8,8 +8,8 @@ hold the specific force, which reads ``(0, 0, −g)`` at rest (docs/conventions.
 The run starts where our mode 1 ends: the initial quaternion, the gyro bias and the NED field reference
 all come from the mode-1 report of a reference run (``AttitudeResult.init``).
 
-``ahrs`` is the ``[compare]`` extra and is imported lazily; without it :class:`AhrsMissingError` (an
-:class:`ImportError`) is raised with the install hint.
+``ahrs`` is the ``[compare]`` extra and is imported lazily; without it :class:`AhrsMissingError` (a
+:class:`uavtrack.errors.MissingDependencyError`, hence an :class:`ImportError`) is raised with the install hint.
 
 Quirks of ``ahrs`` 0.4.0 handled here:
 
@@ -34,7 +34,7 @@ import numpy as np
 
 from uavtrack._types import FloatArray
 from uavtrack.conventions import DEG, euler_to_quaternion, quaternion_to_euler
-from uavtrack.errors import InvalidValueError
+from uavtrack.errors import InvalidValueError, MissingDependencyError
 from uavtrack.estimation.logs.types import FlightLog
 
 from .loop import INNOVATION_COLUMNS
@@ -68,8 +68,11 @@ _INSTALL_HINT = "pip install 'uavtrack[compare]'"
 Method = Literal["auto", "batch", "update"]
 
 
-class AhrsMissingError(ImportError):
-    """The ``ahrs`` package (the ``[compare]`` extra) is not installed: ``pip install 'uavtrack[compare]'``."""
+class AhrsMissingError(MissingDependencyError):
+    """The ``ahrs`` package (the ``[compare]`` extra) is not installed: ``pip install 'uavtrack[compare]'``.
+
+    A :class:`uavtrack.errors.MissingDependencyError`, hence also an :class:`ImportError`.
+    """
 
 
 def ahrs_missing_reason() -> str | None:
@@ -362,7 +365,8 @@ def run_ahrs_ekf(
     Raises
     ------
     AhrsMissingError
-        An :class:`ImportError` when ``ahrs`` is not installed (``pip install 'uavtrack[compare]'``).
+        A :class:`~uavtrack.errors.MissingDependencyError` (an :class:`ImportError`) when ``ahrs`` is not
+        installed (``pip install 'uavtrack[compare]'``).
     InvalidValueError
         A reference run whose mode 1 never ended, or invalid ``noises``.
     """

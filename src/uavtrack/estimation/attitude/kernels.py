@@ -205,7 +205,12 @@ def build_kernels(jit: Callable[[Callable[..., Any]], Callable[..., Any]] = _ide
 
     @jit
     def wrap(angle: float) -> float:
-        """``(a + π) mod 2π − π``."""
+        """``(a + π) mod 2π − π`` in ``[-π, π)``: the compiled twin of :func:`uavtrack.conventions.wrap_angle`.
+
+        numba cannot compile the generic ``wrap_angle`` (it dispatches on the input type), so the kernels keep
+        this copy of its ``float`` path; the tests hold the two bit-identical (±π, multiples of π, large
+        angles, NaN).
+        """
         return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
     @jit

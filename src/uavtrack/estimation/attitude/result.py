@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from uavtrack._types import FloatArray
+from uavtrack._validation import readonly
 
 from .flags import EventReason, Mode, Sensor, StatusFlag
 from .loop import INNOVATION_COLUMNS
@@ -15,12 +16,6 @@ from .loop import INNOVATION_COLUMNS
 __all__ = ["AttitudeResult", "ModeEvent", "WindTrack"]
 
 _CHI2_95 = {1: 3.841458820694124, 2: 5.991464547107979}
-
-
-def _readonly(array: Any) -> Any:
-    out = np.array(array, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True)
@@ -87,7 +82,7 @@ class AttitudeResult:
 
     def __post_init__(self) -> None:
         for name in ("t", "q_wxyz", "euler", "bias", "sigma", "mode", "submode", "flags", "innovations"):
-            object.__setattr__(self, name, _readonly(getattr(self, name)))
+            object.__setattr__(self, name, readonly(getattr(self, name)))
 
     def flag_counts(self) -> dict[str, int]:
         """Number of steps that carry each status flag."""

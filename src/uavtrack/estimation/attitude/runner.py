@@ -10,7 +10,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from functools import cache
 from types import SimpleNamespace
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 from scipy.stats import chi2, norm
@@ -24,9 +24,57 @@ from .config import AttitudeEKFConfig
 from .result import AttitudeResult, WindTrack, event_tuple, innovation_array
 from .samples import PreparedSamples, prepare_samples
 
-__all__ = ["available_backends", "parameter_vector", "run_attitude_ekf", "run_prepared", "run_ref42"]
+__all__ = [
+    "BACKENDS",
+    "Backend",
+    "available_backends",
+    "check_backend",
+    "parameter_vector",
+    "run_attitude_ekf",
+    "run_prepared",
+    "run_ref42",
+]
 
 Backend = Literal["auto", "numpy", "numba"]
+"""Name of a filter backend: ``"numpy"``, ``"numba"`` (compiled) or ``"auto"`` (chosen by log length)."""
+
+BACKENDS: tuple[Backend, ...] = get_args(Backend)
+"""Every :data:`Backend` name, in the order ``("auto", "numpy", "numba")``."""
+
+
+def check_backend(value: object, name: str = "backend") -> Backend:
+    """``value`` as a :data:`Backend`, for a string that comes from outside (an option, a config file).
+
+    Parameters
+    ----------
+    value : object
+        The candidate; must be one of :data:`BACKENDS`.
+    name : str
+        The argument or option named in the error message (e.g. ``"--backend"``).
+
+    Returns
+    -------
+    Backend
+        ``value`` itself, now typed.
+
+    Raises
+    ------
+    InvalidValueError
+        ``value`` is not a backend name; the message names ``name`` and the allowed values.
+
+    Examples
+    --------
+    >>> check_backend("numpy")
+    'numpy'
+    >>> check_backend("gpu", "--backend")
+    Traceback (most recent call last):
+    ...
+    uavtrack.errors.InvalidValueError: --backend: expected 'auto', 'numpy' or 'numba', found 'gpu'
+    """
+    for backend in BACKENDS:
+        if value == backend and isinstance(value, str):
+            return backend
+    raise InvalidValueError(f"{name}: expected 'auto', 'numpy' or 'numba', found {value!r}")
 
 
 def _identity(function: Callable[..., Any]) -> Callable[..., Any]:
@@ -61,8 +109,7 @@ uses numba for every length."""
 
 
 def _filter(backend: Backend, steps: int) -> tuple[SimpleNamespace, str]:
-    if backend not in ("auto", "numpy", "numba"):
-        raise InvalidValueError(f"backend: expected 'auto', 'numpy' or 'numba', found {backend!r}")
+    backend = check_backend(backend)
     missing = available_backends()["numba"]
     if backend == "numba" and missing:
         raise InvalidValueError(f"backend='numba': {missing}")
@@ -307,7 +354,21 @@ def run_attitude_ekf(
     return run_prepared(samples, cfg, parameter_vector(cfg, log), backend=backend, label=label)
 
 
-def run_ref42(log: FlightLog, cfg: AttitudeEKFConfig | None = None, **options: object) -> AttitudeResult:
-    """The thesis' ref. [42] gravity-assumption acc/mag EKF on the same engine (thesis Section 4.5)."""
+def run_ref42(
+    log: FlightLog,
+    cfg: AttitudeEKFConfig | None = None,
+    *,
+    t_start: float | None = None,
+    t_end: float | None = None,
+    force_modes: Sequence[tuple[float, int]] | None = None,
+    drop_gps: Sequence[tuple[float, float]] | None = None,
+    strict: bool = False,
+    backend: Backend = "auto",
+) -> AttitudeResult:
+    """The thesis' ref. [42] gravity-assumption acc/mag EKF on the same engine (thesis Section 4.5).
+
+    The arguments are those of :func:`run_attitude_ekf`; ``cfg`` is run with ``preset="ref42"``.
+    """
     base = cfg or AttitudeEKFConfig()
-    return run_attitude_ekf(log, base.model_copy(update={"preset": "ref42"}), **options)  # type: ignore[arg-type]
+    return run_attitude_ekf(log, base.model_copy(update={"preset": "ref42"}), t_start=t_start, t_end=t_end,
+                            force_modes=force_modes, drop_gps=drop_gps, strict=strict, backend=backend)

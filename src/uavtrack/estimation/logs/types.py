@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from uavtrack._types import FloatArray
+from uavtrack._validation import readonly
 from uavtrack.errors import LogFormatError
 
 __all__ = [
@@ -29,7 +30,7 @@ __all__ = [
 
 
 def _frozen_array(stream: str, name: str, value: Any, columns: int | None, length: int | None) -> FloatArray:
-    array = np.array(value, dtype=float, copy=True)
+    array = readonly(value, float)
     expected = "(N,)" if columns is None else f"(N, {columns})"
     if columns is None and array.ndim != 1:
         raise LogFormatError(f"{stream}.{name}: expected shape {expected}, found {array.shape}")
@@ -39,7 +40,6 @@ def _frozen_array(stream: str, name: str, value: Any, columns: int | None, lengt
         raise LogFormatError(
             f"{stream}.{name}: expected {length} rows to match {stream}.t, found {array.shape[0]}"
         )
-    array.setflags(write=False)
     return array
 
 
@@ -156,10 +156,9 @@ class ReferenceStream:
         t = _time("reference", self.t)
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "q_wxyz", _frozen_array("reference", "q_wxyz", self.q_wxyz, 4, t.size))
-        valid = np.array(self.valid, dtype=bool, copy=True)
+        valid = readonly(self.valid, bool)
         if valid.shape != t.shape:
             raise LogFormatError(f"reference.valid: expected shape {t.shape}, found {valid.shape}")
-        valid.setflags(write=False)
         object.__setattr__(self, "valid", valid)
 
 
@@ -188,10 +187,9 @@ class TruthStream:
         for name in ("bias", "wind_ned", "pos_ned", "vel_ned"):
             object.__setattr__(self, name, _frozen_array("truth", name, getattr(self, name), 3, n))
         object.__setattr__(self, "airspeed", _frozen_array("truth", "airspeed", self.airspeed, None, n))
-        on_ground = np.array(self.on_ground, dtype=bool, copy=True)
+        on_ground = readonly(self.on_ground, bool)
         if on_ground.shape != t.shape:
             raise LogFormatError(f"truth.on_ground: expected shape {t.shape}, found {on_ground.shape}")
-        on_ground.setflags(write=False)
         object.__setattr__(self, "on_ground", on_ground)
 
 
@@ -205,10 +203,9 @@ class TimedChannel:
     def __post_init__(self) -> None:
         t = _time("extras", self.t)
         object.__setattr__(self, "t", t)
-        value = np.array(self.value, dtype=float, copy=True)
+        value = readonly(self.value, float)
         if value.shape[:1] != t.shape:
             raise LogFormatError(f"extras.value: expected {t.size} rows to match its t, found shape {value.shape}")
-        value.setflags(write=False)
         object.__setattr__(self, "value", value)
 
 

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from uavtrack._types import FloatArray
-from uavtrack.errors import LogFormatError
+from uavtrack.errors import LogFormatError, MissingDependencyError
 
 from .types import AirStream, FlightLog, GpsStream, ImuStream, MagStream, ReferenceStream, ThrottleStream
 from .utils import (
@@ -37,8 +37,11 @@ ULOG_TOPICS = (IMU_TOPIC, MAG_TOPIC, *GPS_TOPICS, AIR_TOPIC, *THROTTLE_TOPICS, A
 """Every topic the reader loads (multi-instance topics: instance 0 only)."""
 
 
-class PyulogMissingError(ImportError):
-    """pyulog is not installed: ``pip install uavtrack[logs]``."""
+class PyulogMissingError(MissingDependencyError):
+    """pyulog is not installed: ``pip install uavtrack[logs]``.
+
+    A :class:`uavtrack.errors.MissingDependencyError`, hence also an :class:`ImportError`.
+    """
 
 
 def _load(path: Path) -> Any:
@@ -123,7 +126,8 @@ def read_ulog(path: str | Path) -> FlightLog:
     Raises
     ------
     PyulogMissingError
-        An :class:`ImportError` when pyulog is not installed (``pip install uavtrack[logs]``).
+        A :class:`~uavtrack.errors.MissingDependencyError` (an :class:`ImportError`) when pyulog is not
+        installed (``pip install uavtrack[logs]``).
     LogFormatError
         A missing file, an unparsable file, missing IMU / magnetometer / GPS topics (all listed), a
         missing field, or a malformed channel (malformed-log checks, docs/theory/attitude-filters.md).

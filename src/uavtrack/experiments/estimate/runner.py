@@ -15,7 +15,14 @@ import numpy as np
 from pydantic import ValidationError
 
 from ...errors import InvalidValueError, LogFormatError
-from ...estimation.attitude import AttitudeEKFConfig, AttitudeResult, run_attitude_ekf, run_ref42
+from ...estimation.attitude import (
+    AttitudeEKFConfig,
+    AttitudeResult,
+    Backend,
+    check_backend,
+    run_attitude_ekf,
+    run_ref42,
+)
 from ...estimation.attitude.samples import check_imu_time
 from ...estimation.logs import detect_format, prepare_thor, read_log, read_umn_thor
 from ...estimation.logs.thor import THOR_FIT_WINDOW
@@ -214,7 +221,8 @@ def run_estimate(
     compare : sequence of str
         Baselines from :data:`COMPARABLE` to run too.
     backend : str
-        ``"auto"``, ``"numpy"`` or ``"numba"``.
+        ``"auto"``, ``"numpy"`` or ``"numba"`` (:data:`~uavtrack.estimation.attitude.BACKENDS`); any other string
+        is an :class:`~uavtrack.errors.InvalidValueError` naming ``--backend``.
     targets : str
         The target table, one of :data:`TARGET_SETS`; ``"auto"`` decides by the log's content.
     fit_window : (float, float), optional
@@ -230,19 +238,20 @@ def run_estimate(
         An unreadable log; IMU time stamps that leave the filter no usable samples (reversed, constant, or
         spanning less than the initialization window); a run that never finished its initialization.
     InvalidValueError
-        A bad ``compare``, ``targets``, ``fit_window`` or ``drop_gps`` (outside the log's GPS epochs).
+        A bad ``compare``, ``backend``, ``targets``, ``fit_window`` or ``drop_gps`` (outside the log's GPS epochs).
     """
+    used_backend = check_backend(backend, "--backend")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         run = _run(Path(path), log_format, config or AttitudeEKFConfig(), list(drop_gps), _compare_names(compare),
-                   backend, targets, fit_window)
+                   used_backend, targets, fit_window)
     for item in caught:  # raised again under the caller's filters; kept in the run for meta.json
         warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
     return replace(run, warnings=tuple(dict.fromkeys(str(w.message) for w in caught)))
 
 
 def _run(path: Path, log_format: str, cfg: AttitudeEKFConfig, intervals: list[tuple[float, float]],
-         names: list[str], backend: str, targets: str, fit_window: tuple[float, float] | None) -> EstimateRun:
+         names: list[str], backend: Backend, targets: str, fit_window: tuple[float, float] | None) -> EstimateRun:
     if targets not in TARGET_SETS:
         raise InvalidValueError(f"--targets: expected one of {', '.join(TARGET_SETS)}, found {targets!r}")
     used_format = detect_format(path) if log_format == "auto" else log_format
@@ -250,7 +259,7 @@ def _run(path: Path, log_format: str, cfg: AttitudeEKFConfig, intervals: list[tu
     check_imu_time(log.imu.t, init_s=cfg.init_s, channel=IMU_TIME_CHANNELS.get(used_format, "imu.t"))
     _check_drop_gps(log, intervals)
     target_set = _target_set(targets, used_format, log)
-    result = run_attitude_ekf(log, cfg, drop_gps=intervals or None, backend=backend)  # type: ignore[arg-type]
+    result = run_attitude_ekf(log, cfg, drop_gps=intervals or None, backend=backend)
     require_estimate(result, log, cfg, path.name)
     compared: dict[str, AttitudeResult] = {}
     for name in names:
@@ -268,7 +277,7 @@ def _run(path: Path, log_format: str, cfg: AttitudeEKFConfig, intervals: list[tu
         except LogFormatError as exc:
             notes.append(f"T1.swapped_fit not scored: {exc}")
         else:
-            swapped = (run_attitude_ekf(swapped_log, cfg, backend=backend), swapped_log)  # type: ignore[arg-type]
+            swapped = (run_attitude_ekf(swapped_log, cfg, backend=backend), swapped_log)
     scored = _targets(target_set, log, result, intervals, compared, swapped)
     return EstimateRun(path, used_format, log, cfg, result, compared, tuple(scored), tuple(intervals),
                        target_set=target_set, notes=tuple(notes))

@@ -22,11 +22,11 @@ from ...analysis.estimator_effects import fit_roll_lag, saw_profile
 from ...conventions import wrap_angle
 from ...estimation.attitude import AttitudeEKFConfig, AttitudeResult, run_attitude_ekf, run_ref42
 from ...estimation.attitude.ahrs_adapter import ahrs_missing_reason, run_ahrs_ekf
-from ...estimation.attitude.runner import available_backends
+from ...estimation.attitude.runner import Backend, available_backends
 from ...estimation.logs.types import FlightLog
-from ...models.flight.sensors import ESTIMATOR_CASES
 from ...sim.fixed_wing.record import FlightRecord
 from ..estimate.runner import AHRS_TUNED_NOISES
+from .cases import ESTIMATOR_CASES
 from .flights import FlightSetup, case_log
 
 __all__ = ["ESTIMATORS", "INIT_BIAS", "INIT_OFFSETS_DEG", "CampaignResult", "Claim", "run_estimators",
@@ -67,19 +67,19 @@ class CampaignResult:
     notes: tuple[str, ...] = ()
 
 
-def _backend() -> str:
+def _backend() -> Backend:
     """numba when installed (many runs of one log length: one compilation pays), else NumPy."""
     return "numba" if available_backends().get("numba") is None else "numpy"
 
 
-def run_estimators(log: FlightLog, names: Sequence[str], *, backend: str | None = None,
+def run_estimators(log: FlightLog, names: Sequence[str], *, backend: Backend | None = None,
                    config: AttitudeEKFConfig | None = None) -> dict[str, AttitudeResult]:
     """Run the campaign's estimators on one case log (``ahrs`` needs our run for its start and field)."""
     used = backend or _backend()
     base = config or AttitudeEKFConfig()
     results: dict[str, AttitudeResult] = {}
-    ours = run_attitude_ekf(log, base.model_copy(update={"wind_correction": False}), backend=used)  # type: ignore[arg-type]
-    wind = run_attitude_ekf(log, base, backend=used)  # type: ignore[arg-type]
+    ours = run_attitude_ekf(log, base.model_copy(update={"wind_correction": False}), backend=used)
+    wind = run_attitude_ekf(log, base, backend=used)
     for name in names:
         if name == "ours":
             results[name] = ours
@@ -93,7 +93,7 @@ def run_estimators(log: FlightLog, names: Sequence[str], *, backend: str | None 
 
 
 def score_campaign(flights: Mapping[str, FlightRecord], setup: FlightSetup, *, seeds: int = NOISY_SEEDS,
-                   progress: ProgressCallback | None = None, backend: str | None = None) -> CampaignResult:
+                   progress: ProgressCallback | None = None, backend: Backend | None = None) -> CampaignResult:
     """Run every case, seed and estimator on the two flights (``{"NW": ..., "W": ...}``) and judge the claims.
 
     Parameters
@@ -195,7 +195,7 @@ def _bias_settle_time(result: AttitudeResult, log: FlightLog) -> float:
 
 
 def _extra_runs(flights: Mapping[str, FlightRecord], setup: FlightSetup, names: Sequence[str],
-                progress: ProgressCallback | None, backend: str | None
+                progress: ProgressCallback | None, backend: Backend | None
                 ) -> tuple[list[CampaignRow], list[Claim], tuple[str, ...]]:
     """Init-offset (two initial errors), B-late and the 1.05 pitot scale (campaign.md only), and the goal."""
     rows: list[CampaignRow] = []
@@ -208,7 +208,7 @@ def _extra_runs(flights: Mapping[str, FlightRecord], setup: FlightSetup, names: 
         if progress is not None:
             progress(f"init-offset {offset}")
         cfg = AttitudeEKFConfig(init_bias=INIT_BIAS, init_offset_deg=offset)
-        result = run_attitude_ekf(log, cfg, backend=backend or _backend())  # type: ignore[arg-type]
+        result = run_attitude_ekf(log, cfg, backend=backend or _backend())
         label = f"N/B/NW init-offset {offset[0]:g}/{offset[1]:g}/{offset[2]:g} deg"
         rows.extend(campaign_rows({"ours-wind": result}, log, case=label, seed="0"))
         settle.append(_bias_settle_time(result, log))
@@ -233,7 +233,7 @@ def _extra_runs(flights: Mapping[str, FlightRecord], setup: FlightSetup, names: 
         if finite.size:
             notes.append(f"pitot 1.05 run: the wind filter's final k is {finite[-1]:.3f}")
     goal_log = case_log(w, "N/NB/W", seed=setup.seed, sensors=setup.sensors)
-    goal = run_attitude_ekf(goal_log, AttitudeEKFConfig(), backend=backend or _backend())  # type: ignore[arg-type]
+    goal = run_attitude_ekf(goal_log, AttitudeEKFConfig(), backend=backend or _backend())
     rms = _airborne_rms(goal, goal_log)
     claims.append(Claim("provisional goal", bool(rms[0] <= 1.5 and rms[1] <= 1.5 and rms[2] <= 3.0),
                         f"N/NB/W ours-wind airborne RMS {rms[0]:.2f} / {rms[1]:.2f} / {rms[2]:.2f} deg "

@@ -17,13 +17,14 @@ from ...design.controller import Controller
 from ...errors import InvalidValueError
 from ...estimation.logs.types import FlightLog, TimedChannel
 from ...models.flight import JSBSimAircraft, Turbulence
-from ...models.flight.sensors import EstimatorCase, FlightTruthRecord, SensorConfig, parse_case
+from ...models.flight.sensors import FlightTruthRecord, SensorConfig
 from ...models.flight.wind import steady_wind_ned
 from ...sim.fixed_wing.flight import fly
 from ...sim.fixed_wing.plan import FlightPlan
 from ...sim.fixed_wing.record import FlightRecord
 from ...sim.flight_log import sensor_log
 from ..config import CONFIGS
+from .cases import EstimatorCase, parse_case
 
 __all__ = ["FlightSetup", "case_log", "controller_of", "fly_wind_setting", "truth_record"]
 
@@ -85,7 +86,7 @@ def case_log(record: FlightRecord, case: EstimatorCase | str, *, seed: int, repe
     parsed = parse_case(case)
     config = replace(sensors or SensorConfig(), **sensor_changes)
     events = record.summary.events
-    return sensor_log(truth_record(record), case=parsed, seed=seed, repetition=repetition, config=config,
-                      throttle=record.command("throttle"), commands=_command_channels(record), events=events,
-                      notes=f"plan flown with the {record.controller} roll channel")
+    return sensor_log(truth_record(record), **parsed.flags(), label=parsed.label, seed=seed, repetition=repetition,
+                      config=config, throttle=record.command("throttle"), commands=_command_channels(record),
+                      events=events, notes=f"plan flown with the {record.controller} roll channel")
 

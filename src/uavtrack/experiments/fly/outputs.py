@@ -47,7 +47,7 @@ def flight_summary_json(flights: Mapping[str, FlightRecord]) -> dict[str, Any]:
         "waypoints_passed": min(s.waypoints_passed for s in summaries.values()),
         "waypoints_total": max(s.waypoints_total for s in summaries.values()),
         "realtime_factor": min(s.realtime_factor for s in summaries.values()),
-        "flights": {name: s.as_dict() for name, s in summaries.items()},
+        "flights": {name: s.to_json() for name, s in summaries.items()},
     }
 
 

@@ -27,12 +27,13 @@ from ...estimation.attitude import AttitudeEKFConfig, run_attitude_ekf
 from ...estimation.attitude.samples import check_imu_time
 from ...estimation.logs.npz import save_flight_log
 from ...models.flight import Turbulence
-from ...models.flight.sensors import ESTIMATOR_CASES, SensorConfig, parse_case
+from ...models.flight.sensors import SensorConfig
 from ...sim.fixed_wing.record import FlightRecord
 from ..estimate.runner import require_estimate
 from ..option_errors import option_error
 from ..outputs import write_meta
 from .campaign import NOISY_SEEDS, CampaignResult, Claim, score_campaign
+from .cases import ESTIMATOR_CASES, parse_case
 from .flights import FlightSetup, case_log, fly_wind_setting
 from .outputs import flight_summary_json, save_truth, write_campaign
 from .plan_file import load_plan

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
@@ -185,9 +186,23 @@ class QuadrotorConfig:
 
         return replace(LUUKKONEN_2011, omega_max=self.omega_max)
 
-    def as_dict(self) -> dict[str, Any]:
-        """JSON-ready form (with the resolved horizon and step count)."""
+    def to_json(self) -> dict[str, Any]:
+        """The configuration as plain JSON types (what :func:`json.dumps` writes), with the resolved horizon
+        ``horizon_s``, the step count ``steps`` and the ``parameter_set`` name.
+
+        Examples
+        --------
+        >>> import json
+        >>> data = QuadrotorConfig(scenario="lqr-steady").to_json()
+        >>> json.loads(json.dumps(data)) == data and data["steps"] > 0
+        True
+        """
         data = asdict(self)
         data.update(plants=list(self.plants), horizon_s=self.horizon_s, steps=self.steps,
                     parameter_set=LUUKKONEN_2011.name)
         return data
+
+    def as_dict(self) -> dict[str, Any]:
+        """Deprecated name of :meth:`to_json`."""
+        warnings.warn("QuadrotorConfig.as_dict() is deprecated; use to_json()", DeprecationWarning, stacklevel=2)
+        return self.to_json()

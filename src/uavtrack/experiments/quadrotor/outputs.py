@@ -18,6 +18,7 @@ import scipy
 
 from ..._files import atomic_open, atomic_write_text
 from ...models.quadrotor import INPUT_NAMES, STATE_NAMES
+from ...status import RunStatus
 from ..outputs import write_meta
 from .scenarios import ScenarioResult, Table
 
@@ -83,7 +84,7 @@ def write_trajectories(result: ScenarioResult, out: Path) -> list[Path]:
                     u = run.u[k] if has_input else [None] * 4
                     omega = run.omega[k] if has_input else [None] * 4
                     saturated = int(run.saturated[k]) if has_input else ""
-                    status = run.status if k == run.t.size - 1 else "ok"
+                    status = run.status if k == run.t.size - 1 else RunStatus.OK
                     row = [run.label, f"{run.t[k]:.6g}", *(repr(float(v)) for v in run.x[k]),
                            *(_num(v) for v in du), *(_num(v) for v in u), *(_num(v) for v in run.reference[k]),
                            *(_num(v) for v in omega), saturated, status]
@@ -102,14 +103,15 @@ def _num(value: Any) -> str:
 def write_scenario(result: ScenarioResult, out: Path) -> list[Path]:
     """Write every output of ``result`` into ``out`` (created if needed); returns the written paths."""
     from ...reporting import quadrotor_plots as plots
+    from ...reporting.plots import save as save_figure
 
     out.mkdir(parents=True, exist_ok=True)
     cfg = result.config
-    config = cfg.as_dict()
+    config = cfg.to_json()
     config.update(numpy_version=np.__version__, scipy_version=scipy.__version__)
     written = [write_meta(out, f"quadrotor {cfg.scenario}", config, seed=cfg.seed)]
     metrics = {"scenario": cfg.scenario, "passed": result.passed, **_clean(result.metrics),
-               "checks": [_clean(c.as_dict()) for c in result.checks]}
+               "checks": [_clean(c.to_json()) for c in result.checks]}
     path = out / "metrics.json"
     atomic_write_text(path, json.dumps(metrics, indent=2) + "\n")
     written.append(path)
@@ -118,7 +120,7 @@ def write_scenario(result: ScenarioResult, out: Path) -> list[Path]:
         written += write_table(table, out)
     shown = [result.runs[i] for i in result.plotted] or list(result.runs)
     title = f"quadrotor {cfg.scenario}"
-    written += plots.save(plots.states_figure(shown, title), out / "states.png")
-    written += plots.save(plots.error_figure(shown, title), out / "tracking_error.png")
-    written += plots.save(plots.inputs_figure(shown, title, cfg.omega_max), out / "inputs.png")
+    written += save_figure(plots.states_figure(shown, title), out / "states.png", formats=plots.FORMATS)
+    written += save_figure(plots.error_figure(shown, title), out / "tracking_error.png", formats=plots.FORMATS)
+    written += save_figure(plots.inputs_figure(shown, title, cfg.omega_max), out / "inputs.png", formats=plots.FORMATS)
     return written

@@ -28,6 +28,7 @@ from ...linalg import solve_dare, spectral_radius
 from ...linalg.riccati import iterate_riccati
 from ...models.linear import LinearSystem
 from ...models.quadrotor import STATE_NAMES, discrete_hover_model, hover_input
+from ...status import RunStatus
 from .config import (
     MONTE_CARLO_RUNS,
     OUTPUTS_KF,
@@ -272,7 +273,7 @@ def open_loop(cfg: QuadrotorConfig) -> ScenarioResult:
                        check("nonlinear: |z_dot(T) - (g/a_z)(c_phi0 c_theta0 - 1)(1 - e^(-a_z T))| [m/s]",
                              abs(float(x[-1, 8]) - zdot_exact), 1e-3),
                        check("nonlinear: ||xi(T)|| [m] (diverges)", float(np.linalg.norm(x[-1, 0:3])), 100.0, ">"),
-                       status_check("nonlinear: status", run.status, ("ok",))]
+                       status_check("nonlinear: status", run.status, (RunStatus.OK,))]
     extra = {"final_position": {r.plant: [float(v) for v in r.x[-1, 0:3]] for r in runs},
              "final_velocity": {r.plant: [float(v) for v in r.x[-1, 6:9]] for r in runs},
              "nonlinear_minus_linear_max": _discrepancy(runs)}
@@ -288,7 +289,7 @@ def lqr_finite(cfg: QuadrotorConfig) -> ScenarioResult:
                   label="REG finite") for plant in cfg.plants]
     checks: list[Check] = []
     for run in runs:
-        checks += [status_check(f"{run.plant}: status", run.status, ("ok",)),
+        checks += [status_check(f"{run.plant}: status", run.status, (RunStatus.OK,)),
                    check(f"{run.plant}: ||x_N||_inf", float(np.max(np.abs(run.x[-1]))) if run.ok else None, 1e-3),
                    check(f"{run.plant}: max |xi_i| [m] for t >= 10 s", _window_max(run, (0, 1, 2), 10.0), 0.1)]
         checks += _rotor_checks(run, cfg.omega_max)
@@ -331,7 +332,7 @@ def lqr_steady(cfg: QuadrotorConfig) -> ScenarioResult:
               check("(J(K_ss) - J({K_k})) / J({K_k}) (K_ss is not better)", (J_ss - J_tv) / J_tv, -1e-12, ">=")]
     for run in runs:
         if run.plant == "nonlinear":
-            checks += [status_check("nonlinear: status", run.status, ("ok",)),
+            checks += [status_check("nonlinear: status", run.status, (RunStatus.OK,)),
                        check("nonlinear: ||x_N||_inf", float(np.max(np.abs(run.x[-1]))) if run.ok else None, 1e-3)]
     moduli = sorted((float(abs(z)) for z in np.linalg.eigvals(closed)), reverse=True)
     extra = {"riccati_iterations": int(iteration.iterations), "spectral_radius": rho,
@@ -376,7 +377,7 @@ def track_waypoint(cfg: QuadrotorConfig) -> ScenarioResult:
                        check("linear: max |psi_k - psi_0| [rad] (yaw untouched)",
                              float(np.max(np.abs(run.x[:, 5] - x0[5]))), 1e-12)]
         else:
-            checks += [status_check("nonlinear: status (no singularity)", run.status, ("ok",)),
+            checks += [status_check("nonlinear: status (no singularity)", run.status, (RunStatus.OK,)),
                        check("nonlinear: final error ||e_N||_inf", float(np.max(np.abs(
                            qm.tracking_error(run.x, run.reference, run.outputs)[-1]))) if run.ok else None, 1e-3)]
     yaw_gain = float(np.max(np.abs(np.asarray(tracker.K)[:, :, [5, 11]])))
@@ -406,7 +407,7 @@ def _sine_checks(runs: list[Run]) -> list[Check]:
         if run.plant == "linear":
             checks.append(check("linear: position RMS [m] for t >= 7 s", rms, 0.40))
         else:
-            checks += [status_check("nonlinear: status (completes)", run.status, ("ok",)),
+            checks += [status_check("nonlinear: status (completes)", run.status, (RunStatus.OK,)),
                        check("nonlinear: position RMS [m] for t >= 7 s", rms if run.ok else None, 1.0)]
     return checks
 
@@ -608,7 +609,7 @@ def saturation(cfg: QuadrotorConfig) -> ScenarioResult:
         checks.append(check(f"{run.label}: ||x_N||_2 (converges)",
                             float(np.linalg.norm(run.x[-1])) if run.ok and run.steps == N else None, 1e-3))
     checks.append(status_check(f"{runs[3].label}: status (documents the limit)", runs[3].status,
-                               ("diverged", "SingularAttitude")))
+                               (RunStatus.DIVERGED, RunStatus.SINGULAR_ATTITUDE)))
     extra = {"saturated_steps": {run.label: int(np.sum(run.saturated)) for run in runs},
              "min_commanded_w": {run.label: float(np.min(run.w_command)) if run.steps else None for run in runs},
              "statuses": {run.label: run.status for run in runs}}

@@ -22,6 +22,7 @@ from ...estimation.kalman import SteadyKalman, kalman_predict, kalman_update
 from ...models.linear import LinearSystem
 from ...models.quadrotor import QuadrotorParams, hover_input, rotor_speed_squares, simulate_nonlinear
 from ...models.quadrotor.rotors import saturate_rotors
+from ...status import RunStatus
 from .config import OUTPUTS_KF, PlantName
 
 Law = Callable[[int, FloatArray], FloatArray]
@@ -56,8 +57,9 @@ class Run:
         Full-state reference (NaN where a state is not referenced).
     outputs : tuple of int
         Tracked states (rows of ``C``).
-    status : {"ok", "SingularAttitude", "diverged"}
-        Terminal status.
+    status : RunStatus
+        Terminal status: ``OK`` (``"ok"``), ``SINGULAR_ATTITUDE`` (``"SingularAttitude"``) or ``DIVERGED``
+        (``"diverged"``).
     reason : str
         Explanation of the status.
     x_hat : ndarray or None, shape (K + 1, 12)
@@ -77,7 +79,7 @@ class Run:
     saturated: FloatArray
     reference: FloatArray
     outputs: tuple[int, ...]
-    status: str
+    status: RunStatus
     reason: str
     x_hat: FloatArray | None = None
     clipping: bool = False
@@ -85,7 +87,7 @@ class Run:
     @property
     def ok(self) -> bool:
         """True when the run completed with status ``ok``."""
-        return self.status == "ok"
+        return self.status == RunStatus.OK
 
     @property
     def steps(self) -> int:
@@ -163,7 +165,7 @@ def closed_loop(
     x_prior = x.copy()
     states, estimates = [x.copy()], []
     dus, us, ws, sats = [], [], [], []
-    status, reason = "ok", ""
+    status, reason = RunStatus.OK, ""
     for k in range(steps):
         x_used = x
         if kalman is not None:
@@ -183,7 +185,7 @@ def closed_loop(
             result = simulate_nonlinear(x, u_applied[None, :], 1, params=params, dt=model.dt or 0.1, gyro=gyro)
             x_next = np.array(result.x[-1])
             status, reason = result.status, result.reason.replace("step 0", f"step {k}")
-        if status == "ok" and sigma_w is not None and rng is not None:
+        if status == RunStatus.OK and sigma_w is not None and rng is not None:
             x_next = x_next + rng.standard_normal(12) * sigma_w
         if kalman is not None:
             x_prior = kalman_predict(A, B, x_used, du_applied)
@@ -193,7 +195,7 @@ def closed_loop(
         sats.append(saturated)
         states.append(x_next)
         x = x_next
-        if status != "ok":
+        if status != RunStatus.OK:
             break
     count = len(dus)
     dt = float(model.dt or 0.1)

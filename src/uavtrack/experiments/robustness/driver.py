@@ -323,17 +323,17 @@ def _stamp_plan(plan: Sequence[ChunkSpec], digest: str) -> list[ChunkSpec]:
     seen: set[str] = set()
     for spec in plan:
         if spec.campaign_hash not in ("", digest):
-            raise ValueError(
+            raise InvalidValueError(
                 f"chunk {spec.chunk_id} carries campaign hash {spec.campaign_hash[:12]}…, not {digest[:12]}…"
             )
         if spec.stop <= spec.start or spec.start < 0:
-            raise ValueError(f"chunk {spec.chunk_id} has an empty or negative corner range")
+            raise InvalidValueError(f"chunk {spec.chunk_id} has an empty or negative corner range")
         if spec.chunk_id in seen:
-            raise ValueError(f"chunk {spec.chunk_id} appears twice in the plan")
+            raise InvalidValueError(f"chunk {spec.chunk_id} appears twice in the plan")
         seen.add(spec.chunk_id)
         stamped.append(spec.with_hash(digest).with_attempt(1))
     if not stamped:
-        raise ValueError("the chunk plan is empty")
+        raise InvalidValueError("the chunk plan is empty")
     return stamped
 
 
@@ -457,10 +457,13 @@ def run_campaign(
         Another process holds the folder's lock (the message names its pid).
     OutputPathError
         ``out`` is a file, lies under a file or cannot be written.
+    InvalidValueError
+        ``max_attempts`` below 1, ``resume`` together with ``force_new``, an invalid ``scheduler_timeout``,
+        or a malformed ``plan`` (empty, a repeated chunk id, an empty corner range, a foreign campaign hash).
     """
     started = time.monotonic()
     if max_attempts < 1:
-        raise ValueError(f"max_attempts must be at least 1; got {max_attempts!r}")
+        raise InvalidValueError(f"max_attempts must be at least 1; got {max_attempts!r}")
     if resume and force_new:
         raise InvalidValueError("--resume and --force-new exclude each other: --resume completes the campaign in "
                                 "the folder, --force-new moves it aside and starts afresh; give one of them")

@@ -198,12 +198,10 @@ def make_executor(
     SchedulerUnreachableError
         No scheduler answered at the address within ``timeout`` seconds.
     InvalidValueError
-        For an address ``distributed`` cannot parse (no port, unknown scheme).
-    ValueError
-        For a worker count below 1.
+        For an address ``distributed`` cannot parse (no port, unknown scheme), or a worker count below 1.
     """
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ValueError(f"workers must be a positive integer or None; got {workers!r}")
+        raise InvalidValueError(f"workers must be a positive integer or None; got {workers!r}")
     address = scheduler_address(scheduler)
     if address:
         try:

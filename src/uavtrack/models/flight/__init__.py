@@ -14,7 +14,7 @@ from .definition import (
     aircraft_paths,
 )
 from .jsbsim_aircraft import AircraftState, JSBSimAircraft, TrimPoint, Turbulence
-from .sensors import ESTIMATOR_CASES, EstimatorCase, FlightTruthRecord, SensorConfig, parse_case
+from .sensors import FlightTruthRecord, SensorConfig
 from .wind import steady_wind_ned, wind_from
 
 __all__ = [
@@ -23,11 +23,9 @@ __all__ = [
     "AILERON_LIMIT_RAD",
     "AIRCRAFT_NAME",
     "ELEVATOR_LIMIT_RAD",
-    "ESTIMATOR_CASES",
     "RUDDER_LIMIT_RAD",
     "SURFACE_LIMITS_RAD",
     "AircraftState",
-    "EstimatorCase",
     "FlightTruthRecord",
     "JSBSimAircraft",
     "SensorConfig",
@@ -35,7 +33,6 @@ __all__ = [
     "TrimPoint",
     "Turbulence",
     "aircraft_paths",
-    "parse_case",
     "steady_wind_ned",
     "wind_from",
 ]

@@ -21,18 +21,21 @@ Sensors (every rate a whole number of record steps):
   (:func:`uavtrack.models.earth.ned_to_geodetic`), a time of week ``tow0 + t`` and fix 3; the epochs inside
   a dropout ``[start, start + duration)`` are removed.
 
-Estimator cases (thesis Section 4.5, :class:`EstimatorCase`): NN sets every noise level to zero except the
-GPS position, which keeps ``sigma_gps_pos_nn`` (0.01 m): a standing receiver that repeats its position
-fails the frozen-receiver test of the mode transitions (docs/theory/attitude-filters.md). NB sets the gyro
-bias to zero. W / NW say whether the flight had wind; the wind itself is in the record (it moved the aircraft).
+Three flags choose what the sensors add (the estimator cases of thesis Section 4.5; their names such as
+``"N/NB/W"`` are parsed one layer up, in :mod:`uavtrack.experiments.fly.cases`): ``noise=False`` (NN) sets
+every noise level to zero except the GPS position, which keeps ``sigma_gps_pos_nn`` (0.01 m): a standing
+receiver that repeats its position fails the frozen-receiver test of the mode transitions
+(docs/theory/attitude-filters.md). ``bias=False`` (NB) sets the gyro bias to zero. ``wind`` (W / NW) says
+whether the flight had wind; the wind itself is in the record (it moved the aircraft), so here the flag only
+chooses the noise streams.
 
 Randomness (docs/theory/nonlinear-flight.md, randomness): every noise stream is its own generator,
 
-``SeedSequence(seed).spawn(8)[case.code].spawn(repetition + 1)[repetition].spawn(6)[k]``
+``SeedSequence(seed).spawn(8)[code].spawn(repetition + 1)[repetition].spawn(6)[k]``
 
-with ``case.code = 4·noise + 2·bias + wind`` and ``k`` the position of the stream in
+with ``code = 4·noise + 2·bias + wind`` (:func:`stream_code`) and ``k`` the position of the stream in
 :data:`SENSOR_STREAMS` = (gyro, accel, mag, gps_pos, gps_vel, airspeed). :func:`sensor_streams` builds
-them directly from the spawn key ``(case.code, repetition, k)``, which is the same sequence. A new sensor
+them directly from the spawn key ``(code, repetition, k)``, which is the same sequence. A new sensor
 gets the next ``k``, so adding one, or changing one sensor's σ, leaves the other streams' noise unchanged.
 Each stream draws all its samples at once (GPS: for every epoch tick, before the dropouts are removed),
 so a dropout does not shift the noise of the remaining epochs either.
@@ -40,6 +43,7 @@ so a dropout does not shift the noise of the remaining epochs either.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -61,16 +65,14 @@ from ..earth import (
 
 __all__ = [
     "CASE_BIAS_RAD_S",
-    "ESTIMATOR_CASES",
     "GPS_FIX_3D",
     "SENSOR_STREAMS",
-    "EstimatorCase",
     "FlightTruthRecord",
     "SensorConfig",
     "SensorReadings",
-    "parse_case",
     "sensor_streams",
     "simulate_sensors",
+    "stream_code",
 ]
 
 SENSOR_STREAMS: tuple[str, ...] = ("gyro", "accel", "mag", "gps_pos", "gps_vel", "airspeed")
@@ -85,91 +87,41 @@ GPS_FIX_3D = 3.0
 _UNIT_NORM_TOL = 1e-6
 _UNIFORM_STEP_RTOL = 1e-6
 _WHOLE_STEPS_RTOL = 1e-6
-_CASE_TOKENS = (("noise", "NN", "N"), ("bias", "NB", "B"), ("wind", "NW", "W"))
 
 
-# ------------------------------------------------------------------------------------------------ cases
+# ------------------------------------------------------------------------------------------------ flags
 
 
-@dataclass(frozen=True)
-class EstimatorCase:
-    """An estimator test case in the thesis' naming (thesis Section 4.5).
-
-    Attributes
-    ----------
-    noise : bool
-        Sensor noise on (N) or off (NN).
-    bias : bool
-        Gyro bias on (B) or off (NB).
-    wind : bool
-        Steady wind on (W) or off (NW).
-    """
-
-    noise: bool
-    bias: bool
-    wind: bool
-
-    def __post_init__(self) -> None:
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if not isinstance(value, bool | np.bool_):
-                raise InvalidValueError(f"EstimatorCase.{item.name} must be a bool; got {value!r}")
-            object.__setattr__(self, item.name, bool(value))
-
-    @property
-    def label(self) -> str:
-        """The case name ``NOISE/BIAS/WIND``, for example ``"N/NB/W"``."""
-        return "/".join(on if getattr(self, name) else off for name, off, on in _CASE_TOKENS)
-
-    @property
-    def code(self) -> int:
-        """``4·noise + 2·bias + wind``: the first spawn index of the case's noise streams."""
-        return 4 * int(self.noise) + 2 * int(self.bias) + int(self.wind)
-
-    def __str__(self) -> str:
-        return self.label
+def _flag(name: str, value: Any) -> bool:
+    if not isinstance(value, bool | np.bool_):
+        raise InvalidValueError(f"{name} must be a bool; got {value!r}")
+    return bool(value)
 
 
-def parse_case(case: str | EstimatorCase) -> EstimatorCase:
-    """Parse a case name ``NOISE/BIAS/WIND`` such as ``"N/NB/W"`` (thesis Section 4.5; ``--case``).
+def stream_code(noise: bool, bias: bool, wind: bool) -> int:
+    """``4·noise + 2·bias + wind``: the first spawn index of the noise streams (module docstring, "Randomness").
 
     Parameters
     ----------
-    case : str or EstimatorCase
-        Three ``/``-separated tokens: ``N`` or ``NN``, then ``B`` or ``NB``, then ``W`` or ``NW``
-        (case-insensitive, surrounding blanks ignored). An :class:`EstimatorCase` is returned unchanged.
+    noise, bias, wind : bool
+        Sensor noise on, gyro bias on, steady wind in the flight.
 
     Returns
     -------
-    EstimatorCase
+    int
+        A number in 0-7, one per combination of the flags.
 
     Raises
     ------
     InvalidValueError
-        Not a string, not three tokens, or a token that is not allowed in its position.
+        A flag that is not a bool.
+
+    Examples
+    --------
+    >>> stream_code(noise=True, bias=False, wind=True)
+    5
     """
-    if isinstance(case, EstimatorCase):
-        return case
-    if not isinstance(case, str):
-        raise InvalidValueError(f"case must be a string NOISE/BIAS/WIND such as 'N/NB/W'; got {case!r}")
-    tokens = [token.strip().upper() for token in case.split("/")]
-    if len(tokens) != 3:
-        raise InvalidValueError(
-            f"case must have three '/'-separated parts NOISE/BIAS/WIND such as 'N/NB/W'; got {case!r} "
-            f"({len(tokens)} part{'s' if len(tokens) != 1 else ''})"
-        )
-    flags = {}
-    for token, (name, off, on) in zip(tokens, _CASE_TOKENS, strict=True):
-        if token not in (on, off):
-            raise InvalidValueError(f"case {case!r}: the {name} part must be {on!r} or {off!r}; got {token!r}")
-        flags[name] = token == on
-    return EstimatorCase(**flags)
-
-
-ESTIMATOR_CASES: tuple[EstimatorCase, ...] = tuple(
-    parse_case(name) for name in ("NN/NB/NW", "NN/NB/W", "N/NB/NW", "N/NB/W", "N/B/NW", "N/B/W")
-)
-"""The six runs of the synthetic campaign, in the order of docs/theory/attitude-filters.md (synthetic campaign)."""
+    return 4 * int(_flag("noise", noise)) + 2 * int(_flag("bias", bias)) + int(_flag("wind", wind))
 
 
 # ----------------------------------------------------------------------------------------- truth record
@@ -444,9 +396,15 @@ class SensorConfig:
         tow0 = finite_number("SensorConfig.gps_tow0_s", self.gps_tow0_s, "a time of week in s")
         object.__setattr__(self, "gps_tow0_s", tow0)
 
-    def sigmas(self, case: EstimatorCase | str) -> dict[str, float]:
-        """The noise levels applied in ``case``, keyed by :data:`SENSOR_STREAMS` (NN: GPS position only)."""
-        case = parse_case(case)
+    def sigmas(self, noise: bool) -> dict[str, float]:
+        """The noise levels applied, keyed by :data:`SENSOR_STREAMS`; ``noise=False`` (NN): GPS position only.
+
+        Examples
+        --------
+        >>> SensorConfig().sigmas(noise=False)["gps_pos"], SensorConfig().sigmas(noise=False)["gyro"]
+        (0.01, 0.0)
+        """
+        noise = _flag("noise", noise)
         levels = {
             "gyro": self.sigma_gyro,
             "accel": self.sigma_accel,
@@ -455,24 +413,45 @@ class SensorConfig:
             "gps_vel": self.sigma_gps_vel,
             "airspeed": self.sigma_ias,
         }
-        if not case.noise:
+        if not noise:
             levels = dict.fromkeys(levels, 0.0) | {"gps_pos": self.sigma_gps_pos_nn}
         return levels
 
-    def bias(self, case: EstimatorCase | str) -> FloatArray:
-        """The gyro bias (3,) [rad/s] applied in ``case`` (zero for NB)."""
-        return np.array(self.gyro_bias) if parse_case(case).bias else np.zeros(3)
+    def bias(self, bias: bool) -> FloatArray:
+        """The gyro bias (3,) [rad/s] applied: ``gyro_bias`` when ``bias``, zero otherwise (NB).
+
+        Examples
+        --------
+        >>> SensorConfig().bias(bias=True), SensorConfig().bias(bias=False)
+        (array([0.01 , 0.008, 0.011]), array([0., 0., 0.]))
+        """
+        return np.array(self.gyro_bias) if _flag("bias", bias) else np.zeros(3)
 
     def field_ned(self) -> FloatArray:
         """The earth field [G] in NED (:func:`uavtrack.models.earth.earth_field_ned`)."""
         return earth_field_ned(self.field_strength_g, self.field_dip_deg, self.declination_deg)
 
-    def to_dict(self) -> dict[str, Any]:
-        """The configuration as JSON-ready values (tuples as lists), for ``FlightLog.meta``."""
+    def to_json(self) -> dict[str, Any]:
+        """The configuration as plain JSON types (what :func:`json.dumps` writes; tuples as lists).
+
+        ``FlightLog.meta`` keeps it; ``SensorConfig(**config.to_json())`` rebuilds the configuration.
+
+        Examples
+        --------
+        >>> import json
+        >>> data = SensorConfig().to_json()
+        >>> json.loads(json.dumps(data)) == data and SensorConfig(**data) == SensorConfig()
+        True
+        """
         values = asdict(self)
         values["gyro_bias"] = list(self.gyro_bias)
         values["gps_dropouts"] = [list(window) for window in self.gps_dropouts]
         return values
+
+    def to_dict(self) -> dict[str, Any]:
+        """Deprecated name of :meth:`to_json`."""
+        warnings.warn("SensorConfig.to_dict() is deprecated; use to_json()", DeprecationWarning, stacklevel=2)
+        return self.to_json()
 
 
 # --------------------------------------------------------------------------------------------- readings
@@ -537,27 +516,35 @@ def _decimation(config_name: str, rate: float, record_rate: float) -> int:
     return int(steps)
 
 
-def sensor_streams(seed: int, case: EstimatorCase | str, repetition: int = 0) -> dict[str, np.random.Generator]:
+def sensor_streams(
+    seed: int, *, noise: bool, bias: bool, wind: bool, repetition: int = 0
+) -> dict[str, np.random.Generator]:
     """One independent generator per noise stream of :data:`SENSOR_STREAMS` (module docstring, "Randomness").
 
     Parameters
     ----------
     seed : int
         Root entropy of :class:`numpy.random.SeedSequence`, ``>= 0``.
-    case : EstimatorCase or str
-        The estimator case (its :attr:`EstimatorCase.code` is the first spawn index).
+    noise, bias, wind : bool
+        The flags of the flight; :func:`stream_code` of them is the first spawn index.
     repetition : int
         Repetition (Monte Carlo seed index) within the case, ``>= 0``.
 
     Returns
     -------
     dict of str to numpy.random.Generator
-        Stream ``SENSOR_STREAMS[k]`` comes from the spawn key ``(case.code, repetition, k)``, which equals
-        ``SeedSequence(seed).spawn(8)[case.code].spawn(repetition + 1)[repetition].spawn(6)[k]``.
+        Stream ``SENSOR_STREAMS[k]`` comes from the spawn key ``(code, repetition, k)``, which equals
+        ``SeedSequence(seed).spawn(8)[code].spawn(repetition + 1)[repetition].spawn(6)[k]``.
+
+    Examples
+    --------
+    >>> streams = sensor_streams(7, noise=True, bias=False, wind=True)
+    >>> list(streams) == list(SENSOR_STREAMS)
+    True
     """
+    code = stream_code(noise, bias, wind)
     root = whole_number("seed", seed)
     rep = whole_number("repetition", repetition)
-    code = parse_case(case).code
     return {
         name: np.random.default_rng(np.random.SeedSequence(root, spawn_key=(code, rep, k)))
         for k, name in enumerate(SENSOR_STREAMS)
@@ -573,7 +560,9 @@ def simulate_sensors(
     record: FlightTruthRecord,
     *,
     config: SensorConfig | None = None,
-    case: EstimatorCase | str,
+    noise: bool,
+    bias: bool,
+    wind: bool,
     seed: int,
     repetition: int = 0,
 ) -> SensorReadings:
@@ -585,9 +574,13 @@ def simulate_sensors(
         The exact state at the simulator's rate.
     config : SensorConfig or None
         Rates, noise levels, biases, field, pitot scale, GPS dropouts; None: the defaults.
-    case : EstimatorCase or str
-        The estimator case (``"N/NB/W"``, …): NN keeps only the GPS position noise, NB zeroes the bias. The
-        wind is the record's; W / NW only choose the noise streams here.
+    noise : bool
+        Sensor noise on; False (NN) keeps only the GPS position noise (``sigma_gps_pos_nn``).
+    bias : bool
+        Gyro bias on; False (NB) zeroes it.
+    wind : bool
+        Whether the flight had wind (W / NW). The wind is the record's; the flag only chooses the noise
+        streams here.
     seed : int
         Root seed of the noise streams (:func:`sensor_streams`).
     repetition : int
@@ -601,7 +594,7 @@ def simulate_sensors(
     ------
     InvalidValueError
         A record that is not a :class:`FlightTruthRecord`, a config that is not a :class:`SensorConfig`, a
-        rate that is not a whole number of record steps, a bad case, seed or repetition.
+        rate that is not a whole number of record steps, a flag that is not a bool, a bad seed or repetition.
     """
     if not isinstance(record, FlightTruthRecord):
         raise InvalidValueError(f"record must be a FlightTruthRecord; got {type(record).__name__}")
@@ -609,21 +602,20 @@ def simulate_sensors(
         config = SensorConfig()
     if not isinstance(config, SensorConfig):
         raise InvalidValueError(f"config must be a SensorConfig or None; got {type(config).__name__}")
-    case = parse_case(case)
-    streams = sensor_streams(seed, case, repetition)
+    streams = sensor_streams(seed, noise=noise, bias=bias, wind=wind, repetition=repetition)
     imu_step = _decimation("imu_rate_hz", config.imu_rate_hz, record.rate_hz)
     gps_step = _decimation("gps_rate_hz", config.gps_rate_hz, record.rate_hz)
-    sigma = config.sigmas(case)
+    sigma = config.sigmas(noise)
 
-    bias_value = config.bias(case)
+    bias_value = config.bias(bias)
     on = np.ones(record.size, dtype=bool) if config.gyro_bias_step_s is None else record.t >= config.gyro_bias_step_s
-    bias = np.where(on[:, None], bias_value, 0.0)
+    bias_truth = np.where(on[:, None], bias_value, 0.0)
 
     imu = np.arange(0, record.size, imu_step)
     m = imu.size
     field_n = config.field_ned()
     r_nb = rotation_body_to_ned(record.q_wxyz[imu])
-    gyro = record.omega_body[imu] + bias[imu] + _draw(streams["gyro"], sigma["gyro"], (m, 3))
+    gyro = record.omega_body[imu] + bias_truth[imu] + _draw(streams["gyro"], sigma["gyro"], (m, 3))
     accel = record.specific_force_body[imu] + _draw(streams["accel"], sigma["accel"], (m, 3))
     mag = np.einsum("nji,j->ni", r_nb, field_n) + _draw(streams["mag"], sigma["mag"], (m, 3))
     ias_noise = _draw(streams["airspeed"], sigma["airspeed"], (m,))
@@ -652,7 +644,7 @@ def simulate_sensors(
         gps_vel_ned=vel[keep],
         tow=config.gps_tow0_s + gps_t[keep],
         fix=np.full(int(keep.sum()), GPS_FIX_3D),
-        bias=bias,
+        bias=bias_truth,
         field_ned=field_n,
         sigmas=sigma,
     )

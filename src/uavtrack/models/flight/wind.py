@@ -15,7 +15,6 @@ from ..._types import FloatArray
 from ..._validation import as_vector, finite_number
 from ...conventions import DEG, RAD_TO_DEG
 from ...errors import InvalidValueError
-from .sensors import EstimatorCase
 
 __all__ = [
     "FOOT_M",
@@ -76,12 +75,37 @@ def wind_from(wind_ned: ArrayLike) -> tuple[float, float]:
 
 
 def case_wind_ned(
-    case: EstimatorCase, *, speed_mps: float = THESIS_WIND_SPEED_MPS, from_deg: float = THESIS_WIND_FROM_DEG
+    wind: bool, *, speed_mps: float = THESIS_WIND_SPEED_MPS, from_deg: float = THESIS_WIND_FROM_DEG
 ) -> FloatArray:
-    """The steady wind [m/s, NED, toward] of an estimator case: zero for NW, ``speed_mps`` from ``from_deg`` for W."""
-    if not isinstance(case, EstimatorCase):
-        raise InvalidValueError(f"case must be an EstimatorCase (see parse_case); got {type(case).__name__}")
-    if not case.wind:
+    """The steady wind [m/s, NED, toward] of a flight with or without wind (the W / NW cases, thesis Section 4.5).
+
+    Parameters
+    ----------
+    wind : bool
+        False (NW): no wind; True (W): ``speed_mps`` from ``from_deg``.
+    speed_mps, from_deg : float
+        Speed [m/s] and "from" direction [deg] of the W wind (:func:`steady_wind_ned`).
+
+    Returns
+    -------
+    numpy.ndarray (3,)
+
+    Raises
+    ------
+    InvalidValueError
+        ``wind`` not a bool (a case name is parsed one layer up, :func:`uavtrack.experiments.fly.cases.parse_case`).
+
+    Examples
+    --------
+    >>> case_wind_ned(False)
+    array([0., 0., 0.])
+    >>> speed, from_deg = wind_from(case_wind_ned(True))
+    >>> round(speed, 6), round(from_deg, 6)
+    (6.0, 277.0)
+    """
+    if not isinstance(wind, bool | np.bool_):
+        raise InvalidValueError(f"wind must be a bool (True: the W wind, False: none); got {wind!r}")
+    if not wind:
         return np.zeros(3)
     return steady_wind_ned(speed_mps, from_deg)
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Literal
 
 import numpy as np
 
@@ -11,6 +10,7 @@ from ..._types import FloatArray
 from ..._validation import positive_scalar
 from ...conventions import DEG
 from ...errors import InvalidValueError, UavtrackError
+from ...status import RunStatus
 
 SAMPLE_TIME = 0.1
 """Control sample time Δt [s] (quadrotor paper Section III)."""
@@ -30,7 +30,9 @@ PITCH_LIMIT = 85.0 * DEG
 DIVERGENCE_POSITION = 1e3
 """Position norm [m] beyond which :func:`simulate_nonlinear` stops with ``diverged``."""
 
-Status = Literal["ok", "SingularAttitude", "diverged"]
+Status = RunStatus
+"""Alias of :class:`uavtrack.status.RunStatus` (kept for old imports); quadrotor runs end ``OK``,
+``SINGULAR_ATTITUDE`` or ``DIVERGED``."""
 
 
 class SingularAttitudeError(UavtrackError, ArithmeticError):

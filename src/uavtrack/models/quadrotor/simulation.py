@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 from ..._types import FloatArray
 from ..._validation import as_matrix, positive_scalar, readonly, whole_number
 from ...errors import DimensionError, InvalidValueError
+from ...status import RunStatus
 from .dynamics import _check_state, _dynamics
 from .params import (
     DIVERGENCE_POSITION,
@@ -20,7 +21,6 @@ from .params import (
     SAMPLE_TIME,
     QuadrotorParams,
     SingularAttitudeError,
-    Status,
 )
 from .rotors import _check_input
 
@@ -37,8 +37,9 @@ class NonlinearResult:
         States at ``t``.
     u : ndarray, shape (K, 4)
         Absolute inputs held over ``[t_k, t_{k+1})``.
-    status : {"ok", "SingularAttitude", "diverged"}
-        Terminal status (docs/theory/quadrotor-experiments.md, metrics and outputs).
+    status : RunStatus
+        Terminal status: ``OK`` (``"ok"``), ``SINGULAR_ATTITUDE`` (``"SingularAttitude"``) or ``DIVERGED``
+        (``"diverged"``) (docs/theory/quadrotor-experiments.md, metrics and outputs).
     reason : str
         Human-readable explanation of the status (empty when ``ok``).
     """
@@ -46,13 +47,13 @@ class NonlinearResult:
     t: FloatArray
     x: FloatArray
     u: FloatArray
-    status: Status
+    status: RunStatus
     reason: str
 
     @property
     def ok(self) -> bool:
         """True when the run completed every sample."""
-        return self.status == "ok"
+        return self.status == RunStatus.OK
 
 
 class _Event:
@@ -68,13 +69,13 @@ class _Event:
         return self.function(x)
 
 
-def _guards(pitch_limit: float) -> list[tuple[Status, str, Callable[[FloatArray], float]]]:
+def _guards(pitch_limit: float) -> list[tuple[RunStatus, str, Callable[[FloatArray], float]]]:
     return [
-        ("SingularAttitude", f"|theta| reached {np.degrees(pitch_limit):g} deg",
+        (RunStatus.SINGULAR_ATTITUDE, f"|theta| reached {np.degrees(pitch_limit):g} deg",
          lambda x: abs(float(x[4])) - pitch_limit),
-        ("diverged", f"position norm exceeded {DIVERGENCE_POSITION:g} m",
+        (RunStatus.DIVERGED, f"position norm exceeded {DIVERGENCE_POSITION:g} m",
          lambda x: float(np.linalg.norm(x[0:3])) - DIVERGENCE_POSITION),
-        ("diverged", "|phi| exceeded pi", lambda x: abs(float(x[3])) - np.pi),
+        (RunStatus.DIVERGED, "|phi| exceeded pi", lambda x: abs(float(x[3])) - np.pi),
     ]
 
 
@@ -138,13 +139,13 @@ def simulate_nonlinear(
     guards = _guards(limit)
     events = [_Event(function) for _, _, function in guards]
     times, states, applied = [0.0], [state], []
-    status: Status = "ok"
+    status: RunStatus = RunStatus.OK
     reason = ""
     for guard_status, guard_reason, function in guards:
         if function(state) >= 0.0:
             status, reason = guard_status, f"initial state: {guard_reason}"
     k = 0
-    while status == "ok" and k < count:
+    while status == RunStatus.OK and k < count:
         if table is None:
             assert callable(inputs)
             u_k = _check_input(inputs(k, states[-1].copy()), "u")
@@ -155,7 +156,7 @@ def simulate_nonlinear(
             solution = solve_ivp(lambda t, x, u=u_k: _dynamics(x, u, params, bool(gyro), None), (t0, t0 + step),
                                  states[-1], method="RK45", rtol=tolerances[0], atol=tolerances[1], events=events)
         except SingularAttitudeError as exc:
-            status, reason = "SingularAttitude", f"step {k}: {exc}"
+            status, reason = RunStatus.SINGULAR_ATTITUDE, f"step {k}: {exc}"
             break
         applied.append(u_k)
         times.append(float(solution.t[-1]))
@@ -164,7 +165,7 @@ def simulate_nonlinear(
             fired = next(i for i, hits in enumerate(solution.t_events) if len(hits))
             status, reason = guards[fired][0], f"step {k}, t = {solution.t[-1]:.6g} s: {guards[fired][1]}"
         elif solution.status != 0:
-            status, reason = "diverged", f"step {k}: integrator failed: {solution.message}"
+            status, reason = RunStatus.DIVERGED, f"step {k}: integrator failed: {solution.message}"
         k += 1
     return NonlinearResult(
         t=readonly(np.array(times)), x=readonly(np.array(states)),

@@ -50,11 +50,11 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from ...conventions import DEG
+from ...conventions import DEG, wrap_angle
 from ...design.controller import Controller
 from ...models.ultrastick import INPUT_LIMITS, RUDDER_LIMIT, SAMPLE_TIME
 from ._scalar import clip as _clip
-from .guidance import l1_roll_command, leg_geometry, wrap_angle
+from .guidance import l1_roll_command, leg_geometry
 from .lateral import LateralChannel, LateralMemory
 from .loops import LongitudinalGains, LongitudinalMemory, LongitudinalTrim, longitudinal_step
 from .plan import FlightPlan

@@ -20,7 +20,8 @@ import numpy as np
 from ...design.controller import Controller
 from ...errors import InvalidValueError
 from ...models.ultrastick import SAMPLE_TIME, STATES
-from ..result import STATUS_DIVERGED, STATUS_OK, SimulationResult
+from ...status import RunStatus
+from ..result import SimulationResult
 from ..scenario import Scenario, roll_doublet
 from .aircraft_protocol import FlightAircraft, airspeed_of
 from .lateral import LateralChannel
@@ -85,7 +86,7 @@ def fly_roll_doublet(aircraft: FlightAircraft, controller: Controller, scenario:
     ys = np.full((T, 3), np.nan)
     us = np.full((T, 2), np.nan)
     sat = np.zeros((T, 2), dtype=bool)
-    status, reason = STATUS_OK, ""
+    status, reason = RunStatus.OK, ""
     for k in range(T):
         p, q, r = (float(v) for v in state.omega_body)
         phi, theta, psi = (float(v) for v in state.euler)
@@ -104,7 +105,7 @@ def fly_roll_doublet(aircraft: FlightAircraft, controller: Controller, scenario:
         aircraft.step(decimation)
         state = aircraft.state()
         if not (np.all(np.isfinite(np.asarray(state.euler))) and abs(float(state.euler[0])) < DIVERGED_BANK):
-            status = STATUS_DIVERGED
+            status = RunStatus.DIVERGED
             reason = f"bank left |phi| < {math.degrees(DIVERGED_BANK):.0f} deg at t = {(k + 1) * scenario.dt:.2f} s"
             break
     return SimulationResult(t=scenario.t, x=xs, y=ys, u=us, saturated=sat, ref=np.array(ref),

@@ -23,10 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from ..._types import FloatArray
+from ..._validation import readonly
 from ...design.controller import Controller
 from ...errors import InvalidValueError
 from ...models.ultrastick import SAMPLE_TIME
+from ...status import RunStatus
 from .aircraft_protocol import FlightAircraft, SampledAircraft, airspeed_of
 from .autopilot import DONE, PHASES, Autopilot, AutopilotGains, AutopilotMemory, NavInput
 from .loops import LongitudinalTrim
@@ -151,7 +152,7 @@ def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
     >>> plan = dataclasses.replace(default_plan(), max_duration_s=3.0)
     >>> record = fly(JSBSimAircraft(seed=0), plan, controller)
     >>> record.summary.status, record.summary.lifted_off
-    ('timeout', False)
+    (<RunStatus.TIMEOUT: 'timeout'>, False)
     >>> record.summary.reason
     'the plan did not finish within max_duration_s = 3 s (phase stand)'
     >>> bool(record.wheels_on_ground[-1].all()), bool(8.0 < np.rad2deg(record.euler[-1, 1]) < 11.0)
@@ -194,7 +195,7 @@ class _LoopResult:
     """``(T, 7)`` control records (rows or an array)."""
     memory: AutopilotMemory
     wall_s: float
-    status: str
+    status: RunStatus
     reason: str
 
 
@@ -329,18 +330,12 @@ def _loop_on_samples(aircraft: Any, autopilot: Autopilot, plan: FlightPlan, deci
     return _LoopResult(times, rows, commands, controls, memory, wall, status, reason)
 
 
-def _stack(values: Any, dtype: Any = float) -> FloatArray:
-    array = np.asarray(values, dtype=dtype)
-    array.setflags(write=False)
-    return array
-
-
 def _record(times: Any, rows: dict[str, Any], command_rows: Any, control_rows: Any, memory: AutopilotMemory,
-            plan: FlightPlan, controller: Controller, aircraft: Any, wall: float, status: str,
+            plan: FlightPlan, controller: Controller, aircraft: Any, wall: float, status: RunStatus,
             reason: str) -> FlightRecord:
-    t = _stack(times)
-    stacked = {_ALIASES.get(name, name): _stack(values, bool if name in ("wheels_on_ground", "airframe_contact")
-                                                else float)
+    t = readonly(times, float, copy=False)
+    stacked = {_ALIASES.get(name, name): readonly(values, bool if name in ("wheels_on_ground", "airframe_contact")
+                                                  else float, copy=False)
                for name, values in rows.items()
                if _ALIASES.get(name, name) in _RECORDED or _numeric(values[0])}
     for name in _RECORDED:
@@ -350,7 +345,7 @@ def _record(times: Any, rows: dict[str, Any], command_rows: Any, control_rows: A
         wind = stacked.pop("wind_ned")
     else:
         constant = np.asarray(getattr(aircraft, "wind_ned", (0.0, 0.0, 0.0)), dtype=float)
-        wind = _stack(np.tile(constant, (t.size, 1)))
+        wind = readonly(np.tile(constant, (t.size, 1)), float, copy=False)
     control = np.asarray(control_rows, dtype=float)
     summary = summarize(t, stacked["vel_ned"], stacked["wheels_on_ground"], stacked["airframe_contact"],
                         waypoints_passed=memory.waypoints_passed, waypoints_total=len(plan.waypoints), wall_s=wall,
@@ -362,10 +357,11 @@ def _record(times: Any, rows: dict[str, Any], command_rows: Any, control_rows: A
         airspeed=stacked["airspeed"], alpha=stacked["alpha"], beta=stacked["beta"],
         wheels_on_ground=stacked["wheels_on_ground"].reshape(t.size, -1),
         airframe_contact=stacked["airframe_contact"], surfaces=stacked["surfaces"].reshape(t.size, -1),
-        throttle=stacked["throttle"], wind_ned=wind, commands=_stack(command_rows),
-        phase=_stack(control[:, 0], int), phase_names=PHASES, waypoint=_stack(control[:, 1], int),
-        phi_ref=_stack(control[:, 2]), lateral_command=_stack(control[:, 3:5]),
-        lateral_saturated=_stack(control[:, 5:7], bool), summary=summary, plan=plan,
+        throttle=stacked["throttle"], wind_ned=wind, commands=readonly(command_rows, float, copy=False),
+        phase=readonly(control[:, 0], int, copy=False), phase_names=PHASES,
+        waypoint=readonly(control[:, 1], int, copy=False), phi_ref=readonly(control[:, 2], float, copy=False),
+        lateral_command=readonly(control[:, 3:5], float, copy=False),
+        lateral_saturated=readonly(control[:, 5:7], bool, copy=False), summary=summary, plan=plan,
         controller=str(getattr(controller, "name", type(controller).__name__)), waypoints_reached=memory.passed,
         extra=extra)
 

@@ -14,18 +14,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ...conventions import STANDARD_GRAVITY
+from ...conventions import STANDARD_GRAVITY, wrap_angle  # wrap_angle re-exported: [-pi, pi), float path
 from ...errors import InvalidValueError
 
 __all__ = ["LegGeometry", "l1_roll_command", "leg_geometry", "wrap_angle"]
 
 MIN_GROUND_SPEED = 1.0
 """Below this ground speed [m/s] the heading replaces the ground track in the guidance."""
-
-
-def wrap_angle(angle: float) -> float:
-    """``angle`` wrapped to ``[-pi, pi)`` [rad]."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)

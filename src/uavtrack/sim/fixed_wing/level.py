@@ -15,13 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..._types import FloatArray
+from ...conventions import wrap_angle
 from ...design.controller import Controller
 from ...errors import InvalidValueError
 from ...models.ultrastick import SAMPLE_TIME
 from .aircraft_protocol import FlightAircraft
 from .autopilot import CRUISE, Autopilot, AutopilotGains, AutopilotMemory
 from .flight import nav_input
-from .guidance import wrap_angle
 from .loops import LongitudinalMemory
 from .plan import FlightPlan, Waypoint, default_plan
 from .trim import lateral_trim_of, trim_of

@@ -10,6 +10,7 @@ test can check it on hand-made arrays.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -18,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..._types import FloatArray
+from ...status import RunStatus
 from .plan import FlightPlan
 
 __all__ = [
@@ -39,9 +41,12 @@ SINK_WINDOW_S = 1.0
 STOP_SPEED_MPS = 0.1
 """Ground speed below which the aircraft counts as stopped."""
 
-STATUS_COMPLETED = "completed"
-STATUS_CRASHED = "crashed"
-STATUS_TIMEOUT = "timeout"
+STATUS_COMPLETED = RunStatus.COMPLETED
+"""Alias of :attr:`uavtrack.status.RunStatus.COMPLETED` (kept for old imports)."""
+STATUS_CRASHED = RunStatus.CRASHED
+"""Alias of :attr:`uavtrack.status.RunStatus.CRASHED` (kept for old imports)."""
+STATUS_TIMEOUT = RunStatus.TIMEOUT
+"""Alias of :attr:`uavtrack.status.RunStatus.TIMEOUT` (kept for old imports)."""
 
 
 @dataclass(frozen=True)
@@ -68,9 +73,9 @@ class FlightSummary:
         Simulated time over the wall time of the flight loop.
     duration_s : float
         Simulated time [s].
-    status : str
-        ``"completed"``, ``"crashed"`` (an airframe part other than the wheels touched the ground) or
-        ``"timeout"``.
+    status : RunStatus
+        ``COMPLETED`` (``"completed"``), ``CRASHED`` (``"crashed"``: an airframe part other than the wheels
+        touched the ground) or ``TIMEOUT`` (``"timeout"``); written to ``flight.json`` as the plain string.
     reason : str
         Why the flight ended early (empty when completed).
     """
@@ -86,7 +91,7 @@ class FlightSummary:
     stop_s: float | None
     realtime_factor: float
     duration_s: float
-    status: str = STATUS_COMPLETED
+    status: RunStatus = RunStatus.COMPLETED
     reason: str = ""
 
     @property
@@ -99,20 +104,45 @@ class FlightSummary:
     def completed(self) -> bool:
         """The plan's checks all hold (docs/theory/nonlinear-flight.md, checks), sink-rate limit aside."""
         return (self.lifted_off and self.landed and self.stopped
-                and self.waypoints_passed == self.waypoints_total and self.status == STATUS_COMPLETED)
+                and self.waypoints_passed == self.waypoints_total and self.status == RunStatus.COMPLETED)
 
-    def as_dict(self) -> dict[str, Any]:
-        """JSON-ready mapping (``nan`` becomes ``None``), with the ``events`` table."""
+    def to_json(self) -> dict[str, Any]:
+        """The keys of ``flight.json`` as plain JSON types (what :func:`json.dumps` writes).
+
+        Returns
+        -------
+        dict
+            Every attribute (``status`` as its string; a ``nan`` sink rate becomes ``None``) and the
+            ``events`` table.
+
+        Examples
+        --------
+        >>> import json, math
+        >>> s = FlightSummary(lifted_off=False, landed=False, stopped=False, max_sink_rate_mps=math.nan,
+        ...                   waypoints_passed=0, waypoints_total=3, liftoff_s=None, touchdown_s=None, stop_s=None,
+        ...                   realtime_factor=10.0, duration_s=2.0)
+        >>> data = s.to_json()
+        >>> data["max_sink_rate_mps"], data["events"], data["status"]
+        (None, {}, 'completed')
+        >>> json.loads(json.dumps(data)) == data
+        True
+        """
         out: dict[str, Any] = asdict(self)
         if not math.isfinite(out["max_sink_rate_mps"]):
             out["max_sink_rate_mps"] = None
+        out["status"] = RunStatus(self.status).value
         out["events"] = self.events
         return out
+
+    def as_dict(self) -> dict[str, Any]:
+        """Deprecated name of :meth:`to_json`."""
+        warnings.warn("FlightSummary.as_dict() is deprecated; use to_json()", DeprecationWarning, stacklevel=2)
+        return self.to_json()
 
 
 def summarize(t: FloatArray, vel_ned: FloatArray, wheels_on_ground: NDArray[np.bool_],
               airframe_contact: NDArray[np.bool_], *, waypoints_passed: int, waypoints_total: int,
-              wall_s: float, status: str = STATUS_COMPLETED, reason: str = "") -> FlightSummary:
+              wall_s: float, status: RunStatus = RunStatus.COMPLETED, reason: str = "") -> FlightSummary:
     """The :class:`FlightSummary` of the arrays of a flight (pure; module docstring).
 
     Parameters
@@ -165,7 +195,7 @@ def summarize(t: FloatArray, vel_ned: FloatArray, wheels_on_ground: NDArray[np.b
     return FlightSummary(lifted_off=lifted_off, landed=landed, stopped=stopped, max_sink_rate_mps=sink,
                          waypoints_passed=int(waypoints_passed), waypoints_total=int(waypoints_total),
                          liftoff_s=at(liftoff_index), touchdown_s=at(touchdown_index), stop_s=at(stop_index),
-                         realtime_factor=float(realtime), duration_s=duration, status=status, reason=reason)
+                         realtime_factor=float(realtime), duration_s=duration, status=RunStatus(status), reason=reason)
 
 
 def _first_run(flags: NDArray[np.bool_], length: int) -> int | None:

@@ -79,7 +79,7 @@ class HinfSynthesisResult:
             "hinf_norm": np.array(self.hinf_norm), "hinf_norm_full": np.array(self.hinf_norm_full),
             "order": np.array(self.order), "full_order": np.array(self.full_order),
         }
-        out.update({f"weight_{k}": v for k, v in self.weights.as_dict().items()})
+        out.update({f"weight_{k}": np.array(v) for k, v in self.weights.to_json().items()})
         return out
 
 

@@ -3,7 +3,9 @@ the validation of the weight arguments (the errors name the argument)."""
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -55,13 +57,28 @@ class HinfWeights:
     Wn: FloatArray
     Wd: float
 
-    def as_dict(self) -> dict[str, FloatArray]:
-        """The weights as arrays (for JSON output)."""
+    def to_json(self) -> dict[str, Any]:
+        """The weights as plain JSON types (what :func:`json.dumps` writes): floats, ``Wu`` and ``Wn`` as lists.
+
+        Examples
+        --------
+        >>> import json
+        >>> from uavtrack.design.baselines.hinf.weights import DEFAULT_WEIGHTS, DEFAULT_WN, DEFAULT_WU, _hinf_weights
+        >>> weights = _hinf_weights(**DEFAULT_WEIGHTS, Wu=DEFAULT_WU, Wn=DEFAULT_WN)
+        >>> data = weights.to_json()
+        >>> json.loads(json.dumps(data)) == data and data["Wu"] == weights.Wu.tolist()
+        True
+        """
         return {
-            "tau": np.array(self.tau), "We1_gain": np.array(self.We1_gain), "We1_zero": np.array(self.We1_zero),
-            "We1_pole": np.array(self.We1_pole), "We2_gain": np.array(self.We2_gain), "Wp": np.array(self.Wp),
-            "Wu": np.array(self.Wu), "Wn": np.array(self.Wn), "Wd": np.array(self.Wd),
+            "tau": float(self.tau), "We1_gain": float(self.We1_gain), "We1_zero": float(self.We1_zero),
+            "We1_pole": float(self.We1_pole), "We2_gain": float(self.We2_gain), "Wp": float(self.Wp),
+            "Wu": np.asarray(self.Wu).tolist(), "Wn": np.asarray(self.Wn).tolist(), "Wd": float(self.Wd),
         }
+
+    def as_dict(self) -> dict[str, FloatArray]:
+        """Deprecated: the weights as arrays; :meth:`to_json` gives them as plain JSON types."""
+        warnings.warn("HinfWeights.as_dict() is deprecated; use to_json()", DeprecationWarning, stacklevel=2)
+        return {name: np.array(value) for name, value in self.to_json().items()}
 
 
 # --- defaults of the disturbance variant (thesis Section 3.4) ---------------------------------------

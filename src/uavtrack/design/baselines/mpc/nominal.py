@@ -4,6 +4,7 @@ its tuned defaults, its result and its controller."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -13,6 +14,7 @@ from ...._validation import readonly, weight_matrix, whole_number
 from ....errors import DimensionError, InvalidValueError
 from ....models.linear import LinearSystem
 from ...controller import ModelBasedController, StateReconstruction
+from ...json_values import gains_json
 from .prediction import _closed_loop, prediction_matrices, reference_maps, static_gains
 
 DEFAULT_HORIZON = 2
@@ -103,6 +105,29 @@ class MPCDesign:
         names = ("K_x", "K_u", "K_r1", "K_r2", "M1", "N1", "Psi", "Upsilon", "Theta", "Lambda_1", "Lambda_2",
                  "C_z", "Q", "R", "S")
         return {name: np.array(getattr(self, name)) for name in names}
+
+    def to_json(self) -> dict[str, Any]:
+        """The design as plain JSON types (what :func:`json.dumps` writes), as ``uavtrack design mpc`` writes it.
+
+        Returns
+        -------
+        dict
+            The gains of :data:`~uavtrack.design.json_values.GAIN_KEYS` it has, ``gains`` (every
+            :meth:`gains` entry as nested lists) and ``closed_loop_eigenvalues`` as ``[real, imag]`` pairs
+            (:func:`~uavtrack.design.json_values.gains_json`).
+
+        Examples
+        --------
+        >>> import json
+        >>> import numpy as np
+        >>> from uavtrack.design.baselines.mpc import DEFAULT_Q, DEFAULT_R, DEFAULT_S, design_mpc
+        >>> from uavtrack.models.ultrastick import design_model
+        >>> design = design_mpc(design_model(), Q=DEFAULT_Q, R=DEFAULT_R, S=DEFAULT_S)
+        >>> data = json.loads(json.dumps(design.to_json()))
+        >>> bool(np.array_equal(data["K_x"], design.K_x)) and len(data["closed_loop_eigenvalues"]) > 0
+        True
+        """
+        return gains_json(self.gains(), self.closed_loop_eigenvalues)
 
     def controller(self, measured: tuple[int, ...] = (0, 1, 2), input_limits: ArrayLike | None = None,
                    name: str = "mpc") -> MPCController:
