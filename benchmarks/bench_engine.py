@@ -27,13 +27,13 @@ from uavtrack.experiments.config import CONFIGS
 from uavtrack.models.linear import LinearSystem
 from uavtrack.models.plant import SampledPlant
 from uavtrack.models.ultrastick import INPUT_LIMITS
-from uavtrack.sim import robust_kernel
-from uavtrack.sim.batch import PlantBatch
-from uavtrack.sim.corner_plants import corner_plants
-from uavtrack.sim.engine import simulate
-from uavtrack.sim.linear_form import linear_form
-from uavtrack.sim.robust_engine import closed_loop_matrices, reference_matrices, simulate_corners, spectral_radii
-from uavtrack.sim.scenario import roll_doublet
+from uavtrack.sim.linear.batch import PlantBatch
+from uavtrack.sim.linear.engine import simulate
+from uavtrack.sim.linear.scenario import roll_doublet
+from uavtrack.sim.robust import kernel as robust_kernel
+from uavtrack.sim.robust.corner_plants import corner_plants
+from uavtrack.sim.robust.engine import closed_loop_matrices, reference_matrices, simulate_corners, spectral_radii
+from uavtrack.sim.robust.linear_form import linear_form
 
 LEVEL = 35.0
 

@@ -31,10 +31,10 @@ from support import environment, log
 from uavtrack.analysis.robustness.corners import corner_values
 from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS
 from uavtrack.experiments.config import CONFIGS
-from uavtrack.sim.batch import PlantBatch
-from uavtrack.sim.corner_plants import corner_plants
-from uavtrack.sim.linear_form import closed_loop_from_form, linear_form
-from uavtrack.sim.robust_engine import closed_loop_matrices, spectral_radii
+from uavtrack.sim.linear.batch import PlantBatch
+from uavtrack.sim.robust.corner_plants import corner_plants
+from uavtrack.sim.robust.engine import closed_loop_matrices, spectral_radii
+from uavtrack.sim.robust.linear_form import closed_loop_from_form, linear_form
 
 LEVEL = 35.0
 

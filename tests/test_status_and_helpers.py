@@ -31,7 +31,7 @@ def test_values_are_the_old_strings():
 def test_old_names_are_aliases():
     from uavtrack.models.quadrotor.params import Status
     from uavtrack.sim.fixed_wing.record import STATUS_COMPLETED, STATUS_CRASHED, STATUS_TIMEOUT
-    from uavtrack.sim.result import STATUS_DIVERGED, STATUS_OK
+    from uavtrack.sim.linear.result import STATUS_DIVERGED, STATUS_OK
 
     assert Status is RunStatus
     assert (STATUS_OK, STATUS_DIVERGED) == (RunStatus.OK, RunStatus.DIVERGED)
@@ -68,7 +68,7 @@ def test_flight_summary_json_is_unchanged():
 
 
 def test_simulation_status_is_the_enum():
-    from uavtrack.sim.result import SimulationResult
+    from uavtrack.sim.linear.result import SimulationResult
 
     result = SimulationResult(t=np.zeros(1), x=np.zeros((1, 1)), y=np.zeros((1, 1)), u=np.zeros((1, 1)),
                               saturated=np.zeros((1, 1), bool), ref=np.zeros((1, 1)), d=np.zeros((1, 1)),

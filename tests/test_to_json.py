@@ -87,3 +87,45 @@ def test_config_toml_parses_back_without_none():
         config = CONFIGS[controller]()
         parsed = tomllib.loads(config_toml(config.model_dump()))
         assert type(config).model_validate(parsed) == config
+
+
+@pytest.mark.parametrize("controller", list(CONFIGS))
+def test_every_controller_config_round_trips_and_writes_the_same_toml(controller):
+    config = CONFIGS[controller]()
+    data = _round_trip(config.to_json())
+    assert type(config).model_validate(data) == config
+    assert json.dumps(data) == json.dumps(config.model_dump())  # the meta.json bytes of model_dump()
+    assert config_toml(data) == config_toml(config.model_dump())
+    assert tomllib.loads(config_toml(data)) == {k: v for k, v in data.items() if v is not None}
+
+
+def test_campaign_fly_and_attitude_configs():
+    from uavtrack.estimation.attitude import AttitudeEKFConfig
+    from uavtrack.experiments.fly.runner import FlyConfig
+    from uavtrack.experiments.robustness import campaign_hash
+    from uavtrack.experiments.robustness.campaign import RobustnessConfig
+
+    campaign = RobustnessConfig(levels_pct=(0.0, 50.0), limit_corners=4)
+    data = _round_trip(campaign.to_json())
+    assert RobustnessConfig(**data) == campaign and data["levels_pct"] == [0.0, 50.0]
+    hashed = campaign.hashed()
+    assert {k: v for k, v in hashed.items() if k not in ("engine_version", "kernel")} == {
+        k: v for k, v in data.items() if k != "kernel"}
+    assert campaign_hash(hashed) == campaign_hash(campaign.hashed())
+    ekf = AttitudeEKFConfig(init_bias=(0.01, 0.0, 0.0))
+    data = _round_trip(ekf.to_json())
+    assert AttitudeEKFConfig(**data) == ekf and json.dumps(data) == json.dumps(ekf.model_dump())
+    fly = FlyConfig(gps_dropouts=((100.0, 130.0),))
+    data = _round_trip(fly.to_json())
+    assert FlyConfig(**data) == fly and data["gps_dropouts"] == [[100.0, 130.0]]
+
+
+def test_default_campaign_hash_is_unchanged():
+    """A campaign folder resumes only under the same hash: the default campaign's must stay this value (it changes
+    with ``ENGINE_VERSION`` or a new campaign field, and then old folders no longer resume)."""
+    from uavtrack.experiments.robustness import campaign_hash
+    from uavtrack.experiments.robustness.campaign import ENGINE_VERSION, RobustnessConfig
+
+    config = RobustnessConfig(kernel="numpy")
+    assert ENGINE_VERSION == "5"
+    assert campaign_hash(config.hashed()) == "af2d46a591f5c9c563b8192a27fecd75c3a1f1e8b7688110ba6c49d4713940fe"

@@ -133,7 +133,7 @@ def design(
         _fail(Exception(f"{name} is not available: {exc}"))
     payload = design_json(settings, result)
     atomic_write_text(out / f"{name}.json", json.dumps(payload, indent=2) + "\n")
-    write_meta(out, f"design {name}", settings.model_dump())
+    write_meta(out, f"design {name}", settings.to_json())
     if as_json:
         typer.echo(json.dumps(payload))
         return
@@ -179,10 +179,10 @@ def tune(
         result = tune_config(start, plant_id=plant, budget=budget,
                              progress=lambda count, cost: bar.update(task, completed=count,
                                                                      description=f"tuning {name}: {cost:.3f}"))
-    tuned = result.config.model_dump()
+    tuned = result.config.to_json()
     toml_text = config_toml(tuned)
     atomic_write_text(out / f"{name}.toml", toml_text)
-    write_meta(out, f"tune {name}", {"start": start.model_dump(), "plant": plant, "budget": budget,
+    write_meta(out, f"tune {name}", {"start": start.to_json(), "plant": plant, "budget": budget,
                                      "tuned": tuned, "evaluations": result.evaluations})
     e0, e1 = result.initial, result.evaluation
     console.print(f"start: Ts1 + Ts2 = {e0.Ts1_s + e0.Ts2_s:.2f} s ({e0.reason}); "

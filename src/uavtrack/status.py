@@ -17,7 +17,7 @@ class RunStatus(enum.StrEnum):
 
     Which runs use which values:
 
-    * linear closed-loop simulations and doublet runs (:class:`uavtrack.sim.result.SimulationResult`):
+    * linear closed-loop simulations and doublet runs (:class:`uavtrack.sim.linear.result.SimulationResult`):
       ``OK`` or ``DIVERGED``;
     * nonlinear fixed-wing flights (:class:`uavtrack.sim.fixed_wing.record.FlightSummary`,
       ``flight.json``): ``COMPLETED``, ``CRASHED`` or ``TIMEOUT``;

@@ -11,7 +11,7 @@ from uavtrack.analysis.attitude_campaign import CAMPAIGN_COLUMNS, CampaignRow, c
 from uavtrack.conventions import DEG, quaternion_to_euler, wrap_angle
 from uavtrack.errors import InvalidValueError
 from uavtrack.estimation.attitude import AttitudeEKFConfig, run_attitude_ekf
-from uavtrack.sim.kinematic_flight import SensorNoise, generate_log, thesis_flight
+from uavtrack.sim.logs.kinematic_flight import SensorNoise, generate_log, thesis_flight
 
 
 @pytest.fixture(scope="module")

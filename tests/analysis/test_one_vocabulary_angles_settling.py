@@ -212,11 +212,11 @@ def _injected_run(compiled: bool):
     from uavtrack.analysis.robustness.corners import corner_values
     from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS
     from uavtrack.experiments.config import CONFIGS
-    from uavtrack.sim.batch import PlantBatch
-    from uavtrack.sim.corner_plants import corner_plants
-    from uavtrack.sim.linear_form import linear_form
-    from uavtrack.sim.robust_engine import _settling_windows, simulate_corners
-    from uavtrack.sim.scenario import roll_doublet
+    from uavtrack.sim.linear.batch import PlantBatch
+    from uavtrack.sim.linear.scenario import roll_doublet
+    from uavtrack.sim.robust.corner_plants import corner_plants
+    from uavtrack.sim.robust.engine import _settling_windows, simulate_corners
+    from uavtrack.sim.robust.linear_form import linear_form
 
     controller = CONFIGS["lq-tracker"]().controller()
     scenario = roll_doublet(disturbances=False)
@@ -242,7 +242,7 @@ def _injected_run(compiled: bool):
 @pytest.mark.parametrize("compiled", [False, True])
 def test_robust_engine_settling_agrees_with_the_one_rule(compiled):
     if compiled:
-        from uavtrack.sim import robust_kernel
+        from uavtrack.sim.robust import kernel as robust_kernel
 
         if not robust_kernel.AVAILABLE:
             pytest.skip("the compiled kernel needs numba ([fast] extra)")

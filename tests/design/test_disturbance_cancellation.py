@@ -12,8 +12,8 @@ from uavtrack.experiments.config import CONFIGS
 from uavtrack.models.plant import SampledPlant
 from uavtrack.models.ultrastick import INPUT_DELAY_STEPS, INPUT_LIMITS, MOD1, MOD3, lateral_model, truth_plant
 from uavtrack.sim import simulate
-from uavtrack.sim.batch import PlantBatch
-from uavtrack.sim.scenario import roll_doublet
+from uavtrack.sim.linear.batch import PlantBatch
+from uavtrack.sim.linear.scenario import roll_doublet
 
 BASELINES = ("ff", "integral-ff", "simple-lq", "lq-servo", "pid")
 STEADY_BOUND_DEG = 0.01

@@ -24,7 +24,7 @@ from uavtrack.errors import DimensionError, InfeasibleAttenuationError, InvalidV
 from uavtrack.models import LinearSystem
 from uavtrack.models.ultrastick import INPUT_LIMITS, design_model, lateral_model, truth_plant
 from uavtrack.sim import simulate
-from uavtrack.sim.scenario import roll_doublet
+from uavtrack.sim.linear.scenario import roll_doublet
 
 
 @pytest.fixture(scope="module")

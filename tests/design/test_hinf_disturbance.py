@@ -36,7 +36,7 @@ from uavtrack.models.ultrastick import (
     truth_plant,
 )
 from uavtrack.sim import simulate
-from uavtrack.sim.scenario import roll_doublet
+from uavtrack.sim.linear.scenario import roll_doublet
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,7 @@ from uavtrack.models import LinearSystem
 from uavtrack.models.plant import SampledPlant
 from uavtrack.models.ultrastick import INPUT_LIMITS, design_model, truth_plant
 from uavtrack.sim import Scenario, simulate
-from uavtrack.sim.scenario import roll_doublet
+from uavtrack.sim.linear.scenario import roll_doublet
 
 DEG = np.pi / 180
 

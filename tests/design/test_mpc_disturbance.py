@@ -24,7 +24,7 @@ from uavtrack.errors import DimensionError, InvalidValueError
 from uavtrack.models import LinearSystem
 from uavtrack.models.ultrastick import INPUT_DELAY_STEPS, INPUT_LIMITS, lateral_model, truth_plant
 from uavtrack.sim import Scenario, simulate
-from uavtrack.sim.scenario import roll_doublet
+from uavtrack.sim.linear.scenario import roll_doublet
 
 DEG = np.pi / 180
 DT = 0.04

@@ -25,7 +25,7 @@ from uavtrack.errors import InvalidValueError, LogFormatError
 from uavtrack.estimation.logs import read_log, save_flight_log
 from uavtrack.estimation.logs.types import ImuStream
 from uavtrack.experiments.estimate import run_estimate
-from uavtrack.sim.kinematic_flight import SensorNoise, generate_log, still
+from uavtrack.sim.logs.kinematic_flight import SensorNoise, generate_log, still
 
 SWISS = "flightlogs/px4_fixedwing_swisslog1/SwissLog1.mat"
 THOR = "flightlogs/umn_thor_flt75/thor_flight75_WaypointTracker_150squareWaypointNew_2012_10_10.mat"

@@ -13,7 +13,7 @@ from uavtrack.errors import InvalidValueError
 from uavtrack.experiments.fly.cases import ESTIMATOR_CASES, EstimatorCase, parse_case
 from uavtrack.models.flight.sensors import FlightTruthRecord, sensor_streams, stream_code
 from uavtrack.models.flight.wind import case_wind_ned
-from uavtrack.sim.flight_log import sensor_log
+from uavtrack.sim.logs.flight_log import sensor_log
 
 
 def test_case_names_and_the_six_campaign_cases():

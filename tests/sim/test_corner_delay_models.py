@@ -12,13 +12,13 @@ from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS
 from uavtrack.errors import InvalidValueError
 from uavtrack.experiments.config import CONFIGS
 from uavtrack.models.ultrastick import NOMINAL
-from uavtrack.sim.corner_plants import (
+from uavtrack.sim.robust.corner_plants import (
     corner_plants,
     corner_state_names,
     delay_buffer_length,
     delay_split,
 )
-from uavtrack.sim.linear_form import closed_loop_from_form, linear_form
+from uavtrack.sim.robust.linear_form import closed_loop_from_form, linear_form
 
 DT = 0.04
 

@@ -23,8 +23,8 @@ from uavtrack.conventions import (
 )
 from uavtrack.errors import DimensionError, InvalidValueError
 from uavtrack.estimation.logs.types import FlightLog
-from uavtrack.sim import kinematic_profiles as kp
-from uavtrack.sim.kinematic_flight import (
+from uavtrack.sim.logs import kinematic_profiles as kp
+from uavtrack.sim.logs.kinematic_flight import (
     AIR_BLEND_S,
     DEFAULT_FIELD_NED,
     GPS_ORIGIN,

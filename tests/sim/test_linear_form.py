@@ -12,10 +12,10 @@ from uavtrack.analysis.robustness.corners import corner_values
 from uavtrack.analysis.robustness.evaluate import CampaignSetup, evaluate_corners
 from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
 from uavtrack.experiments.config import CONFIGS
-from uavtrack.sim.corner_plants import corner_plants
-from uavtrack.sim.linear_form import closed_loop_from_form, linear_form
-from uavtrack.sim.robust_engine import closed_loop_matrices, simulate_corners
-from uavtrack.sim.scenario import roll_doublet
+from uavtrack.sim.linear.scenario import roll_doublet
+from uavtrack.sim.robust.corner_plants import corner_plants
+from uavtrack.sim.robust.engine import closed_loop_matrices, simulate_corners
+from uavtrack.sim.robust.linear_form import closed_loop_from_form, linear_form
 
 CONTROLLERS = ("lq-tracker", "minimax")
 

@@ -13,11 +13,11 @@ from uavtrack.analysis.robustness.effects import common_noise, saw
 from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
 from uavtrack.errors import InvalidValueError
 from uavtrack.experiments.config import CONFIGS
-from uavtrack.sim import robust_kernel
-from uavtrack.sim.corner_plants import corner_plants
-from uavtrack.sim.linear_form import linear_form
-from uavtrack.sim.robust_engine import simulate_corners
-from uavtrack.sim.scenario import roll_doublet
+from uavtrack.sim.linear.scenario import roll_doublet
+from uavtrack.sim.robust import kernel as robust_kernel
+from uavtrack.sim.robust.corner_plants import corner_plants
+from uavtrack.sim.robust.engine import simulate_corners
+from uavtrack.sim.robust.linear_form import linear_form
 
 pytestmark = pytest.mark.skipif(not robust_kernel.AVAILABLE, reason="the compiled kernel needs numba ([fast] extra)")
 
@@ -32,15 +32,15 @@ def _case(name: str, level: float, count: int):
 
 
 def _members(plants, index):
-    from uavtrack.sim.batch import PlantBatch
+    from uavtrack.sim.linear.batch import PlantBatch
 
     return PlantBatch(A=plants.A[index], B=plants.B[index], G=plants.G[index], C=plants.C[index], dt=plants.dt,
                       input_delay=0, input_limits=plants.input_limits, name="members")
 
 
 def _radii(plants, form):
-    from uavtrack.sim.linear_form import closed_loop_from_form
-    from uavtrack.sim.robust_engine import spectral_radii
+    from uavtrack.sim.robust.engine import spectral_radii
+    from uavtrack.sim.robust.linear_form import closed_loop_from_form
 
     return spectral_radii(closed_loop_from_form(plants.A, plants.B, plants.C, form)[0])[0]
 
@@ -74,7 +74,7 @@ def test_compiled_kernel_is_bitwise_independent_of_the_batch() -> None:
     controller, form, plants, scenario = _case("lq-tracker", 35.0, 12)
     whole = simulate_corners(plants, controller, scenario, form=form, compiled=True)
     for k in (0, 5, 11):
-        from uavtrack.sim.batch import PlantBatch
+        from uavtrack.sim.linear.batch import PlantBatch
 
         one = PlantBatch(A=plants.A[k:k + 1], B=plants.B[k:k + 1], G=plants.G[k:k + 1], C=plants.C[k:k + 1],
                          dt=plants.dt, input_delay=0, input_limits=plants.input_limits, name="one")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..sim.result import SimulationResult
+from ..sim.linear.result import SimulationResult
 from .metrics import RollDoubletMetrics
 
 

@@ -12,8 +12,8 @@ from .._types import FloatArray
 from ..conventions import RAD_TO_DEG
 from ..errors import InvalidValueError
 from ..models.ultrastick import WASHOUT_CORNER
-from ..sim.result import SimulationResult
-from ..sim.scenario import ROLL_DOUBLET_TIMES
+from ..sim.linear.result import SimulationResult
+from ..sim.linear.scenario import ROLL_DOUBLET_TIMES
 
 SETTLING_BAND = 0.05
 """Settling band: within 5 % of the new reference value."""

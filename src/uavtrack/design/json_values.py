@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["GAIN_KEYS", "eigenvalues_json", "gains_json", "matrix_json"]
+__all__ = ["GAIN_KEYS", "GainsJson", "eigenvalues_json", "gains_json", "matrix_json"]
 
 GAIN_KEYS = ("K_x", "K_x1", "Q", "R")
 """Gains of a baseline that :func:`gains_json` also lifts to the top level of its mapping."""
@@ -97,3 +97,37 @@ def gains_json(gains: Mapping[str, ArrayLike], eigenvalues: ArrayLike = ()) -> d
     payload["gains"] = {name: matrix_json(value) for name, value in gains.items()}
     payload["closed_loop_eigenvalues"] = eigenvalues_json(eigenvalues)
     return payload
+
+
+class GainsJson:
+    """Base of the baseline design results: their ``to_json()``, from ``gains()`` and the closed-loop eigenvalues.
+
+    A result class defines ``gains() -> dict[str, ndarray]`` and, for a design with a state-feedback
+    loop on the design model, the attribute ``closed_loop_eigenvalues`` (an output-feedback design
+    such as the PID has none, and writes an empty list).
+    """
+
+    def gains(self) -> Mapping[str, ArrayLike]:
+        """Every gain of the design by name (defined by each result class)."""
+        raise NotImplementedError(f"{type(self).__name__} must define gains()")
+
+    def to_json(self) -> dict[str, Any]:
+        """The design as plain JSON types (what :func:`json.dumps` writes), in the form ``uavtrack design`` writes.
+
+        Returns
+        -------
+        dict
+            The gains of :data:`GAIN_KEYS` it has, ``gains`` (every :meth:`gains` entry as nested
+            lists) and ``closed_loop_eigenvalues`` as ``[real, imag]`` pairs (:func:`gains_json`).
+
+        Examples
+        --------
+        >>> import json
+        >>> from uavtrack.design.baselines.pid import design_pid
+        >>> data = design_pid(K_p=0.5, K_i=0.1, K_d=0.02).to_json()
+        >>> data["gains"]["K_p"], data["closed_loop_eigenvalues"]  # output feedback: no design-model loop
+        ([[0.5]], [])
+        >>> json.loads(json.dumps(data)) == data
+        True
+        """
+        return gains_json(self.gains(), getattr(self, "closed_loop_eigenvalues", ()))

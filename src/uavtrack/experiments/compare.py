@@ -15,8 +15,8 @@ from ..design.controller import Controller
 from ..errors import InvalidValueError
 from ..models.ultrastick import SAMPLE_TIME, TRUTH_PLANTS, truth_plant
 from ..sim import roll_doublet, simulate
-from ..sim.result import SimulationResult
-from ..sim.scenario import Scenario
+from ..sim.linear.result import SimulationResult
+from ..sim.linear.scenario import Scenario
 from ..status import RunStatus
 from .config import CONFIGS, ControllerConfig
 
@@ -154,5 +154,5 @@ def run_comparison(
                                           getattr(controller, "state_description", "")))
     settings_used: dict[str, object] = {
         "plants": list(plants), "disturbances": disturbances, "controllers": list(chosen),
-        "designs": {name: c.model_dump() for name, c in chosen.items()}}
+        "designs": {name: c.to_json() for name, c in chosen.items()}}
     return Comparison(tuple(runs), tuple(unavailable), settings_used)

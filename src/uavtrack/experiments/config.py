@@ -135,9 +135,32 @@ class ControllerConfig(BaseModel):
         """The variant flown in the disturbance runs (thesis Chapter 3); by default the same controller."""
         return self.controller()
 
+    def to_json(self) -> dict[str, Any]:
+        """The configuration as plain JSON types: what ``meta.json`` and the tuned TOML file record.
+
+        ``type(config).model_validate(config.to_json())`` rebuilds an equal configuration.
+
+        Returns
+        -------
+        dict of str to JSON values
+            Every field by name (numbers, strings, lists, ``None``; ``prestabilize`` a nested mapping).
+
+        Examples
+        --------
+        >>> import json
+        >>> from uavtrack.experiments.config import CONFIGS
+        >>> config = CONFIGS["pid"]()
+        >>> data = config.to_json()
+        >>> data["parameters"], json.loads(json.dumps(data)) == data
+        ('NOMINAL', True)
+        >>> type(config).model_validate(data) == config
+        True
+        """
+        return self.model_dump(mode="json")
+
     def summary(self) -> str:
         """The tuned parameters in one line, 4 significant digits (for reports; files keep all digits)."""
-        return ", ".join(f"{name} = {_short(value)}" for name, value in self.model_dump().items()
+        return ", ".join(f"{name} = {_short(value)}" for name, value in self.to_json().items()
                          if name not in ("parameters", "dt"))
 
 

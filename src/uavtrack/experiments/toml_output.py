@@ -25,7 +25,7 @@ def config_toml(data: Mapping[str, Any]) -> str:
     Parameters
     ----------
     data : mapping of str to JSON-like values
-        A configuration's ``model_dump()`` (numbers, strings, lists, nested mappings, ``None``).
+        A configuration's ``to_json()`` (numbers, strings, lists, nested mappings, ``None``).
 
     Returns
     -------

@@ -25,7 +25,7 @@ from ..conventions import RAD_TO_DEG
 from ..errors import InvalidValueError, UavtrackError
 from ..models.ultrastick import AILERON_LIMIT, RUDDER_LIMIT, truth_plant
 from ..sim import roll_doublet, simulate
-from ..sim.scenario import ROLL_DOUBLET_TIMES
+from ..sim.linear.scenario import ROLL_DOUBLET_TIMES
 from ..status import RunStatus
 from .config import ControllerConfig, Tunable
 

@@ -1,6 +1,6 @@
 """Flat-earth helpers shared by the sensor generators (docs/conventions.md; docs/theory/nonlinear-flight.md, sensors).
 
-Both the kinematic generator (:mod:`uavtrack.sim.kinematic_flight`) and the 6-DOF sensor models
+Both the kinematic generator (:mod:`uavtrack.sim.logs.kinematic_flight`) and the 6-DOF sensor models
 (:mod:`uavtrack.models.flight.sensors`) turn NED offsets from a runway origin into GPS latitude, longitude and
 altitude, and build the earth magnetic field from its magnitude, dip and declination. The world is flat and
 non-rotating (docs/conventions.md): latitude and longitude are the NED offsets over a sphere of radius

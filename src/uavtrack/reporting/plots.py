@@ -17,7 +17,7 @@ from .._files import atomic_path
 from ..analysis.comparison import ComparisonRun
 from ..analysis.metrics import washout
 from ..conventions import RAD_TO_DEG
-from ..sim.result import SimulationResult
+from ..sim.linear.result import SimulationResult
 
 SIGNALS = (
     ("phi", "roll angle phi [deg]"),

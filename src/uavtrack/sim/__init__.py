@@ -1,8 +1,12 @@
-"""Closed-loop simulation: scenarios, plant batches, the engine and its results."""
+"""Closed-loop simulation, in one sub-package per job.
 
-from .batch import PlantBatch
-from .engine import DIVERGENCE_BOUND, simulate
-from .result import SimulationResult
-from .scenario import Scenario, roll_doublet
+- :mod:`.linear`: scenarios, plant batches, the linear engine :func:`simulate` and its results;
+- :mod:`.robust`: the batched robustness engine, its compiled kernel and the corner truth plants;
+- :mod:`.logs`: the kinematic sensor-log generator and the packing of 6-DOF flight logs;
+- :mod:`.fixed_wing`: the fixed-wing autopilot and the 6-DOF flight loop;
+- :mod:`.quadrotor`: the quadrotor closed loops on the linear and the nonlinear plant.
+"""
+
+from .linear import DIVERGENCE_BOUND, PlantBatch, Scenario, SimulationResult, roll_doublet, simulate
 
 __all__ = ["DIVERGENCE_BOUND", "PlantBatch", "Scenario", "SimulationResult", "roll_doublet", "simulate"]

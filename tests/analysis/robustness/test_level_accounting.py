@@ -10,7 +10,7 @@ from uavtrack.analysis.robustness.evaluate import CampaignSetup, evaluate_corner
 from uavtrack.analysis.robustness.parameters import MM_PARAMETERS
 from uavtrack.analysis.robustness.statistics import clopper_pearson
 from uavtrack.experiments.config import CONFIGS
-from uavtrack.sim.scenario import roll_doublet
+from uavtrack.sim.linear.scenario import roll_doublet
 
 
 def _arrays(kinds: str) -> dict[str, np.ndarray]:

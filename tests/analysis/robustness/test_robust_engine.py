@@ -16,11 +16,11 @@ from uavtrack.experiments.config import CONFIGS
 from uavtrack.models.linear import pade_delay, second_order_lag, series
 from uavtrack.models.plant import SampledPlant
 from uavtrack.models.ultrastick import INPUT_LIMITS, INPUTS, LateralParameters, lateral_model
-from uavtrack.sim.batch import PlantBatch
-from uavtrack.sim.corner_plants import corner_plants
-from uavtrack.sim.engine import simulate
-from uavtrack.sim.robust_engine import closed_loop_matrices, simulate_corners, spectral_radii
-from uavtrack.sim.scenario import roll_doublet
+from uavtrack.sim.linear.batch import PlantBatch
+from uavtrack.sim.linear.engine import simulate
+from uavtrack.sim.linear.scenario import roll_doublet
+from uavtrack.sim.robust.corner_plants import corner_plants
+from uavtrack.sim.robust.engine import closed_loop_matrices, simulate_corners, spectral_radii
 
 NAMES = [p.name for p in LQ_PARAMETERS]
 

@@ -1,6 +1,6 @@
 """Shared synthetic flights and helpers of the attitude-EKF behaviour tests (docs/theory/attitude-filters.md).
 
-The logs come from the kinematic generator (:mod:`uavtrack.sim.kinematic_flight`), so the truth is exact.
+The logs come from the kinematic generator (:mod:`uavtrack.sim.logs.kinematic_flight`), so the truth is exact.
 Expensive logs and runs are cached per process (every array of a log and of a result is read-only), so
 the test modules can share them. Every run uses the NumPy backend.
 """
@@ -17,7 +17,7 @@ import numpy as np
 from uavtrack.conventions import DEG, quaternion_to_euler, wrap_angle
 from uavtrack.estimation.attitude import AttitudeEKFConfig, AttitudeResult, Sensor, run_attitude_ekf
 from uavtrack.estimation.logs.types import FlightLog, GpsStream, ImuStream, MagStream
-from uavtrack.sim.kinematic_flight import SensorNoise, coordinated_turn, generate_log, still, thesis_flight
+from uavtrack.sim.logs.kinematic_flight import SensorNoise, coordinated_turn, generate_log, still, thesis_flight
 
 G0 = 9.80665
 BIAS_B = (0.010, 0.008, 0.011)

@@ -41,7 +41,7 @@ from uavtrack.estimation.attitude import (
     run_attitude_ekf,
 )
 from uavtrack.estimation.logs.types import FlightLog
-from uavtrack.sim.kinematic_flight import generate_log, still
+from uavtrack.sim.logs.kinematic_flight import generate_log, still
 
 T_FAULT = 15.5
 """Time of a single injected fault in the stand-still log (mode 2)."""

@@ -29,7 +29,7 @@ from flights import (
 
 from uavtrack.conventions import DEG, wrap_angle
 from uavtrack.estimation.attitude import AttitudeEKFConfig, AttitudeResult, Mode, Sensor, run_ref42
-from uavtrack.sim.kinematic_flight import (
+from uavtrack.sim.logs.kinematic_flight import (
     DEFAULT_FIELD_NED,
     SensorNoise,
     coordinated_turn,

@@ -13,7 +13,7 @@ from uavtrack.conventions import RAD_TO_DEG, quaternion_to_euler, wrap_angle
 from uavtrack.estimation.attitude import run_attitude_ekf
 from uavtrack.estimation.logs import read_log
 from uavtrack.estimation.logs.types import FlightLog
-from uavtrack.sim.kinematic_flight import SensorNoise, generate_log, thesis_flight
+from uavtrack.sim.logs.kinematic_flight import SensorNoise, generate_log, thesis_flight
 
 SWISS = "flightlogs/px4_fixedwing_swisslog1/SwissLog1.mat"
 

@@ -13,7 +13,7 @@ from uavtrack.conventions import RAD_TO_DEG, wrap_angle
 from uavtrack.estimation.attitude import AttitudeEKFConfig, run_attitude_ekf
 from uavtrack.estimation.attitude.kernels import heun_step, quaternion_of_euler
 from uavtrack.estimation.attitude.loop import build_filter
-from uavtrack.sim.kinematic_flight import SensorNoise, generate_log, thesis_flight
+from uavtrack.sim.logs.kinematic_flight import SensorNoise, generate_log, thesis_flight
 
 FILTER = build_filter(lambda function: function)
 STEP = 1e-6

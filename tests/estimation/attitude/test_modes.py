@@ -37,7 +37,7 @@ from uavtrack.estimation.attitude import (
     run_ref42,
 )
 from uavtrack.estimation.logs.types import FlightLog
-from uavtrack.sim.kinematic_flight import SensorNoise, generate_log, still, thesis_flight
+from uavtrack.sim.logs.kinematic_flight import SensorNoise, generate_log, still, thesis_flight
 
 CFG = AttitudeEKFConfig()
 

@@ -23,7 +23,7 @@ from uavtrack.estimation.logs import (
     read_umn_thor,
     save_flight_log,
 )
-from uavtrack.sim.kinematic_flight import SensorNoise, generate_log, still
+from uavtrack.sim.logs.kinematic_flight import SensorNoise, generate_log, still
 
 THOR = "flightlogs/umn_thor_flt75/thor_flight75_WaypointTracker_150squareWaypointNew_2012_10_10.mat"
 SWISS = "flightlogs/px4_fixedwing_swisslog1/SwissLog1.mat"

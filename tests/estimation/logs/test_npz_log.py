@@ -37,8 +37,8 @@ from uavtrack.estimation.logs import (
 )
 from uavtrack.estimation.logs.npz import FORMAT_VERSION, MARKER_KEY
 from uavtrack.models.flight.sensors import FlightTruthRecord
-from uavtrack.sim.flight_log import sensor_log
-from uavtrack.sim.kinematic_flight import GPS_ORIGIN, generate_log, thesis_flight
+from uavtrack.sim.logs.flight_log import sensor_log
+from uavtrack.sim.logs.kinematic_flight import GPS_ORIGIN, generate_log, thesis_flight
 
 STREAMS = ("imu", "mag", "gps", "air", "throttle", "reference", "truth")
 

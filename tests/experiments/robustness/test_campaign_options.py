@@ -18,7 +18,7 @@ from uavtrack.cli import app
 from uavtrack.experiments.robustness.campaign import RobustnessConfig, campaign_setup
 from uavtrack.experiments.robustness.plan import canonical_json
 from uavtrack.experiments.robustness.store import CampaignStore
-from uavtrack.sim import robust_kernel
+from uavtrack.sim.robust import kernel as robust_kernel
 
 runner = CliRunner()
 

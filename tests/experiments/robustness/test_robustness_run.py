@@ -272,7 +272,7 @@ def test_a_singular_steady_state_leaves_nan_gains_and_the_corner_in_pi(monkeypat
     from uavtrack.analysis.robustness import evaluate
     from uavtrack.analysis.robustness.parameters import LQ_PARAMETERS
     from uavtrack.experiments.config import CONFIGS
-    from uavtrack.sim.scenario import roll_doublet
+    from uavtrack.sim.linear.scenario import roll_doublet
 
     def singular(*_args, **_kwargs):
         raise np.linalg.LinAlgError("Singular matrix")

@@ -43,7 +43,7 @@ from uavtrack.models.flight.wind import (
     wind_from,
     wind_ned_fps,
 )
-from uavtrack.sim.flight_log import FLY_SOURCE, flags_label, sensor_log
+from uavtrack.sim.logs.flight_log import FLY_SOURCE, flags_label, sensor_log
 
 RATE = 200.0
 ORIGIN = (44.7, -93.0, 300.0)
@@ -617,6 +617,20 @@ def test_record_arrays_are_read_only_copies():
     with pytest.raises(ValueError, match="read-only"):
         record.pos_ned[0, 0] = 1.0
     assert record.on_ground.dtype == bool and record.size == N and record.rate_hz == pytest.approx(RATE)
+
+
+def test_ground_flags_are_a_locked_bool_copy_and_readings_are_locked():
+    values = _bad_record()
+    ground = np.asarray(values["on_ground"], dtype=float).copy()
+    values["on_ground"] = ground
+    record = FlightTruthRecord(**values)
+    assert record.on_ground.dtype == bool and not record.on_ground.flags.writeable and ground.flags.writeable
+    np.testing.assert_array_equal(record.on_ground, ground.astype(bool))
+    readings = simulate_sensors(record, **case_flags("N/B/W"), seed=0)
+    for item in dataclasses.fields(readings):
+        value = getattr(readings, item.name)
+        if isinstance(value, np.ndarray):
+            assert not value.flags.writeable, item.name
 
 
 def test_config_round_trips_through_its_dict():

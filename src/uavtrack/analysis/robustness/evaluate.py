@@ -18,10 +18,10 @@ import numpy as np
 from ..._types import FloatArray
 from ...conventions import SCHUR_MARGIN
 from ...design.controller import Controller
-from ...sim.batch import PlantBatch
-from ...sim.corner_plants import corner_plants
-from ...sim.linear_form import LinearForm, closed_loop_from_form
-from ...sim.robust_engine import (
+from ...sim.linear.batch import PlantBatch
+from ...sim.linear.scenario import Scenario
+from ...sim.robust.corner_plants import corner_plants
+from ...sim.robust.engine import (
     ENVELOPE_SIGNALS,
     NORM_SIGNALS,
     CornerRun,
@@ -29,7 +29,7 @@ from ...sim.robust_engine import (
     simulate_corners,
     spectral_radii,
 )
-from ...sim.scenario import Scenario
+from ...sim.robust.linear_form import LinearForm, closed_loop_from_form
 from .corners import LevelGrid, corner_values, monte_carlo_values, valid_mask
 from .effects import corner_noise
 from .parameters import UncertainParameter
@@ -58,7 +58,7 @@ class CampaignSetup:
     noise_mode: str = "common"
     """``"common"`` (``noise`` broadcast to every corner), ``"per_corner"`` (stream ``(1, i, c)``) or ``"off"``."""
     delay: str = "pade2"
-    """Delay model of the truth plants (:func:`~uavtrack.sim.corner_plants.corner_plants`)."""
+    """Delay model of the truth plants (:func:`~uavtrack.sim.robust.corner_plants.corner_plants`)."""
     buffer_length: int | None = None
     """Command register of the ``"exact"`` / ``"integer"`` delays, fixed for the campaign (chunk invariance)."""
     max_delay: float | None = None

@@ -11,7 +11,6 @@ airframe, converted to the uavtrack sign of ``delta_a``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -19,7 +18,7 @@ from numpy.typing import ArrayLike
 from ..._types import FloatArray
 from ..._validation import positive_scalar, real_float
 from ...errors import InvalidValueError
-from ..json_values import gains_json
+from ..json_values import GainsJson
 
 UMN_ROLL_GAINS = (0.64, 0.20, 0.07)
 """``(K_p, K_i, K_d)`` of the UMN Thor roll loop (PI + roll-rate damper), uavtrack signs."""
@@ -28,7 +27,7 @@ UMN_YAW_DAMPER = (0.065, 2.0)
 
 
 @dataclass(frozen=True)
-class PIDDesign:
+class PIDDesign(GainsJson):
     """Gains of the PID roll loop and the yaw damper."""
 
     K_p: float
@@ -51,27 +50,6 @@ class PIDDesign:
             ("K_p", self.K_p), ("K_i", self.K_i), ("K_d", self.K_d), ("yaw_gain", self.yaw_gain),
             ("yaw_pole", self.yaw_pole))}
 
-    def to_json(self) -> dict[str, Any]:
-        """The design as plain JSON types (what :func:`json.dumps` writes), as ``uavtrack design pid`` writes it.
-
-        Returns
-        -------
-        dict
-            The gains of :data:`~uavtrack.design.json_values.GAIN_KEYS` it has, ``gains`` (every
-            :meth:`gains` entry as nested lists) and ``closed_loop_eigenvalues`` as ``[real, imag]`` pairs
-            (:func:`~uavtrack.design.json_values.gains_json`).
-
-        Examples
-        --------
-        >>> import json
-        >>> from uavtrack.design.baselines.pid import design_pid
-        >>> data = design_pid(K_p=0.5, K_i=0.1, K_d=0.02).to_json()
-        >>> data["gains"]["K_p"], data["closed_loop_eigenvalues"]  # output feedback: no design-model loop
-        ([[0.5]], [])
-        >>> json.loads(json.dumps(data)) == data
-        True
-        """
-        return gains_json(self.gains(), ())
 
     def controller(self, input_limits: ArrayLike | None = None, name: str = "pid") -> PIDController:
         """This design on the controller protocol (measurement ``[p, r, phi]``)."""

@@ -8,7 +8,6 @@ integrator is frozen in a sample where a command saturates (conditional-integrat
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -18,14 +17,14 @@ from ..._validation import readonly
 from ...errors import InvalidValueError
 from ...models.linear import LinearSystem
 from ..controller import ModelBasedController, StateReconstruction
-from ..json_values import gains_json
+from ..json_values import GainsJson
 
 TRACKED_ROLL = 0
 """Index of ``phi`` among the tracked outputs ``[phi, r_bar]`` (and in the references)."""
 
 
 @dataclass(frozen=True, eq=False)
-class StateFeedbackDesign:
+class StateFeedbackDesign(GainsJson):
     """A designed state-feedback baseline: gains, the design model and diagnostics.
 
     ``K_I`` is ``(m, 1)`` for the designs with a roll-error integrator and ``(m, 0)`` otherwise.
@@ -49,30 +48,6 @@ class StateFeedbackDesign:
         """Every gain and design matrix by name (for JSON)."""
         return {"K_x": self.K, "K_I": self.K_I, "K_ref": self.K_ref, **self.extras}
 
-    def to_json(self) -> dict[str, Any]:
-        """The design as plain JSON types (what :func:`json.dumps` writes), as ``uavtrack design`` writes it.
-
-        ``ff``, ``integral-ff``, ``simple-lq`` and ``lq-servo`` are designs of this class.
-
-        Returns
-        -------
-        dict
-            The gains of :data:`~uavtrack.design.json_values.GAIN_KEYS` it has, ``gains`` (every
-            :meth:`gains` entry as nested lists) and ``closed_loop_eigenvalues`` as ``[real, imag]`` pairs
-            (:func:`~uavtrack.design.json_values.gains_json`).
-
-        Examples
-        --------
-        >>> import json
-        >>> import numpy as np
-        >>> from uavtrack.design.baselines.lq_baselines import design_simple_lq
-        >>> from uavtrack.models.ultrastick import design_model
-        >>> design = design_simple_lq(design_model(), w_p=1e-4, w_phi=88.0, w_rbar=5500.0, R=np.array([1e4, 1e3]))
-        >>> data = json.loads(json.dumps(design.to_json()))
-        >>> bool(np.array_equal(data["K_x"], design.K)) and set(data["gains"]) >= {"K_x", "K_I", "K_ref"}
-        True
-        """
-        return gains_json(self.gains(), self.closed_loop_eigenvalues)
 
     def controller(self, measured: tuple[int, ...] | None = None, input_limits: ArrayLike | None = None,
                    name: str | None = None) -> StateFeedbackController:

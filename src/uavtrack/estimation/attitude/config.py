@@ -6,7 +6,7 @@ description.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -104,3 +104,24 @@ class AttitudeEKFConfig(BaseModel):
     # Larger values keep improving the fit window: the filter then tends to plain gyro integration.
     ref42_sigma_mag: float = Field(default=0.5, gt=0, description="ref. [42] magnetometer noise, unit vector")
     ref42_sigma_acc: float = Field(default=0.4, gt=0, description="ref. [42] accelerometer noise, unit vector")
+
+    def to_json(self) -> dict[str, Any]:
+        """The configuration as plain JSON types (tuples become lists): what ``uavtrack estimate`` records.
+
+        ``AttitudeEKFConfig(**config.to_json())`` rebuilds an equal configuration.
+
+        Returns
+        -------
+        dict of str to JSON values
+            Every field by name (numbers, strings, booleans, lists, ``None``).
+
+        Examples
+        --------
+        >>> cfg = AttitudeEKFConfig(init_bias=(0.01, 0.0, 0.0))
+        >>> data = cfg.to_json()
+        >>> data["init_bias"], data["variant"]
+        ([0.01, 0.0, 0.0], 'additive')
+        >>> AttitudeEKFConfig(**data) == cfg
+        True
+        """
+        return self.model_dump(mode="json")

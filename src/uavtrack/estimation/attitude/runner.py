@@ -333,8 +333,8 @@ def run_attitude_ekf(
 
     >>> import numpy as np
     >>> from uavtrack.estimation.attitude import run_attitude_ekf
-    >>> from uavtrack.sim.kinematic_flight import SensorNoise, generate_log
-    >>> from uavtrack.sim.kinematic_profiles import still
+    >>> from uavtrack.sim.logs.kinematic_flight import SensorNoise, generate_log
+    >>> from uavtrack.sim.logs.kinematic_profiles import still
     >>> log = generate_log(still(15.0, np.radians([2.0, -3.0, 30.0])), noise=SensorNoise(),
     ...                    rng=np.random.default_rng(0))
     >>> result = run_attitude_ekf(log, backend="numpy")

@@ -228,8 +228,8 @@ def prepare_samples(
 
     >>> import numpy as np
     >>> from uavtrack.estimation.attitude import prepare_samples
-    >>> from uavtrack.sim.kinematic_flight import generate_log
-    >>> from uavtrack.sim.kinematic_profiles import still
+    >>> from uavtrack.sim.logs.kinematic_flight import generate_log
+    >>> from uavtrack.sim.logs.kinematic_profiles import still
     >>> samples = prepare_samples(generate_log(still(1.0)))
     >>> samples.gyro.shape
     (51, 3)

@@ -177,8 +177,8 @@ def read_log(path: str | Path, format: str = "auto") -> FlightLog:
     >>> from pathlib import Path
     >>> import numpy as np
     >>> from uavtrack.estimation.logs import read_log, save_flight_log
-    >>> from uavtrack.sim.kinematic_flight import generate_log
-    >>> from uavtrack.sim.kinematic_profiles import still
+    >>> from uavtrack.sim.logs.kinematic_flight import generate_log
+    >>> from uavtrack.sim.logs.kinematic_profiles import still
     >>> log = generate_log(still(2.0))
     >>> with tempfile.TemporaryDirectory() as folder:
     ...     path = save_flight_log(log, Path(folder) / "still.npz")

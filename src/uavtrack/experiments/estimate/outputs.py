@@ -103,7 +103,7 @@ def write_estimate(run: EstimateRun, out: Path, *, figures: bool = True) -> list
         "warnings": list(run.warnings),
         "notes": list(run.notes),
         "backend": run.result.backend,
-        "attitude_ekf": run.config.model_dump(),
+        "attitude_ekf": run.config.to_json(),
         "summary": run.result.summary(),
         "modes": {m.name.lower(): int(m) for m in Mode},
     }

@@ -3,7 +3,7 @@
 A case name ``NOISE/BIAS/WIND`` such as ``"N/NB/W"`` says whether the sensors are noisy (N) or not (NN),
 whether the gyro has a bias (B) or not (NB) and whether the flight had a steady wind (W) or not (NW).
 The sensor models below this layer (:mod:`uavtrack.models.flight.sensors`, :mod:`uavtrack.models.flight.wind`,
-:mod:`uavtrack.sim.flight_log`) take the three plain flags; this module parses the names and hands the
+:mod:`uavtrack.sim.logs.flight_log`) take the three plain flags; this module parses the names and hands the
 flags down (:meth:`EstimatorCase.flags`).
 """
 

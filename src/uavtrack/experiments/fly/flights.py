@@ -22,7 +22,7 @@ from ...models.flight.wind import steady_wind_ned
 from ...sim.fixed_wing.flight import fly
 from ...sim.fixed_wing.plan import FlightPlan
 from ...sim.fixed_wing.record import FlightRecord
-from ...sim.flight_log import sensor_log
+from ...sim.logs.flight_log import sensor_log
 from ..config import CONFIGS
 from .cases import EstimatorCase, parse_case
 

@@ -59,6 +59,22 @@ class FlyConfig(BaseModel):
     gps_dropouts: tuple[tuple[float, float], ...] = ()
     seeds: int = Field(default=NOISY_SEEDS, ge=1, description="seeds per noisy case of --campaign")
 
+    def to_json(self) -> dict[str, Any]:
+        """The settings as plain JSON types (tuples become lists): the ``config`` of the ``meta.json`` written.
+
+        Returns
+        -------
+        dict of str to JSON values
+            Every field by name.
+
+        Examples
+        --------
+        >>> data = FlyConfig(gps_dropouts=((100.0, 130.0),)).to_json()
+        >>> data["cases"], data["gps_dropouts"]
+        (['N/NB/W'], [[100.0, 130.0]])
+        """
+        return self.model_dump(mode="json")
+
     def setup(self) -> FlightSetup:
         """The flight setup: the plan read, the wind, the sensors."""
         severity = {"none": None, "light": 1, "moderate": 3, "severe": 5}[self.turbulence]
@@ -200,7 +216,7 @@ def run_fly(config: FlyConfig, out: Path, *, progress: Progress | None = None, f
     summary = {**flight_summary_json(flights), "completed": not failures, "not_completed": failures,
                "cases": estimates}
     files.append(atomic_write_text(out / "flight.json", json.dumps(summary, indent=2)))
-    files.append(write_meta(out, "fly", config.model_dump(mode="json"), seed=config.seed))
+    files.append(write_meta(out, "fly", config.to_json(), seed=config.seed))
     return FlyRun(flights, summary, tuple(files))
 
 
@@ -221,5 +237,5 @@ def run_fly_campaign(config: FlyConfig, out: Path, *, progress: Progress | None 
     summary = {**flight_summary_json(flights), "completed": not failures, "not_completed": failures,
                "cases": [c.label for c in ESTIMATOR_CASES], "claims": {c.name: c.holds for c in result.claims}}
     files.append(atomic_write_text(out / "flight.json", json.dumps(summary, indent=2)))
-    files.append(write_meta(out, "fly --campaign", config.model_dump(mode="json"), seed=config.seed))
+    files.append(write_meta(out, "fly --campaign", config.to_json(), seed=config.seed))
     return FlyRun(flights, summary, tuple(files), result)

@@ -12,12 +12,15 @@ from ..._types import FloatArray
 from ...errors import InvalidValueError
 from ...models.quadrotor import LUUKKONEN_2011, SAMPLE_TIME
 
+# defined with the quadrotor loop in sim/quadrotor (sim must not import experiments); re-exported here
+from ...sim.quadrotor.loop import OUTPUTS_KF as OUTPUTS_KF
+from ...sim.quadrotor.loop import PlantName as PlantName
+
 SCENARIOS = ("open-loop", "lqr-finite", "lqr-steady", "track-waypoint", "track-sine", "track-sine-noise",
              "causal-vs-preview", "lqg", "track-yaw", "saturation")
 """Scenario ids in the order A-E of docs/theory/quadrotor-experiments.md (scenarios)."""
 DEFAULT_HORIZONS = {"open-loop": 20.0, "lqr-finite": 20.0, "lqr-steady": 20.0}
 """Scenario horizons [s] other than the default 30 s (A-C run 20 s, D and E 30 s)."""
-PlantName = Literal["linear", "nonlinear"]
 PLANT_CHOICES: dict[str, tuple[PlantName, ...]] = {
     "linear": ("linear",), "nonlinear": ("nonlinear",), "both": ("linear", "nonlinear")}
 """Values of ``--plant`` and the plants they select."""
@@ -37,8 +40,6 @@ OUTPUTS_TRK = (0, 1, 2, 6, 7, 8)
 """TRK outputs: positions and velocities."""
 OUTPUTS_TRK7 = (0, 1, 2, 5, 6, 7, 8)
 """TRK7 outputs: positions, yaw and velocities."""
-OUTPUTS_KF = (0, 1, 2, 3, 4, 5)
-"""Measured states of the Kalman filter: positions and Euler angles."""
 
 
 def selector(outputs: tuple[int, ...]) -> FloatArray:

@@ -28,6 +28,7 @@ from ...linalg import solve_dare, spectral_radius
 from ...linalg.riccati import iterate_riccati
 from ...models.linear import LinearSystem
 from ...models.quadrotor import STATE_NAMES, discrete_hover_model, hover_input
+from ...sim.quadrotor.loop import Law, Run, closed_loop, full_reference, monte_carlo_linear
 from ...status import RunStatus
 from .config import (
     MONTE_CARLO_RUNS,
@@ -54,7 +55,6 @@ from .config import (
     QuadrotorConfig,
     selector,
 )
-from .simulate import Law, Run, closed_loop, full_reference, monte_carlo_linear
 
 ALL_STATES = tuple(range(12))
 

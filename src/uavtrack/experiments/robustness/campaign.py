@@ -19,10 +19,10 @@ from ...analysis.robustness.evaluate import CampaignSetup, evaluate_corners, sum
 from ...analysis.robustness.parameters import LQ_PARAMETERS, MM_PARAMETERS
 from ...analysis.robustness.thesis_form import minimax_thesis_form, thesis_form_gains
 from ...errors import InvalidValueError
-from ...sim import robust_kernel
-from ...sim.corner_plants import delay_buffer_length
-from ...sim.linear_form import linear_form
-from ...sim.scenario import roll_doublet
+from ...sim.linear.scenario import roll_doublet
+from ...sim.robust import kernel as robust_kernel
+from ...sim.robust.corner_plants import delay_buffer_length
+from ...sim.robust.linear_form import linear_form
 from ..config import CONFIGS
 from .plan import ChunkSpec, canonical_json
 
@@ -101,9 +101,34 @@ class RobustnessConfig(BaseModel):
             raise InvalidValueError("kernel='compiled' needs numba: pip install 'uavtrack[fast]'")
         return self.kernel
 
+    def to_json(self) -> dict[str, Any]:
+        """The configuration as plain JSON types (tuples become lists): the ``config`` of a run's ``meta.json``.
+
+        ``RobustnessConfig(**config.to_json())`` rebuilds an equal configuration.
+
+        Returns
+        -------
+        dict of str to JSON values
+            Every field by name, ``kernel`` as given (``"auto"`` unresolved; :meth:`hashed` resolves it).
+
+        Examples
+        --------
+        >>> config = RobustnessConfig(levels_pct=(0.0, 50.0), limit_corners=4)
+        >>> data = config.to_json()
+        >>> data["levels_pct"], data["kernel"]
+        ([0.0, 50.0], 'auto')
+        >>> RobustnessConfig(**data) == config
+        True
+        """
+        return self.model_dump(mode="json")
+
     def hashed(self) -> dict[str, Any]:
         """Everything a result depends on (the campaign hash is taken over this; ``kernel`` resolved, since the
-        compiled and NumPy loops agree to rounding only)."""
+        compiled and NumPy loops agree to rounding only).
+
+        Built from pydantic's own dump, not :meth:`to_json`, so that a change of the output format can never
+        change the hash an existing campaign is resumed under.
+        """
         return {"engine_version": ENGINE_VERSION, **self.model_dump(mode="json"), "kernel": self.resolved_kernel()}
 
 

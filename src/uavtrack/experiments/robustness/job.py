@@ -292,7 +292,7 @@ def model_runs(config: RobustnessConfig) -> dict[str, Any]:
 
     from ...analysis.robustness.parameters import nominal_vector
     from ...models.ultrastick import PARAMETER_SETS
-    from ...sim.robust_engine import simulate_corners
+    from ...sim.robust.engine import simulate_corners
 
     setup = campaign_setup(_setup_key(config))
     names = [p.name for p in setup.parameters]
@@ -406,7 +406,7 @@ def run_robustness(
         store.resume_hint = _hint(config, folder)
         try:
             summary = _write_report(store, config, figures=figures, envelope_level=_envelope_level(config, None))
-            write_meta(folder, "robustness run", config.model_dump(mode="json"), seed=config.seed)
+            write_meta(folder, "robustness run", config.to_json(), seed=config.seed)
         except OutputPathError as exc:
             raise OutputPathError(f"{exc} (every chunk is stored: `uavtrack robustness report {folder}` writes the "
                                   "report again)") from exc
@@ -422,7 +422,7 @@ def replay_corner(out: Path, level_position: int, corner: int) -> dict[str, Any]
     """
     import numpy as np
 
-    from ...sim.robust_engine import simulate_corners
+    from ...sim.robust.engine import simulate_corners
 
     store, config = _campaign_store(out)
     if not 0 <= level_position < len(config.levels_pct):

@@ -5,7 +5,7 @@ The simulator samples the aircraft's exact state at its integration rate (200 Hz
 of the thesis' HIL-like test bench, in the conventions of docs/conventions.md (NED world, FRD body, Hamilton
 ``q_wxyz`` body to NED, SI units, the accelerometer reading the specific force, ``(0, 0, −g)`` at rest and
 level). The packing of those readings into a :class:`~uavtrack.estimation.logs.types.FlightLog` lives one
-layer up, in :func:`uavtrack.sim.flight_log.sensor_log` (imports flow ``models -> estimation -> sim``).
+layer up, in :func:`uavtrack.sim.logs.flight_log.sensor_log` (imports flow ``models -> estimation -> sim``).
 
 Sensors (every rate a whole number of record steps):
 
@@ -51,7 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..._types import FloatArray
-from ..._validation import as_vector, finite_number, whole_number
+from ..._validation import as_vector, finite_number, readonly, whole_number
 from ...conventions import rotation_body_to_ned
 from ...errors import DimensionError, InvalidValueError
 from ..earth import (
@@ -130,7 +130,7 @@ def stream_code(noise: bool, bias: bool, wind: bool) -> int:
 def _record_array(name: str, value: Any, columns: int | None, length: int | None, meaning: str) -> FloatArray:
     where = f"FlightTruthRecord.{name}"
     try:
-        array = np.array(value, dtype=float, copy=True)
+        array = readonly(value, float)
     except (TypeError, ValueError) as exc:
         raise InvalidValueError(f"{where} must be a numeric array of {meaning}; got {type(value).__name__}") from exc
     rows = "N" if length is None else f"N = {length}"
@@ -144,7 +144,6 @@ def _record_array(name: str, value: Any, columns: int | None, length: int | None
     if not np.all(np.isfinite(array)):
         index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
         raise InvalidValueError(f"{where} must be finite; entry {index} is {array[index]}")
-    array.setflags(write=False)
     return array
 
 
@@ -235,9 +234,7 @@ class FlightTruthRecord:
         if not np.all((ground == 0.0) | (ground == 1.0)):
             k = int(np.argmax((ground != 0.0) & (ground != 1.0)))
             raise InvalidValueError(f"FlightTruthRecord.on_ground must be bool (or 0/1); on_ground[{k}] = {ground[k]}")
-        flags = ground.astype(bool)
-        flags.setflags(write=False)
-        object.__setattr__(self, "on_ground", flags)
+        object.__setattr__(self, "on_ground", readonly(ground, bool))
         lat = finite_number("FlightTruthRecord.origin_lat_deg", self.origin_lat_deg, "latitude in deg")
         if abs(lat) >= MAX_ORIGIN_LATITUDE_DEG:
             raise InvalidValueError(
@@ -502,7 +499,7 @@ class SensorReadings:
         for item in fields(self):
             value = getattr(self, item.name)
             if isinstance(value, np.ndarray):
-                value.setflags(write=False)
+                object.__setattr__(self, item.name, readonly(value, copy=False))  # locked in place, not copied
 
 
 def _decimation(config_name: str, rate: float, record_rate: float) -> int:

@@ -6,7 +6,7 @@ docs/theory/ultrastick-model.md).
 controller under test on ``(p, r, phi)`` through the same loop as the linear truth plants
 (saturation, 5-sample command delay; :class:`~uavtrack.sim.fixed_wing.lateral.LateralChannel`), while
 our pitch / altitude and airspeed loops hold the trim altitude and speed. The result is a
-:class:`~uavtrack.sim.result.SimulationResult` shaped like :func:`uavtrack.sim.simulate`'s (``y`` =
+:class:`~uavtrack.sim.linear.result.SimulationResult` shaped like :func:`uavtrack.sim.simulate`'s (``y`` =
 ``(p, r, phi)``, ``u`` the saturated ``(delta_a, delta_r)``), so that
 :func:`uavtrack.analysis.metrics.roll_doublet_metrics` applies unchanged.
 """
@@ -21,8 +21,8 @@ from ...design.controller import Controller
 from ...errors import InvalidValueError
 from ...models.ultrastick import SAMPLE_TIME, STATES
 from ...status import RunStatus
-from ..result import SimulationResult
-from ..scenario import Scenario, roll_doublet
+from ..linear.result import SimulationResult
+from ..linear.scenario import Scenario, roll_doublet
 from .aircraft_protocol import FlightAircraft, airspeed_of
 from .lateral import LateralChannel
 from .loops import LongitudinalGains, LongitudinalMemory, longitudinal_step

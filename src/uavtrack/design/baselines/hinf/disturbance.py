@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -16,7 +15,7 @@ from ....estimation.inversion_ude import InversionUDE, design_inversion_ude
 from ....models.linear import LinearSystem
 from ....models.ultrastick import INPUT_DELAY_STEPS, NOMINAL, lateral_model
 from ...controller import saturate
-from ...json_values import gains_json
+from ...json_values import GainsJson
 from .plant import _disturbance_plant, _validate_system
 from .result import HinfSynthesisResult, synthesis_fields
 from .search import _search_settings, _synthesize_and_reduce
@@ -34,7 +33,7 @@ from .weights import (
 
 
 @dataclass(frozen=True, eq=False)
-class HinfDisturbanceDesign(HinfSynthesisResult):
+class HinfDisturbanceDesign(HinfSynthesisResult, GainsJson):
     """Result of :func:`design_hinf_disturbance`: the (reduced) central controller, the UDE and diagnostics.
 
     The controller is ``xk[k+1] = Ak xk[k] + Bk y[k]``, ``u[k] = Ck xk[k] + Dk y[k]`` with
@@ -57,28 +56,6 @@ class HinfDisturbanceDesign(HinfSynthesisResult):
                 "weight_Wn_d": np.array(self.Wn_d), "ude_lowpass_pole": np.array(self.estimator.lowpass_pole),
                 "ude_input_delay": np.array(self.estimator.input_delay)}
 
-    def to_json(self) -> dict[str, Any]:
-        """The design as plain JSON types (what :func:`json.dumps` writes), in the form ``uavtrack design`` writes.
-
-        Returns
-        -------
-        dict
-            The gains of :data:`~uavtrack.design.json_values.GAIN_KEYS` it has, ``gains`` (every
-            :meth:`gains` entry as nested lists) and ``closed_loop_eigenvalues`` as ``[real, imag]`` pairs
-            (:func:`~uavtrack.design.json_values.gains_json`).
-
-        Examples
-        --------
-        The synthesis needs the optional ``slycot``; the mapping is :func:`~uavtrack.design.json_values.gains_json`
-        of :meth:`gains` and the closed-loop eigenvalues:
-
-        >>> import json
-        >>> from uavtrack.design.json_values import gains_json
-        >>> data = gains_json({"Ak": [[0.9]], "gamma": 2.5}, [0.9])
-        >>> json.loads(json.dumps(data)) == data
-        True
-        """
-        return gains_json(self.gains(), self.closed_loop_eigenvalues)
 
     def controller(self, estimator: InversionUDE | None = None, measured: tuple[int, ...] | None = None,
                    input_limits: ArrayLike | None = None, name: str = "hinf") -> HinfDisturbanceController:

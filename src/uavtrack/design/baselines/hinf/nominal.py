@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -13,7 +12,7 @@ from ...._validation import readonly
 from ....errors import DimensionError, InvalidValueError
 from ....models.linear import LinearSystem
 from ...controller import saturate
-from ...json_values import gains_json
+from ...json_values import GainsJson
 from .plant import _generalized_plant, _validate_system
 from .result import HinfSynthesisResult, synthesis_fields
 from .search import _search_settings, _synthesize_and_reduce
@@ -22,7 +21,7 @@ from .weights import DEFAULT_WEIGHTS, DEFAULT_WN, DEFAULT_WU, _hinf_weights
 
 
 @dataclass(frozen=True, eq=False)
-class HinfDesign(HinfSynthesisResult):
+class HinfDesign(HinfSynthesisResult, GainsJson):
     """Result of :func:`design_hinf`: the (reduced) central controller and its diagnostics.
 
     The controller is ``xk[k+1] = Ak xk[k] + Bk y[k]``, ``u[k] = Ck xk[k] + Dk y[k]`` with
@@ -33,28 +32,6 @@ class HinfDesign(HinfSynthesisResult):
         """Controller matrices, gamma, norms and weights as real arrays (for JSON output)."""
         return self._synthesis_gains()
 
-    def to_json(self) -> dict[str, Any]:
-        """The design as plain JSON types (what :func:`json.dumps` writes), as ``uavtrack design hinf`` writes it.
-
-        Returns
-        -------
-        dict
-            The gains of :data:`~uavtrack.design.json_values.GAIN_KEYS` it has, ``gains`` (every
-            :meth:`gains` entry as nested lists) and ``closed_loop_eigenvalues`` as ``[real, imag]`` pairs
-            (:func:`~uavtrack.design.json_values.gains_json`).
-
-        Examples
-        --------
-        The synthesis needs the optional ``slycot``; the mapping is :func:`~uavtrack.design.json_values.gains_json`
-        of :meth:`gains` and the closed-loop eigenvalues:
-
-        >>> import json
-        >>> from uavtrack.design.json_values import gains_json
-        >>> data = gains_json({"Ak": [[0.9]], "gamma": 2.5}, [0.9])
-        >>> json.loads(json.dumps(data)) == data
-        True
-        """
-        return gains_json(self.gains(), self.closed_loop_eigenvalues)
 
     def controller(self, measured: tuple[int, ...] | None = None, input_limits: ArrayLike | None = None,
                    name: str = "hinf") -> HinfController:

@@ -5,7 +5,6 @@ result and its controller with the inversion UDE."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -18,7 +17,7 @@ from ....linalg import matrix_rank
 from ....models.linear import LinearSystem
 from ....models.ultrastick import INPUT_DELAY_STEPS, SAMPLE_TIME, WASHOUT_CORNER
 from ...controller import ModelBasedController, StateReconstruction
-from ...json_values import gains_json
+from ...json_values import GainsJson
 from .prediction import (
     CONTROLLED_OUTPUTS,
     _closed_loop,
@@ -62,7 +61,7 @@ DISTURBANCE_DEFAULT_S = np.array([82000.0, 9400.0])
 
 
 @dataclass(frozen=True, eq=False)
-class MPCDisturbanceDesign:
+class MPCDisturbanceDesign(GainsJson):
     """Result of :func:`design_mpc_disturbance`: static gains (read-only arrays), model, diagnostics.
 
     The law is ``u[k] = -K_x xi[k] + K_u u[k-1] + K_r1 r[k+1] - K_r2 r[k] + K_d d^[k]`` on the
@@ -136,24 +135,6 @@ class MPCDisturbanceDesign:
                  "Lambda_1", "Lambda_2", "C_z", "Q", "R", "S")
         return {name: np.array(getattr(self, name)) for name in names}
 
-    def to_json(self) -> dict[str, Any]:
-        """The design as plain JSON types (what :func:`json.dumps` writes), in the form ``uavtrack design`` writes.
-
-        Returns
-        -------
-        dict
-            The gains of :data:`~uavtrack.design.json_values.GAIN_KEYS` it has, ``gains`` (every
-            :meth:`gains` entry as nested lists) and ``closed_loop_eigenvalues`` as ``[real, imag]`` pairs
-            (:func:`~uavtrack.design.json_values.gains_json`).
-
-        Examples
-        --------
-        >>> import json
-        >>> from uavtrack.design.json_values import gains_json
-        >>> json.loads(json.dumps(gains_json({"K_d": [[0.5]]}))) == gains_json({"K_d": [[0.5]]})
-        True
-        """
-        return gains_json(self.gains(), self.closed_loop_eigenvalues)
 
     def controller(self, *, input_limits: ArrayLike | None = None, name: str = "mpc") -> MPCDisturbanceController:
         """This design with its UDE on the controller protocol (measurement ``[p, r, phi]``).

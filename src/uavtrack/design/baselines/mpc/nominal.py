@@ -4,7 +4,6 @@ its tuned defaults, its result and its controller."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -14,7 +13,7 @@ from ...._validation import readonly, weight_matrix, whole_number
 from ....errors import DimensionError, InvalidValueError
 from ....models.linear import LinearSystem
 from ...controller import ModelBasedController, StateReconstruction
-from ...json_values import gains_json
+from ...json_values import GainsJson
 from .prediction import _closed_loop, prediction_matrices, reference_maps, static_gains
 
 DEFAULT_HORIZON = 2
@@ -45,7 +44,7 @@ DEFAULT_S = np.array([1230.0, 3400.0])
 
 
 @dataclass(frozen=True, eq=False)
-class MPCDesign:
+class MPCDesign(GainsJson):
     """Result of :func:`design_mpc`: static gains (read-only arrays), prediction matrices, diagnostics.
 
     The law is ``u[k] = -K_x x[k] + K_u u[k-1] + K_r1 r[k+1] - K_r2 r[k]`` with ``r = [phi_ref,
@@ -106,28 +105,6 @@ class MPCDesign:
                  "C_z", "Q", "R", "S")
         return {name: np.array(getattr(self, name)) for name in names}
 
-    def to_json(self) -> dict[str, Any]:
-        """The design as plain JSON types (what :func:`json.dumps` writes), as ``uavtrack design mpc`` writes it.
-
-        Returns
-        -------
-        dict
-            The gains of :data:`~uavtrack.design.json_values.GAIN_KEYS` it has, ``gains`` (every
-            :meth:`gains` entry as nested lists) and ``closed_loop_eigenvalues`` as ``[real, imag]`` pairs
-            (:func:`~uavtrack.design.json_values.gains_json`).
-
-        Examples
-        --------
-        >>> import json
-        >>> import numpy as np
-        >>> from uavtrack.design.baselines.mpc import DEFAULT_Q, DEFAULT_R, DEFAULT_S, design_mpc
-        >>> from uavtrack.models.ultrastick import design_model
-        >>> design = design_mpc(design_model(), Q=DEFAULT_Q, R=DEFAULT_R, S=DEFAULT_S)
-        >>> data = json.loads(json.dumps(design.to_json()))
-        >>> bool(np.array_equal(data["K_x"], design.K_x)) and len(data["closed_loop_eigenvalues"]) > 0
-        True
-        """
-        return gains_json(self.gains(), self.closed_loop_eigenvalues)
 
     def controller(self, measured: tuple[int, ...] = (0, 1, 2), input_limits: ArrayLike | None = None,
                    name: str = "mpc") -> MPCController:
