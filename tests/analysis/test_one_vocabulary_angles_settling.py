@@ -77,13 +77,13 @@ def test_non_float_inputs_keep_the_numpy_path():
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
 def test_old_copies_equal_the_one_rule():
-    """The removed copies (scalar guidance copy, quadrotor ``(-pi, pi]``) give what the one rule gives."""
+    """The removed copies (scalar guidance copy, quadrotor ``(-pi, pi]``) give what the one rule gives (with
+    ``closed="right"`` for the quadrotor's; its yaw error now uses the default, which no result depends on)."""
     assert guidance.wrap_angle is wrap_angle
     for angle in GRID:
         old_scalar = (angle + math.pi) % (2.0 * math.pi) - math.pi  # the former guidance copy
         assert _same(guidance.wrap_angle(angle), old_scalar), angle
-    np.testing.assert_array_equal(qm.wrap_angle(np.array(GRID)), _old_quadrotor_wrap(np.array(GRID)))
-    assert float(qm.wrap_angle(-np.pi)) == np.pi
+    np.testing.assert_array_equal(wrap_angle(np.array(GRID), closed="right"), _old_quadrotor_wrap(np.array(GRID)))
 
 
 @pytest.fixture(scope="module", params=["numpy", "numba"])

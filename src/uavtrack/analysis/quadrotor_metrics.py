@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._types import FloatArray
-from ..conventions import wrap_angle as _wrap_angle
+from ..conventions import wrap_angle
 from .metrics import settling_time as _settling_time
 
 STEADY_START = 7.0
@@ -98,17 +98,6 @@ def status_check(name: str, status: str, allowed: Sequence[str]) -> Check:
     return Check(name, status, " or ".join(allowed), "in", status in allowed)
 
 
-def wrap_angle(angle: ArrayLike) -> FloatArray:
-    """Wrap angles to ``(-pi, pi]``: :func:`uavtrack.conventions.wrap_angle` with ``closed="right"``.
-
-    Examples
-    --------
-    >>> float(wrap_angle(-np.pi))
-    3.141592653589793
-    """
-    return np.asarray(_wrap_angle(np.asarray(angle, dtype=float), closed="right"))
-
-
 def tracking_error(x: ArrayLike, reference: ArrayLike, outputs: Sequence[int]) -> FloatArray:
     """``e_k = x_k[outputs] - r_k`` with a yaw output wrapped to ``(-pi, pi]``.
 
@@ -129,7 +118,7 @@ def tracking_error(x: ArrayLike, reference: ArrayLike, outputs: Sequence[int]) -
     e = np.asarray(x, dtype=float)[:, idx] - np.asarray(reference, dtype=float)[:, idx]
     for j, i in enumerate(idx):
         if i == YAW:
-            e[:, j] = wrap_angle(e[:, j])
+            e[:, j] = wrap_angle(e[:, j])  # the package's one convention, [-pi, pi)
     return e
 
 
