@@ -1,10 +1,13 @@
 """Attitude EKF speed on the real logs: ours (NumPy, numba) against the ``ahrs`` EKF
 (docs/theory/attitude-filters.md, performance).
 
-Each log is read and prepared once (``prepare_samples`` + ``parameter_vector``); then the filter alone is
+Each log is read and prepared once (``prepare_samples`` + ``filter_parameters``); then the filter alone is
 timed: ``run_prepared(..., backend="numpy")``, ``run_prepared(..., backend="numba")`` warm (its first
 call, which compiles, is reported separately) and the ``ahrs`` EKF batch API with magnetometer on the
 same prepared data (started at the end of our mode 1, as in the ``ahrs`` comparison), in the same process.
+The step API is timed too: one ``AttitudeFilter.update(StepSample)`` call per IMU sample from Python, as an
+autopilot loop or the flight simulation calls it (numba: every sample of the log after a warm-up object;
+NumPy: the first ``STEP_SAMPLES_NUMPY`` samples), with its ratio to the whole-log loop's cost per sample.
 Per-sample µs, ratios ``ahrs_us / ours_us`` (> 1 means ours is faster), real-time factors (the span of the log each
 filter ran over / its wall time) and the numba-NumPy agreement (max |Δ Euler| in rad; target 1e-9) go
 into one JSON line, one entry per log. A backend whose extra is missing is null, with the reason.
@@ -31,8 +34,9 @@ import numpy as np
 from uavtrack.conventions import wrap_angle
 from uavtrack.estimation.attitude.ahrs_adapter import ahrs_inputs, ahrs_missing_reason, run_ahrs_quaternions
 from uavtrack.estimation.attitude.config import AttitudeEKFConfig
-from uavtrack.estimation.attitude.runner import available_backends, parameter_vector, run_prepared
-from uavtrack.estimation.attitude.samples import prepare_samples
+from uavtrack.estimation.attitude.runner import available_backends, filter_parameters, run_prepared
+from uavtrack.estimation.attitude.samples import PreparedSamples, prepare_samples
+from uavtrack.estimation.attitude.streaming import AttitudeFilter, StepSample
 from uavtrack.estimation.logs import read_log
 
 LOGS = {
@@ -84,11 +88,44 @@ def ratio(a: dict[str, Any] | None, b: dict[str, Any] | None) -> float | None:
     return round(a["us_per_sample"] / b["us_per_sample"], 2)
 
 
+STEP_SAMPLES_NUMPY = 5000
+"""Samples of the NumPy step-API timing (the whole log would take minutes)."""
+
+
+def step_samples(samples: PreparedSamples, count: int | None = None) -> list[StepSample]:
+    """The log's IMU steps as the step API receives them (what arrived at each instant)."""
+    out = []
+    for k in range(samples.t.size if count is None else min(count, samples.t.size)):
+        code = int(samples.gps_code[k])
+        out.append(StepSample(
+            float(samples.t[k]), samples.gyro[k], samples.accel[k], samples.mag[k] if samples.mag_new[k] else None,
+            samples.gps_vel[k] if code else None, code or 1, float(samples.ias[k]), float(samples.throttle[k]),
+            float(samples.sideslip[k])))
+    return out
+
+
+def bench_step_api(samples: PreparedSamples, cfg: AttitudeEKFConfig, log: Any, backend: str, count: int | None,
+                   loop_us: float) -> dict[str, Any]:
+    """Per-call cost of ``AttitudeFilter.update`` on the log's samples, and its ratio to the whole-log loop."""
+    inputs = step_samples(samples, count)
+    warm = AttitudeFilter(cfg, log=log, backend=backend)  # resolves the compiled entry point (numba)
+    for sample in inputs[:100]:
+        warm.update(sample)
+    ekf = AttitudeFilter(cfg, log=log, backend=backend)
+    update = ekf.update
+    start = time.perf_counter()
+    for sample in inputs:
+        update(sample)
+    wall = time.perf_counter() - start
+    us = wall / len(inputs) * 1e6
+    return {"calls": len(inputs), "us_per_update": round(us, 3), "update_over_loop_per_sample": round(us / loop_us, 2)}
+
+
 def bench_log(name: str, path: Path, repeats: int, *, compiled: bool) -> dict[str, Any]:
     log = read_log(path)
     cfg = AttitudeEKFConfig()
     samples = prepare_samples(log, gps_delay_s=cfg.gps_delay_s)
-    par = parameter_vector(cfg, log)
+    par = filter_parameters(cfg, log)
     n = int(samples.t.size)
     span = float(samples.t[-1] - samples.t[0])
     entry: dict[str, Any] = {"log": name, "file": path.name, "samples": n, "duration_s": round(span, 3)}
@@ -96,6 +133,8 @@ def bench_log(name: str, path: Path, repeats: int, *, compiled: bool) -> dict[st
 
     wall, ours = best_of(repeats, lambda: run_prepared(samples, cfg, par, backend="numpy"))
     entry["numpy"] = timing(wall, n, span)
+    entry["numpy"]["step_api"] = bench_step_api(samples, cfg, log, "numpy", STEP_SAMPLES_NUMPY,
+                                                entry["numpy"]["us_per_sample"])
 
     entry["numba"] = None
     agreement = None
@@ -109,6 +148,7 @@ def bench_log(name: str, path: Path, repeats: int, *, compiled: bool) -> dict[st
             # numba compiles once per process: a later log's first call is already warm
             "compile_s": None if compiled else round(first - wall, 3), "compiled_for_an_earlier_log": compiled,
         }
+        entry["numba"]["step_api"] = bench_step_api(samples, cfg, log, "numba", None, entry["numba"]["us_per_sample"])
         same_nan = bool(np.array_equal(np.isnan(fast.euler), np.isnan(ours.euler)))
         diff = np.abs(wrap_angle(np.nan_to_num(fast.euler) - np.nan_to_num(ours.euler)))
         agreement = {"max_abs_euler_rad": float(diff.max()), "nan_pattern_equal": same_nan, "target_rad": 1e-9}

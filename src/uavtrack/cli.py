@@ -296,6 +296,8 @@ def estimate(
                                          "generic")] = "auto",
     fit_window: Annotated[str | None, typer.Option("--fit-window", help="hard-iron fit window of a Thor log, "
                                                    "T0:T1 s (default 213:380)")] = None,
+    streaming: Annotated[bool, typer.Option("--streaming", help="run the filter sample by sample through its step "
+                                            "object (same files as the whole-log run)")] = False,
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/estimate"),
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no summary table")] = False,
@@ -317,14 +319,15 @@ def estimate(
             warnings.simplefilter("ignore")  # printed below, one line each, and kept in meta.json
             run = run_estimate(log, log_format=log_format.value, config=config, drop_gps=intervals,
                                compare=compare.split(","), backend=backend.value, targets=targets,
-                               fit_window=window)
+                               fit_window=window, streaming=streaming)
         paths = write_estimate(run, out, figures=not no_figures)
     for text in (*run.warnings, *run.notes):
         errors.print(f"warning: {escape(' '.join(text.split()))}", highlight=False, soft_wrap=True)
     failed = [t for t in run.targets if not t.passed]
     if not quiet:
         table = Table(title=escape(f"estimate {log.name}"), title_justify="left",
-                      caption=escape(f"format {run.log_format}, backend {run.result.backend}"), caption_justify="left")
+                      caption=escape(f"format {run.log_format}, backend {run.result.backend}"
+                                     + (", streaming" if run.streaming else "")), caption_justify="left")
         for heading in ("target", "value", "threshold", "passed"):
             table.add_column(heading)
         for target in run.targets:

@@ -37,9 +37,9 @@ from uavtrack.conventions import DEG, euler_to_quaternion, quaternion_to_euler
 from uavtrack.errors import InvalidValueError, MissingDependencyError
 from uavtrack.estimation.logs.types import FlightLog
 
-from .loop import INNOVATION_COLUMNS
 from .result import AttitudeResult, innovation_array
 from .samples import PreparedSamples, prepare_samples
+from .updates import INNOVATION_COLUMNS
 
 __all__ = [
     "AHRS_DEFAULT_NOISES",

@@ -11,7 +11,7 @@ from uavtrack._types import FloatArray
 from uavtrack._validation import readonly
 
 from .flags import EventReason, Mode, Sensor, StatusFlag
-from .loop import INNOVATION_COLUMNS
+from .updates import INNOVATION_COLUMNS
 
 __all__ = ["AttitudeResult", "ModeEvent", "WindTrack"]
 

@@ -5,7 +5,6 @@ See docs/theory/attitude-filters.md (whole-log runner, the ref. [42] preset).
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Callable, Sequence
 from functools import cache
@@ -13,22 +12,25 @@ from types import SimpleNamespace
 from typing import Any, Literal, get_args
 
 import numpy as np
-from scipy.stats import chi2, norm
 
-from uavtrack.conventions import DEG, STANDARD_GRAVITY, quaternion_to_euler
+from uavtrack.conventions import DEG, quaternion_to_euler
 from uavtrack.errors import InvalidValueError
 from uavtrack.estimation.logs.types import FlightLog
 
 from . import loop as lp
 from .config import AttitudeEKFConfig
+from .parameters import FilterParameters, filter_parameters
 from .result import AttitudeResult, WindTrack, event_tuple, innovation_array
 from .samples import PreparedSamples, prepare_samples
+from .state import INIT_REPORT, new_state_buffer
 
 __all__ = [
     "BACKENDS",
     "Backend",
+    "assemble_result",
     "available_backends",
     "check_backend",
+    "filter_parameters",
     "parameter_vector",
     "run_attitude_ekf",
     "run_prepared",
@@ -103,12 +105,13 @@ def available_backends() -> dict[str, str | None]:
 
 
 AUTO_NUMBA_STEPS = 400_000
-"""``backend="auto"`` compiles with numba only for logs of more steps than this: compiling takes about 40 s,
-which the NumPy backend (about 120 µs per step) spends on 400,000 steps; a process that has compiled once
-uses numba for every length."""
+"""``backend="auto"`` compiles with numba only for logs of more steps than this: compiling the step and the
+loop takes 60-90 s on a two-core machine, which the NumPy backend (about 170-200 µs per step) spends on
+some 400,000 steps; a process that has compiled once uses numba for every length."""
 
 
-def _filter(backend: Backend, steps: int) -> tuple[SimpleNamespace, str]:
+def select_filter(backend: Backend, steps: int) -> tuple[SimpleNamespace, str]:
+    """The built filter (loop and step) of ``backend`` for a run of ``steps`` samples, and the backend used."""
     backend = check_backend(backend)
     missing = available_backends()["numba"]
     if backend == "numba" and missing:
@@ -117,95 +120,6 @@ def _filter(backend: Backend, steps: int) -> tuple[SimpleNamespace, str]:
     if backend == "numba" or (backend == "auto" and missing is None and (steps > AUTO_NUMBA_STEPS or compiled)):
         return _numba_filter(), "numba"
     return _numpy_filter(), "numpy"
-
-
-def _gate(cfg: AttitudeEKFConfig, dof: int) -> float:
-    probability = cfg.gate_probability
-    if cfg.gate_sigma is not None:
-        probability = 2.0 * norm.cdf(cfg.gate_sigma) - 1.0
-    return float(chi2.ppf(probability, dof))
-
-
-def parameter_vector(cfg: AttitudeEKFConfig, log: FlightLog | None = None) -> np.ndarray:
-    """The loop's parameter vector for ``cfg`` (layout: the ``PAR_*`` indices of :mod:`.loop`).
-
-    Sensor ranges come from ``log.meta`` (``gyro_range`` rad/s, ``accel_range`` m/s²) unless ``cfg`` sets
-    them; an unknown range disables the saturation checks.
-    """
-    meta = log.meta if log is not None else {}
-    ref42 = cfg.preset == "ref42"
-    par = np.zeros(lp.N_PARAMETERS)
-    gyro_range = cfg.gyro_range if cfg.gyro_range is not None else meta.get("gyro_range")
-    accel_range = cfg.accel_range if cfg.accel_range is not None else meta.get("accel_range")
-    values = {
-        lp.PAR_INIT_S: cfg.init_s,
-        lp.PAR_STILL_GYRO: cfg.still_gyro_std,
-        lp.PAR_STILL_ACC: cfg.still_acc_std,
-        lp.PAR_INIT_TIMEOUT: cfg.init_timeout_s,
-        lp.PAR_BIAS_PRIOR_P: cfg.gyro_bias_prior[0],
-        lp.PAR_BIAS_PRIOR_Q: cfg.gyro_bias_prior[1],
-        lp.PAR_BIAS_PRIOR_R: cfg.gyro_bias_prior[2],
-        lp.PAR_DECLINATION: cfg.declination_deg * DEG,
-        lp.PAR_SIGMA_GYRO: cfg.sigma_gyro,
-        lp.PAR_SIGMA_BIAS_RW: cfg.sigma_bias_rw,
-        lp.PAR_ESTIMATE_YAW_BIAS: float(cfg.yaw_bias == "estimate" or ref42),
-        lp.PAR_SIGMA_MAG_GROUND: cfg.sigma_mag_ground,
-        lp.PAR_SIGMA_MAG_AIR: cfg.sigma_mag_air,
-        lp.PAR_SIGMA_MAG_NO_GPS: cfg.ref42_sigma_mag if ref42 else cfg.sigma_mag_no_gps,
-        lp.PAR_MAG_GROUND_VECTOR: float(cfg.mag_ground == "vector"),
-        lp.PAR_SIGMA_ACC_GROUND: cfg.sigma_acc_ground,
-        lp.PAR_SIGMA_ACC_NO_GPS: cfg.ref42_sigma_acc if ref42 else cfg.sigma_acc_no_gps,
-        lp.PAR_ACC_NORM_GATE: cfg.acc_norm_gate,
-        lp.PAR_MAG_NORM_GATE: cfg.mag_norm_gate,
-        lp.PAR_SIGMA_COURSE0: cfg.sigma_course0_deg * DEG,
-        lp.PAR_SIGMA_VEL_H: cfg.sigma_vel_h,
-        lp.PAR_COURSE_MIN_SPEED: cfg.course_min_speed,
-        lp.PAR_TAKEOFF_FX: cfg.takeoff_fx,
-        lp.PAR_TAKEOFF_THROTTLE: cfg.takeoff_throttle,
-        lp.PAR_TAKEOFF_IAS: cfg.takeoff_ias,
-        lp.PAR_GPS_DWELL: cfg.gps_dwell_s,
-        lp.PAR_GPS_REGAIN: cfg.gps_regain_epochs,
-        lp.PAR_LAND_SPEED: cfg.land_speed,
-        lp.PAR_LAND_MIN_FLIGHT: cfg.land_min_flight_s,
-        lp.PAR_IAS_MIN: cfg.ias_min,
-        lp.PAR_IAS_TAU: cfg.ias_tau,
-        lp.PAR_GATE_DOF1: _gate(cfg, 1),
-        lp.PAR_GATE_DOF2: _gate(cfg, 2),
-        lp.PAR_LOCKOUT_ACC: cfg.lockout_acc_s,
-        lp.PAR_LOCKOUT_MAG: cfg.lockout_mag_s,
-        lp.PAR_LOCKOUT_COURSE: cfg.lockout_course_s,
-        lp.PAR_RECOVERY: cfg.recovery_deg * DEG,
-        lp.PAR_P0_ATTITUDE: cfg.p0_attitude_deg * DEG,
-        lp.PAR_P0_BIAS: cfg.p0_bias,
-        lp.PAR_P0_BIAS_DEGRADED: cfg.p0_bias_degraded,
-        lp.PAR_WIND_CORRECTION: float(cfg.wind_correction),
-        lp.PAR_SIGMA_IAS: cfg.sigma_ias,
-        lp.PAR_WIND_Q_SPEED: cfg.wind_q_speed,
-        lp.PAR_WIND_Q_DIRECTION: cfg.wind_q_direction_deg * DEG,
-        lp.PAR_WIND_Q_SCALE: cfg.wind_q_scale,
-        lp.PAR_WIND_READY_UPDATES: cfg.wind_ready_updates,
-        lp.PAR_WIND_READY_SIGMA: cfg.wind_ready_sigma,
-        lp.PAR_WIND_READY_SPREAD: cfg.wind_ready_spread,
-        lp.PAR_DT_GAP: cfg.dt_gap,
-        lp.PAR_GYRO_RANGE: math.inf if gyro_range is None else float(gyro_range),
-        lp.PAR_ACC_RANGE: math.inf if accel_range is None else float(accel_range),
-        lp.PAR_SINGLE_MODE: float(lp.M_AIR_NO_GPS) if ref42 else 0.0,
-        lp.PAR_USE_GPS: 0.0 if ref42 else 1.0,
-        lp.PAR_GRAVITY: STANDARD_GRAVITY,
-        lp.PAR_USE_SIDESLIP: float(cfg.use_sideslip),
-        lp.PAR_AIR_GRAVITY: float(cfg.air_gravity and not ref42),
-        lp.PAR_SIGMA_ACC_AIR: cfg.sigma_acc_air,
-        lp.PAR_MEKF: float(cfg.variant == "mekf"),
-        lp.PAR_INIT_BIAS_FORCED: float(cfg.init_bias is not None),
-        lp.PAR_INIT_OFFSET_PHI: cfg.init_offset_deg[0] * DEG,
-        lp.PAR_INIT_OFFSET_THETA: cfg.init_offset_deg[1] * DEG,
-        lp.PAR_INIT_OFFSET_PSI: cfg.init_offset_deg[2] * DEG,
-    }
-    if cfg.init_bias is not None:
-        values[lp.PAR_INIT_BIAS_P], values[lp.PAR_INIT_BIAS_Q], values[lp.PAR_INIT_BIAS_R] = cfg.init_bias
-    for index, value in values.items():
-        par[index] = value
-    return par
 
 
 def covariance_sigmas(q_wxyz: np.ndarray, covariance: np.ndarray, *, mekf: bool) -> np.ndarray:
@@ -232,25 +146,29 @@ def covariance_sigmas(q_wxyz: np.ndarray, covariance: np.ndarray, *, mekf: bool)
 def run_prepared(
     samples: PreparedSamples,
     cfg: AttitudeEKFConfig,
-    par: np.ndarray,
+    par: FilterParameters,
     *,
     backend: Backend = "auto",
     label: str = "uavtrack",
 ) -> AttitudeResult:
     """Run the loop on prepared samples (used by the benchmark to time the filter alone)."""
-    filt, used = _filter(backend, samples.t.size)
-    # the loop detects and reverts a step that turns non-finite (NUMERIC_FAULT): the floating-point
+    filt, used = select_filter(backend, samples.t.size)
+    state = new_state_buffer(estimate_yaw_bias=par.estimate_yaw_bias, declination=cfg.declination_deg * DEG)
+    # the step detects and reverts a sample that turns non-finite (NUMERIC_FAULT): the floating-point
     # warnings of such a step are expected on the NumPy backend, as the compiled one raises none
     with np.errstate(all="ignore"), warnings.catch_warnings():
         # numba's advice on small non-contiguous products, printed while it compiles, is not for the user
         warnings.filterwarnings("ignore", message=".*is faster on contiguous arrays.*")
         out = filt.filter_log(
             samples.t, samples.gyro, samples.accel, samples.mag, samples.mag_new, samples.ias, samples.throttle,
-            samples.sideslip, samples.gps_code, samples.gps_vel, samples.force_mode, par,
+            samples.sideslip, samples.gps_code, samples.gps_vel, samples.force_mode, par, state,
         )
-    q, bias, covariance, mode, submode, flags, wind, ready, events, _, innovations, _, init = out
-    sigma = covariance_sigmas(q, covariance, mekf=cfg.variant == "mekf")
-    init_report = {
+    return assemble_result(samples.t, out, state, cfg, backend=used, label=label)
+
+
+def init_report_of(init: np.ndarray) -> dict[str, Any]:
+    """The mode-1 report (``AttitudeResult.init``) from the state's 16 report slots."""
+    return {
         "window_start_s": float(init[0]),
         "t_end_s": float(init[1]),
         "degraded": bool(init[2] > 0.5) if np.isfinite(init[2]) else None,
@@ -261,9 +179,21 @@ def run_prepared(
         "dip_deg": float(np.degrees(np.arcsin(np.clip(init[11], -1, 1)))) if np.isfinite(init[11]) else None,
         "quietest_score": float(init[13]),
     }
+
+
+def assemble_result(
+    t: np.ndarray, arrays: tuple[Any, ...], state: np.ndarray, cfg: AttitudeEKFConfig, *, backend: str, label: str,
+) -> AttitudeResult:
+    """The :class:`AttitudeResult` of a run from the per-step arrays the loop (or a replay of the step) gathered.
+
+    ``arrays`` is ``(q, bias, covariance, mode, submode, flags, wind, wind_ready, events, innovations)`` as
+    ``filter_log`` returns them; ``state`` is the state buffer after the last step (its mode-1 report).
+    """
+    q, bias, covariance, mode, submode, flags, wind, ready, events, innovations = arrays
+    sigma = covariance_sigmas(q, covariance, mekf=cfg.variant == "mekf")
     return AttitudeResult(
         label=label,
-        t=samples.t,
+        t=t,
         q_wxyz=q,
         euler=quaternion_to_euler(q),
         bias=bias,
@@ -274,8 +204,8 @@ def run_prepared(
         wind=WindTrack(wind[:, 0], wind[:, 1], wind[:, 2], wind[:, 3:6], ready) if cfg.preset != "ref42" else None,
         events=event_tuple(events),
         innovations=innovation_array(innovations),
-        init=init_report,
-        backend=used,
+        init=init_report_of(state[INIT_REPORT:INIT_REPORT + 16]),
+        backend=backend,
         config=cfg.model_dump(),
     )
 
@@ -351,7 +281,7 @@ def run_attitude_ekf(
         force_modes=force_modes, strict=strict,
     )
     label = "ref42" if cfg.preset == "ref42" else "uavtrack"
-    return run_prepared(samples, cfg, parameter_vector(cfg, log), backend=backend, label=label)
+    return run_prepared(samples, cfg, filter_parameters(cfg, log), backend=backend, label=label)
 
 
 def run_ref42(
@@ -372,3 +302,7 @@ def run_ref42(
     base = cfg or AttitudeEKFConfig()
     return run_attitude_ekf(log, base.model_copy(update={"preset": "ref42"}), t_start=t_start, t_end=t_end,
                             force_modes=force_modes, drop_gps=drop_gps, strict=strict, backend=backend)
+
+
+parameter_vector = filter_parameters
+"""Former name of :func:`~.parameters.filter_parameters` (the tuning is now a typed record); kept for one release."""

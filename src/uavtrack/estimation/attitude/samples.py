@@ -18,11 +18,12 @@ from uavtrack._types import FloatArray
 from uavtrack.errors import InvalidValueError, LogFormatError
 from uavtrack.estimation.logs.types import FlightLog
 
-from .loop import GPS_INVALID, GPS_NONE, GPS_STALE, GPS_VALID
+from .step import GPS_INVALID, GPS_NONE, GPS_STALE, GPS_VALID
 
-__all__ = ["PreparedSamples", "check_imu_time", "gps_validity", "prepare_samples", "usable_imu_steps"]
+__all__ = ["MAX_GPS_SPEED", "PreparedSamples", "check_imu_time", "gps_validity", "prepare_samples", "usable_imu_steps"]
 
-_MAX_GPS_SPEED = 100.0
+MAX_GPS_SPEED = 100.0
+"""GPS epochs at or above this ground speed (m/s) are judged invalid (implausible)."""
 _GOOD_FIX = 3
 
 
@@ -53,7 +54,7 @@ def gps_validity(log: FlightLog) -> np.ndarray:
     )
     with np.errstate(invalid="ignore"):
         in_range = (np.abs(gps.lat_deg) <= 90.0) & (np.abs(gps.lon_deg) <= 180.0)
-        in_range &= np.linalg.norm(np.nan_to_num(gps.vel_ned, nan=np.inf), axis=1) < _MAX_GPS_SPEED
+        in_range &= np.linalg.norm(np.nan_to_num(gps.vel_ned, nan=np.inf), axis=1) < MAX_GPS_SPEED
     fix = gps.fix if gps.fix is not None else np.full(n, np.nan)
     good_fix = ~np.isfinite(fix) | (fix >= _GOOD_FIX)
     moved = np.ones(n, dtype=bool)

@@ -15,8 +15,8 @@ from ..._files import atomic_open, atomic_write_text, prepare_output_dir
 from ...analysis.attitude_scores import reference_at
 from ...conventions import RAD_TO_DEG
 from ...estimation.attitude.flags import Mode, Sensor
-from ...estimation.attitude.loop import INNOVATION_COLUMNS
 from ...estimation.attitude.result import AttitudeResult
+from ...estimation.attitude.updates import INNOVATION_COLUMNS
 from ..outputs import write_meta
 from .runner import EstimateRun
 
@@ -103,6 +103,7 @@ def write_estimate(run: EstimateRun, out: Path, *, figures: bool = True) -> list
         "warnings": list(run.warnings),
         "notes": list(run.notes),
         "backend": run.result.backend,
+        "streaming": run.streaming,
         "attitude_ekf": run.config.to_json(),
         "summary": run.result.summary(),
         "modes": {m.name.lower(): int(m) for m in Mode},

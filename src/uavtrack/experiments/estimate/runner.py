@@ -23,11 +23,12 @@ from ...estimation.attitude import (
     run_attitude_ekf,
     run_ref42,
 )
+from ...estimation.attitude.replay import run_streaming
 from ...estimation.attitude.samples import check_imu_time
 from ...estimation.logs import detect_format, prepare_thor, read_log, read_umn_thor
 from ...estimation.logs.thor import THOR_FIT_WINDOW
 from ...estimation.logs.types import FlightLog
-from ..option_errors import option_error
+from ...option_errors import option_error
 from .targets import THOR_SWAPPED_FIT, Target, generic_targets, is_swisslog1, swisslog_targets, thor_targets
 
 __all__ = ["AHRS_TUNED_NOISES", "COMPARABLE", "IMU_TIME_CHANNELS", "TARGET_SETS", "EstimateRun", "estimate_config",
@@ -66,6 +67,7 @@ class EstimateRun:
     target_set: str = "generic"
     warnings: tuple[str, ...] = ()
     notes: tuple[str, ...] = ()
+    streaming: bool = False
 
     def hard_iron(self) -> dict[str, Any] | None:
         """The hard-iron fit applied to the log (Thor), for ``meta.json``; None when none was fitted."""
@@ -205,6 +207,7 @@ def run_estimate(
     backend: str = "auto",
     targets: str = "auto",
     fit_window: tuple[float, float] | None = None,
+    streaming: bool = False,
 ) -> EstimateRun:
     """Read ``path``, run the filter (and the compared estimators) and evaluate the applicable targets.
 
@@ -227,6 +230,10 @@ def run_estimate(
         The target table, one of :data:`TARGET_SETS`; ``"auto"`` decides by the log's content.
     fit_window : (float, float), optional
         Hard-iron fit window of a Thor log in s (default ``THOR_FIT_WINDOW``).
+    streaming : bool, default False
+        Run our filter sample by sample through the step object
+        (:func:`~uavtrack.estimation.attitude.replay.run_streaming`) instead of the whole-log loop; the result
+        is the same.
 
     Returns
     -------
@@ -244,14 +251,15 @@ def run_estimate(
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         run = _run(Path(path), log_format, config or AttitudeEKFConfig(), list(drop_gps), _compare_names(compare),
-                   used_backend, targets, fit_window)
+                   used_backend, targets, fit_window, streaming)
     for item in caught:  # raised again under the caller's filters; kept in the run for meta.json
         warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
     return replace(run, warnings=tuple(dict.fromkeys(str(w.message) for w in caught)))
 
 
 def _run(path: Path, log_format: str, cfg: AttitudeEKFConfig, intervals: list[tuple[float, float]],
-         names: list[str], backend: Backend, targets: str, fit_window: tuple[float, float] | None) -> EstimateRun:
+         names: list[str], backend: Backend, targets: str, fit_window: tuple[float, float] | None,
+         streaming: bool = False) -> EstimateRun:
     if targets not in TARGET_SETS:
         raise InvalidValueError(f"--targets: expected one of {', '.join(TARGET_SETS)}, found {targets!r}")
     used_format = detect_format(path) if log_format == "auto" else log_format
@@ -259,7 +267,8 @@ def _run(path: Path, log_format: str, cfg: AttitudeEKFConfig, intervals: list[tu
     check_imu_time(log.imu.t, init_s=cfg.init_s, channel=IMU_TIME_CHANNELS.get(used_format, "imu.t"))
     _check_drop_gps(log, intervals)
     target_set = _target_set(targets, used_format, log)
-    result = run_attitude_ekf(log, cfg, drop_gps=intervals or None, backend=backend)
+    ours = run_streaming if streaming else run_attitude_ekf
+    result = ours(log, cfg, drop_gps=intervals or None, backend=backend)
     require_estimate(result, log, cfg, path.name)
     compared: dict[str, AttitudeResult] = {}
     for name in names:
@@ -280,4 +289,4 @@ def _run(path: Path, log_format: str, cfg: AttitudeEKFConfig, intervals: list[tu
             swapped = (run_attitude_ekf(swapped_log, cfg, backend=backend), swapped_log)
     scored = _targets(target_set, log, result, intervals, compared, swapped)
     return EstimateRun(path, used_format, log, cfg, result, compared, tuple(scored), tuple(intervals),
-                       target_set=target_set, notes=tuple(notes))
+                       target_set=target_set, notes=tuple(notes), streaming=streaming)

@@ -28,9 +28,9 @@ from ...estimation.attitude.samples import check_imu_time
 from ...estimation.logs.npz import save_flight_log
 from ...models.flight import Turbulence
 from ...models.flight.sensors import SensorConfig
+from ...option_errors import option_error
 from ...sim.fixed_wing.record import FlightRecord
 from ..estimate.runner import require_estimate
-from ..option_errors import option_error
 from ..outputs import write_meta
 from .campaign import NOISY_SEEDS, CampaignResult, Claim, score_campaign
 from .cases import ESTIMATOR_CASES, parse_case

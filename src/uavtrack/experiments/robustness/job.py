@@ -25,7 +25,7 @@ from pydantic import ValidationError
 from ..._files import FolderLock, atomic_open, atomic_write_text, prepare_output_dir
 from ...analysis.robustness.corners import parse_levels
 from ...errors import InvalidValueError, OutputPathError
-from ..option_errors import option_error
+from ...option_errors import option_error
 from ..outputs import write_meta
 from .campaign import RobustnessConfig, assemble_levels, campaign_setup, robustness_chunk, summary_from_levels
 from .driver import CampaignOutcome, Progress, check_scheduler_timeout, run_campaign

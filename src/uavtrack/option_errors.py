@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from annotated_types import Ge, Gt, Le, Lt
 from pydantic import BaseModel, ValidationError
 
-from ..errors import InvalidValueError
+from .errors import InvalidValueError
 
 __all__ = ["allowed_text", "option_error"]
 
