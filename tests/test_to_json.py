@@ -27,10 +27,7 @@ def _round_trip(data):
 @pytest.mark.parametrize("controller", list(CONFIGS))
 def test_every_design_round_trips_through_json(controller):
     config = CONFIGS[controller]()
-    try:
-        design = config.design()
-    except ImportError:
-        pytest.skip(f"{controller} needs an optional dependency")
+    design = config.design()  # make test installs every extra a design needs: no skip
     data = _round_trip(design.to_json())
     if "gains" in data:  # the baselines: every gain by name
         for name, value in design.gains().items():
@@ -129,3 +126,13 @@ def test_default_campaign_hash_is_unchanged():
     config = RobustnessConfig(kernel="numpy")
     assert ENGINE_VERSION == "5"
     assert campaign_hash(config.hashed()) == "af2d46a591f5c9c563b8192a27fecd75c3a1f1e8b7688110ba6c49d4713940fe"
+
+
+def test_a_design_result_without_gains_cannot_be_made() -> None:
+    from uavtrack.design.json_values import GainsJson
+
+    class NoGains(GainsJson):
+        pass
+
+    with pytest.raises(TypeError, match=r"abstract method '?gains"):
+        NoGains()

@@ -8,6 +8,7 @@ writes these mappings (docs/architecture.md, the ``design`` command).
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import Any
 
@@ -99,17 +100,18 @@ def gains_json(gains: Mapping[str, ArrayLike], eigenvalues: ArrayLike = ()) -> d
     return payload
 
 
-class GainsJson:
+class GainsJson(ABC):
     """Base of the baseline design results: their ``to_json()``, from ``gains()`` and the closed-loop eigenvalues.
 
-    A result class defines ``gains() -> dict[str, ndarray]`` and, for a design with a state-feedback
-    loop on the design model, the attribute ``closed_loop_eigenvalues`` (an output-feedback design
-    such as the PID has none, and writes an empty list).
+    A result class defines ``gains() -> dict[str, ndarray]`` (abstract: a class without it cannot be
+    made) and, for a design with a state-feedback loop on the design model, the attribute
+    ``closed_loop_eigenvalues`` (an output-feedback design such as the PID has none, and writes an empty
+    list).
     """
 
+    @abstractmethod
     def gains(self) -> Mapping[str, ArrayLike]:
         """Every gain of the design by name (defined by each result class)."""
-        raise NotImplementedError(f"{type(self).__name__} must define gains()")
 
     def to_json(self) -> dict[str, Any]:
         """The design as plain JSON types (what :func:`json.dumps` writes), in the form ``uavtrack design`` writes.

@@ -11,6 +11,7 @@ one field here and its value in :func:`filter_parameters`: the step reads it by 
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import Any, NamedTuple, get_type_hints
 
 from scipy.stats import chi2, norm
@@ -140,6 +141,13 @@ def filter_parameters(cfg: AttitudeEKFConfig, log: FlightLog | None = None) -> F
     False
     """
     meta = log.meta if log is not None else {}
+    return _parameters(cfg, _range(cfg.gyro_range, meta, "gyro_range"), _range(cfg.accel_range, meta, "accel_range"))
+
+
+@lru_cache(maxsize=64)
+def _parameters(cfg: AttitudeEKFConfig, gyro_range: float, acc_range: float) -> FilterParameters:
+    """The record of a (frozen, hashable) configuration and sensor ranges, made once: the χ² gates cost
+    ~0.4 ms, which a caller of the functional step would otherwise pay per sample."""
     ref42 = cfg.preset == "ref42"
     init_bias = cfg.init_bias if cfg.init_bias is not None else (0.0, 0.0, 0.0)
     return _typed(FilterParameters(
@@ -191,8 +199,8 @@ def filter_parameters(cfg: AttitudeEKFConfig, log: FlightLog | None = None) -> F
         wind_ready_sigma=cfg.wind_ready_sigma,
         wind_ready_spread=cfg.wind_ready_spread,
         dt_gap=cfg.dt_gap,
-        gyro_range=_range(cfg.gyro_range, meta, "gyro_range"),
-        acc_range=_range(cfg.accel_range, meta, "accel_range"),
+        gyro_range=gyro_range,
+        acc_range=acc_range,
         single_mode=int(Mode.AIR_NO_GPS) if ref42 else 0,
         use_gps=not ref42,
         gravity=STANDARD_GRAVITY,

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavtrack._types import FloatArray
+from uavtrack.errors import InvalidValueError
 
 from .flags import Mode
 
@@ -193,8 +194,6 @@ class FilterState:
     def __post_init__(self) -> None:
         frozen = np.array(self.buffer, dtype=float)
         if frozen.shape != (STATE_SIZE,):
-            from uavtrack.errors import InvalidValueError
-
             raise InvalidValueError(f"buffer: expected shape ({STATE_SIZE},), found {frozen.shape}")
         frozen.flags.writeable = False
         object.__setattr__(self, "buffer", frozen)
