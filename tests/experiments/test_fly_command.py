@@ -110,7 +110,7 @@ def test_campaign_tables_have_every_case_estimator_and_window(campaign: Path) ->
         rows = list(csv.DictReader(handle))
     assert tuple(rows[0]) == CAMPAIGN_COLUMNS
     estimators = {r["estimator"] for r in rows}
-    assert {"ours", "ours-wind", "ref42"} <= estimators
+    assert {"thesis-no-wind", "thesis", "ref42"} <= estimators
     cases = {r["case"] for r in rows}
     assert cases == {"NN/NB/NW", "NN/NB/W", "N/NB/NW", "N/NB/W", "N/B/NW", "N/B/W"}
     assert {r["window"] for r in rows} == {"whole", "airborne"}
@@ -120,8 +120,8 @@ def test_campaign_tables_have_every_case_estimator_and_window(campaign: Path) ->
             low, high, mean = (float(row[f"{angle}_{s}_deg"]) for s in ("min", "max", "mean_abs"))
             assert low <= high and 0.0 <= mean <= max(abs(low), abs(high)) + 1e-9
     text = (campaign / "campaign.md").read_text()
-    for heading in ("## Pass criteria", "## ours, whole run", "## ref42, airborne part", "init-offset", "B-late",
-                    "pitot 1.05"):
+    for heading in ("## Pass criteria", "## thesis-no-wind, whole run", "## ref42, airborne part", "init-offset",
+                    "B-late", "pitot 1.05"):
         assert heading in text
 
 
@@ -131,7 +131,7 @@ def test_wind_correction_lowers_the_windy_yaw_error(campaign: Path) -> None:
         rows = [r for r in csv.DictReader(handle) if r["window"] == "airborne" and r["seed"] in ("0",)]
     mean = {(r["estimator"], r["case"]): float(r["psi_mean_abs_deg"]) for r in rows}
     for case in ("NN/NB/W", "N/NB/W", "N/B/W"):
-        assert mean["ours-wind", case] < mean["ours", case]
+        assert mean["thesis", case] < mean["thesis-no-wind", case]
     claims = json.loads((campaign / "campaign.json").read_text())["claims"]
     assert {c["name"] for c in claims} == {"C2", "C3", "C4", "init-offset", "provisional goal", "lag T_e", "saw"}
 

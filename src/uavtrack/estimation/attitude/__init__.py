@@ -9,6 +9,7 @@ See docs/theory/attitude-filters.md.
 from .config import AttitudeEKFConfig
 from .flags import EventReason, Mode, Sensor, StatusFlag, Submode
 from .parameters import FilterParameters, filter_parameters
+from .registry import ESTIMATORS, estimator, run_estimators
 from .replay import run_streaming
 from .result import AttitudeResult, ModeEvent, WindTrack
 from .runner import (
@@ -27,6 +28,7 @@ from .streaming import AttitudeFilter, Calibration, StepOutput, StepSample, init
 
 __all__ = [
     "BACKENDS",
+    "ESTIMATORS",
     "AttitudeEKFConfig",
     "AttitudeFilter",
     "AttitudeResult",
@@ -46,11 +48,13 @@ __all__ = [
     "WindTrack",
     "available_backends",
     "check_backend",
+    "estimator",
     "filter_parameters",
     "init_state",
     "parameter_vector",
     "prepare_samples",
     "run_attitude_ekf",
+    "run_estimators",
     "run_prepared",
     "run_ref42",
     "run_streaming",

@@ -44,6 +44,7 @@ from .updates import INNOVATION_COLUMNS
 __all__ = [
     "AHRS_DEFAULT_NOISES",
     "AHRS_GRID",
+    "AHRS_TUNED_NOISES",
     "AhrsInputs",
     "AhrsMissingError",
     "ahrs_inputs",
@@ -61,6 +62,9 @@ AHRS_GRID: tuple[tuple[float, float, float], ...] = tuple(
 
 AHRS_DEFAULT_NOISES: tuple[float, float, float] = (0.3, 0.5, 0.8)
 """The standard deviations behind the ``ahrs`` 0.4.0 default variances ``[0.3², 0.5², 0.8²]``."""
+
+AHRS_TUNED_NOISES: tuple[float, float, float] = (0.005, 0.5, 0.1)
+"""σ_g, σ_a, σ_m of the ``ahrs`` EKF: the best point of the ``AHRS_GRID`` tuning grid on Thor."""
 
 _REGULAR_RTOL = 1e-6
 _INSTALL_HINT = "pip install 'uavtrack[compare]'"

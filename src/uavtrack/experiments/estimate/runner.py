@@ -21,8 +21,9 @@ from ...estimation.attitude import (
     Backend,
     check_backend,
     run_attitude_ekf,
-    run_ref42,
 )
+from ...estimation.attitude.ahrs_adapter import AHRS_TUNED_NOISES
+from ...estimation.attitude.registry import ESTIMATORS, run_estimators
 from ...estimation.attitude.replay import run_streaming
 from ...estimation.attitude.samples import check_imu_time
 from ...estimation.logs import detect_format, prepare_thor, read_log, read_umn_thor
@@ -34,11 +35,9 @@ from .targets import THOR_SWAPPED_FIT, Target, generic_targets, is_swisslog1, sw
 __all__ = ["AHRS_TUNED_NOISES", "COMPARABLE", "IMU_TIME_CHANNELS", "TARGET_SETS", "EstimateRun", "estimate_config",
            "parse_drop_gps", "parse_window", "require_estimate", "run_estimate"]
 
-COMPARABLE = ("ahrs", "ref42")
-"""Estimators that ``--compare`` accepts."""
+COMPARABLE = tuple(name for name in ESTIMATORS if name != "thesis")
+"""Estimators that ``--compare`` accepts: every registry name but ``thesis``, the filter the command runs."""
 
-AHRS_TUNED_NOISES = (0.005, 0.5, 0.1)
-"""σ_g, σ_a, σ_m of the ``ahrs`` EKF: the best point of the ``AHRS_GRID`` tuning grid on Thor."""
 
 TARGET_SETS = ("auto", "thor", "swisslog1", "generic")
 """Values of ``--targets``: ``auto`` chooses by the log's content (format, and SwissLog1's signature)."""
@@ -270,14 +269,7 @@ def _run(path: Path, log_format: str, cfg: AttitudeEKFConfig, intervals: list[tu
     ours = run_streaming if streaming else run_attitude_ekf
     result = ours(log, cfg, drop_gps=intervals or None, backend=backend)
     require_estimate(result, log, cfg, path.name)
-    compared: dict[str, AttitudeResult] = {}
-    for name in names:
-        if name == "ref42":
-            compared[name] = run_ref42(log, cfg, backend=backend)
-        else:
-            from ...estimation.attitude.ahrs_adapter import run_ahrs_ekf
-
-            compared[name] = run_ahrs_ekf(log, result, noises=AHRS_TUNED_NOISES)
+    compared = run_estimators(log, names, cfg, base=result, backend=backend)
     swapped = None
     notes: list[str] = []
     if target_set == "thor" and not intervals:

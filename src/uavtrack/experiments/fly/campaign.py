@@ -2,8 +2,9 @@
 
 The plan is flown once per wind setting (NW, W); each of the six cases applies its noise and bias to that
 flight's sensors, with 5 seeds for the noisy cases and one for NN. Every case log is run through our EKF
-without (``ours``) and with (``ours-wind``) the wind correction, ref. [42] and, with the ``[compare]``
-extra, ``ahrs``. The tables follow thesis Tables 4.3-4.5 (:mod:`uavtrack.analysis.attitude_campaign`);
+without (``thesis-no-wind``) and with (``thesis``) the wind correction, ref. [42] and, with the
+``[compare]`` extra, ``ahrs``: the canonical names of :data:`uavtrack.estimation.attitude.registry.ESTIMATORS`.
+The tables follow thesis Tables 4.3-4.5 (:mod:`uavtrack.analysis.attitude_campaign`);
 the claims C2-C4, the init-offset runs, B-late, the 1.05 pitot scale and the provisional goal are
 evaluated by the pass criteria of docs/theory/attitude-filters.md (synthetic campaign).
 """
@@ -20,20 +21,19 @@ from ...analysis.attitude_campaign import CampaignRow, campaign_rows, mean_rows,
 from ...analysis.attitude_scores import angle_errors, reference_at
 from ...analysis.estimator_effects import fit_roll_lag, saw_profile
 from ...conventions import wrap_angle
-from ...estimation.attitude import AttitudeEKFConfig, AttitudeResult, run_attitude_ekf, run_ref42
-from ...estimation.attitude.ahrs_adapter import ahrs_missing_reason, run_ahrs_ekf
+from ...estimation.attitude import AttitudeEKFConfig, AttitudeResult, registry, run_attitude_ekf
+from ...estimation.attitude.ahrs_adapter import ahrs_missing_reason
 from ...estimation.attitude.runner import Backend, available_backends
 from ...estimation.logs.types import FlightLog
 from ...sim.fixed_wing.record import FlightRecord
-from ..estimate.runner import AHRS_TUNED_NOISES
 from .cases import ESTIMATOR_CASES
 from .flights import FlightSetup, case_log
 
-__all__ = ["ESTIMATORS", "INIT_BIAS", "INIT_OFFSETS_DEG", "CampaignResult", "Claim", "run_estimators",
+__all__ = ["CAMPAIGN_ESTIMATORS", "INIT_BIAS", "INIT_OFFSETS_DEG", "CampaignResult", "Claim", "run_estimators",
            "score_campaign"]
 
-ESTIMATORS = ("ours", "ours-wind", "ref42", "ahrs")
-"""Estimator ids of the campaign tables (docs/theory/nonlinear-flight.md, outputs)."""
+CAMPAIGN_ESTIMATORS = ("thesis-no-wind", "thesis", "ref42", "ahrs")
+"""Estimators of the campaign tables, by their registry names (docs/theory/nonlinear-flight.md, outputs)."""
 NOISY_SEEDS = 5
 """Seeds of each noisy case (docs/theory/attitude-filters.md, synthetic campaign)."""
 INIT_BIAS = (0.007, 0.004, 0.011)
@@ -74,22 +74,8 @@ def _backend() -> Backend:
 
 def run_estimators(log: FlightLog, names: Sequence[str], *, backend: Backend | None = None,
                    config: AttitudeEKFConfig | None = None) -> dict[str, AttitudeResult]:
-    """Run the campaign's estimators on one case log (``ahrs`` needs our run for its start and field)."""
-    used = backend or _backend()
-    base = config or AttitudeEKFConfig()
-    results: dict[str, AttitudeResult] = {}
-    ours = run_attitude_ekf(log, base.model_copy(update={"wind_correction": False}), backend=used)
-    wind = run_attitude_ekf(log, base, backend=used)
-    for name in names:
-        if name == "ours":
-            results[name] = ours
-        elif name == "ours-wind":
-            results[name] = wind
-        elif name == "ref42":
-            results[name] = run_ref42(log, base, backend=used)
-        elif name == "ahrs":
-            results[name] = run_ahrs_ekf(log, wind, noises=AHRS_TUNED_NOISES)
-    return results
+    """Run the registry's estimators ``names`` on one case log (``ahrs`` starts from the ``thesis`` run)."""
+    return registry.run_estimators(log, names, config, backend=backend or _backend())
 
 
 def score_campaign(flights: Mapping[str, FlightRecord], setup: FlightSetup, *, seeds: int = NOISY_SEEDS,
@@ -106,7 +92,7 @@ def score_campaign(flights: Mapping[str, FlightRecord], setup: FlightSetup, *, s
         Seeds of each noisy case (5 by default; fewer for quick runs); NN cases have one.
     """
     missing = ahrs_missing_reason()
-    names = tuple(n for n in ESTIMATORS if n != "ahrs" or missing is None)
+    names = tuple(n for n in CAMPAIGN_ESTIMATORS if n != "ahrs" or missing is None)
     unavailable = {} if missing is None else {"ahrs": missing}
     rows: list[CampaignRow] = []
     for case in ESTIMATOR_CASES:
@@ -144,17 +130,17 @@ def _claims(rows: Sequence[CampaignRow], names: Sequence[str]) -> list[Claim]:
     table = _table(rows)
     cases = [c.label for c in ESTIMATOR_CASES]
     claims = []
-    worse = [f"{case} {angle}: {table['ours-wind', case].mean_abs_deg[j]:.3f} >= "
+    worse = [f"{case} {angle}: {table['thesis', case].mean_abs_deg[j]:.3f} >= "
              f"{table['ref42', case].mean_abs_deg[j]:.3f}"
              for case in cases for j, angle in enumerate(("phi", "theta", "psi"))
-             if table["ours-wind", case].mean_abs_deg[j] >= table["ref42", case].mean_abs_deg[j]]
-    claims.append(Claim("C2", not worse, "ours-wind below ref42 in all 18 (case, angle) cells" if not worse
+             if table["thesis", case].mean_abs_deg[j] >= table["ref42", case].mean_abs_deg[j]]
+    claims.append(Claim("C2", not worse, "thesis below ref42 in all 18 (case, angle) cells" if not worse
                         else f"{18 - len(worse)} of 18 cells lower; not in: " + "; ".join(worse)))
     parts, holds = [], True
     for windy in (c for c in cases if c.endswith("/W")):
         calm = windy[:-1] + "NW"
-        excess = table["ours", windy].mean_abs_deg[2] - table["ours", calm].mean_abs_deg[2]
-        corrected = table["ours-wind", windy].mean_abs_deg[2] - table["ours-wind", calm].mean_abs_deg[2]
+        excess = table["thesis-no-wind", windy].mean_abs_deg[2] - table["thesis-no-wind", calm].mean_abs_deg[2]
+        corrected = table["thesis", windy].mean_abs_deg[2] - table["thesis", calm].mean_abs_deg[2]
         ref_w, ref_nw = table["ref42", windy].mean_abs_deg[2], table["ref42", calm].mean_abs_deg[2]
         ref_change = abs(ref_w - ref_nw) / max(ref_nw, 1e-12)
         ok = excess > 0 and corrected <= 0.5 * excess and ref_change < 0.10
@@ -165,7 +151,7 @@ def _claims(rows: Sequence[CampaignRow], names: Sequence[str]) -> list[Claim]:
     parts, holds = [], True
     for biased in (c for c in cases if "/B/" in c):
         twin = biased.replace("/B/", "/NB/")
-        ratios = [table["ours-wind", biased].mean_abs_deg[j] / max(table["ours-wind", twin].mean_abs_deg[j], 1e-12)
+        ratios = [table["thesis", biased].mean_abs_deg[j] / max(table["thesis", twin].mean_abs_deg[j], 1e-12)
                   for j in range(3)]
         ok = max(ratios) <= 1.5
         holds &= ok
@@ -210,7 +196,7 @@ def _extra_runs(flights: Mapping[str, FlightRecord], setup: FlightSetup, names: 
         cfg = AttitudeEKFConfig(init_bias=INIT_BIAS, init_offset_deg=offset)
         result = run_attitude_ekf(log, cfg, backend=backend or _backend())
         label = f"N/B/NW init-offset {offset[0]:g}/{offset[1]:g}/{offset[2]:g} deg"
-        rows.extend(campaign_rows({"ours-wind": result}, log, case=label, seed="0"))
+        rows.extend(campaign_rows({"thesis": result}, log, case=label, seed="0"))
         settle.append(_bias_settle_time(result, log))
     claims.append(Claim("init-offset", all(s <= 100.0 for s in settle),
                         "bias error below 0.002 rad/s after " + ", ".join(f"{s:.1f} s" for s in settle)
@@ -227,8 +213,8 @@ def _extra_runs(flights: Mapping[str, FlightRecord], setup: FlightSetup, names: 
     pitot = case_log(w, "N/NB/W", seed=setup.seed, sensors=setup.sensors, pitot_scale=1.05)
     pitot_results = run_estimators(pitot, names, backend=backend)
     rows.extend(campaign_rows(pitot_results, pitot, case="N/NB/W pitot 1.05", seed="0"))
-    if pitot_results["ours-wind"].wind is not None:
-        scale = np.asarray(pitot_results["ours-wind"].wind.scale)
+    if pitot_results["thesis"].wind is not None:
+        scale = np.asarray(pitot_results["thesis"].wind.scale)
         finite = scale[np.isfinite(scale)]
         if finite.size:
             notes.append(f"pitot 1.05 run: the wind filter's final k is {finite[-1]:.3f}")
@@ -236,7 +222,7 @@ def _extra_runs(flights: Mapping[str, FlightRecord], setup: FlightSetup, names: 
     goal = run_attitude_ekf(goal_log, AttitudeEKFConfig(), backend=backend or _backend())
     rms = _airborne_rms(goal, goal_log)
     claims.append(Claim("provisional goal", bool(rms[0] <= 1.5 and rms[1] <= 1.5 and rms[2] <= 3.0),
-                        f"N/NB/W ours-wind airborne RMS {rms[0]:.2f} / {rms[1]:.2f} / {rms[2]:.2f} deg "
+                        f"N/NB/W thesis airborne RMS {rms[0]:.2f} / {rms[1]:.2f} / {rms[2]:.2f} deg "
                         "(goal 1.5 / 1.5 / 3)"))
     claims.extend(_estimator_effects(goal, goal_log, w))
     return rows, claims, tuple(notes)
