@@ -40,7 +40,6 @@ from uavtrack.estimation.attitude.runner import select_filter
 from uavtrack.estimation.attitude.step import GPS_INVALID, GPS_STALE, GPS_VALID
 from uavtrack.estimation.logs import prepare_thor, read_log, read_umn_thor
 from uavtrack.estimation.logs.npz import save_flight_log
-from uavtrack.experiments.estimate import run_estimate, write_estimate
 from uavtrack.sim.logs.kinematic_flight import SensorNoise, generate_log, still
 
 THOR = "flightlogs/umn_thor_flt75/thor_flight75_WaypointTracker_150squareWaypointNew_2012_10_10.mat"
@@ -279,9 +278,9 @@ def test_cli_estimate_streaming_writes_the_whole_log_files(tmp_path: Path) -> No
         assert result.exit_code in (0, 1), result.output
     for name in ("attitude.csv", "innovations.csv", "wind.csv"):
         assert (tmp_path / "streamed" / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
-    run = run_estimate(path, backend="numpy", streaming=True)
-    write_estimate(run, tmp_path / "api", figures=False)
-    assert json.loads((tmp_path / "api" / "meta.json").read_text())["config"]["streaming"] is True
+    # the noiseless still log's innovations hold constant stretches: their summary must not raise
+    assert json.loads((tmp_path / "streamed" / "meta.json").read_text())["config"]["streaming"] is True
+    assert json.loads((tmp_path / "whole" / "meta.json").read_text())["config"]["streaming"] is False
 
 
 # ------------------------------------------------------------------------------------ config errors

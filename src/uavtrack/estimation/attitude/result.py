@@ -133,8 +133,11 @@ def _nis_row(rows: np.ndarray, sensor: str, mode: int) -> dict[str, Any]:
     nis = rows["nis"][accepted]
     normalized = rows["nu_0"][accepted] / np.sqrt(rows["s_0"][accepted])
     lag1 = float("nan")
-    if normalized.size > 3 and np.std(normalized) > 0:
-        lag1 = float(np.corrcoef(normalized[:-1], normalized[1:])[0, 1])
+    if normalized.size > 3:
+        # a constant stretch (a noiseless log) has no correlation: NaN, not NumPy's divide-by-zero warning
+        with np.errstate(invalid="ignore", divide="ignore"):
+            value = np.corrcoef(normalized[:-1], normalized[1:])[0, 1]
+        lag1 = float(value) if np.isfinite(value) else lag1
     return {
         "sensor": sensor,
         "mode": mode,
