@@ -1,4 +1,5 @@
-"""Speed of the nonlinear 6-DOF flight (at least 50x real time on one core; the closed loop at most 2x JSBSim).
+"""Speed of the nonlinear 6-DOF flight (at least 50x real time on one core; the closed loop at most 2x JSBSim,
+flown on the attitude filter at most 3x).
 
 The whole default plan (stand, take-off, the waypoint legs with their doublets, approach, landing,
 roll-out and final stand), flown in calm air and in the wind case of ``uavtrack fly`` (W: 6 m/s from
@@ -17,6 +18,12 @@ roll-out and final stand), flown in calm air and in the wind case of ``uavtrack 
   loop reads), and ``jsbsim_with_state``: with the full :class:`AircraftState` built every step;
 - ``fdm_run_only``: ``FGFDMExec.run()`` alone for the same number of steps (no actuators, no commands):
   the floor of any Python loop around JSBSim.
+
+- ``estimate_loop``: the same plan flown with ``feedback = "estimate"`` (``uavtrack fly --feedback
+  estimate``): the in-flight sensors, the sample aligner and the attitude filter (numba backend, compiled
+  before the timing) stepped at every sensor sample, the roll channel on the filter's output; it flies its
+  own trajectory, so its paired "JSBSim alone" replays *its* commands (``estimate_loop_over_jsbsim_alone``,
+  target at most 3x).
 
 The headline ``closed_loop_over_jsbsim_alone`` is the closed loop's cost relative to stepping JSBSim
 alone over the same flight, measured *paired*: the closed loop and its replay run interleaved, the
@@ -47,17 +54,20 @@ import argparse
 import json
 import math
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from support import environment, log
+from uavtrack.estimation.attitude.runner import Backend
 from uavtrack.experiments.config import CONFIGS
 from uavtrack.models.flight import JSBSimAircraft
 from uavtrack.models.flight.wind import THESIS_WIND_FROM_DEG, THESIS_WIND_SPEED_MPS, steady_wind_ned
 from uavtrack.models.ultrastick import SAMPLE_TIME
 from uavtrack.sim.fixed_wing.flight import fly
+from uavtrack.sim.fixed_wing.onboard import OnboardEstimator
 from uavtrack.sim.fixed_wing.plan import FlightPlan, default_plan
 from uavtrack.sim.fixed_wing.record import FlightRecord
 
@@ -68,6 +78,7 @@ CASES = {
 """The NW and W wind settings of ``uavtrack fly`` (the thesis' HIL cases, Tables 4.3-4.5)."""
 TARGET_REALTIME_FACTOR = 50.0
 TARGET_COST_RATIO = 2.0
+TARGET_ESTIMATE_COST_RATIO = 3.0
 
 
 @dataclass(frozen=True)
@@ -127,7 +138,8 @@ def time_replay(wind: np.ndarray, replay: Replay, readout: str) -> tuple[tuple[f
     return _since(start), aircraft
 
 
-VARIANTS = ("closed_loop", "jsbsim_alone", "jsbsim_with_readout", "jsbsim_with_state", "fdm_run_only")
+VARIANTS = ("closed_loop", "jsbsim_alone", "jsbsim_with_readout", "jsbsim_with_state", "fdm_run_only",
+            "estimate_loop", "estimate_jsbsim_alone")
 _READOUT = {"jsbsim_with_readout": "sample", "jsbsim_with_state": "state", "fdm_run_only": "run"}
 """The variants timed on their own (the first two are timed paired, :func:`time_paired`)."""
 
@@ -144,7 +156,18 @@ class Paired:
     replay_matches_flight: bool
 
 
-def time_paired(wind: np.ndarray, plan: FlightPlan, controller: Any, replay: Replay) -> Paired:
+Onboard = Callable[[float], OnboardEstimator]
+"""Makes the flight's on-board estimator for the integration step (``feedback = "estimate"``)."""
+
+
+def onboard_factory(wind: np.ndarray, backend: Backend) -> Onboard:
+    """The on-board filter of ``uavtrack fly --feedback estimate`` (case N/NB, seed 0) on ``backend``."""
+    windy = bool(np.any(wind))
+    return lambda dt: OnboardEstimator(dt, noise=True, bias=False, wind=windy, seed=0, backend=backend)
+
+
+def time_paired(wind: np.ndarray, plan: FlightPlan, controller: Any, replay: Replay,
+                onboard: Onboard | None = None) -> Paired:
     """Fly ``plan`` with the replay of its commands interleaved (module docstring).
 
     At each of the flight's progress calls (about once per simulated second, the first when its loop
@@ -176,7 +199,8 @@ def time_paired(wind: np.ndarray, plan: FlightPlan, controller: Any, replay: Rep
         advance(min(int(round(t / replay.dt)), replay.steps))
 
     aircraft = JSBSimAircraft(wind_ned=wind)
-    flown = fly(aircraft, plan, controller, progress=progress)
+    flown = fly(aircraft, plan, controller, progress=progress,
+                onboard=None if onboard is None else onboard(aircraft.dt))
     wall, cpu = _since(marks[0])
     inside = (alone[0], alone[1])
     advance(replay.steps)
@@ -190,10 +214,12 @@ def _median(values: list[float]) -> float:
     return ordered[middle] if len(ordered) % 2 else 0.5 * (ordered[middle - 1] + ordered[middle])
 
 
-def run_case(name: str, wind: np.ndarray, repeats: int, plan: FlightPlan | None = None) -> dict[str, Any]:
+def run_case(name: str, wind: np.ndarray, repeats: int, plan: FlightPlan | None = None,
+             backend: Backend = "numba") -> dict[str, Any]:
     """Every variant of one wind case, ``repeats`` times interleaved (module docstring).
 
-    ``plan`` defaults to the whole default plan (the benchmark); a test passes a short one.
+    ``plan`` defaults to the whole default plan (the benchmark); a test passes a short one. ``backend`` is the
+    on-board filter's (numba, compiled by the untimed first flight on the estimate).
     """
     plan_name = "the whole default plan" if plan is None else "the given plan"
     plan = default_plan() if plan is None else plan
@@ -202,6 +228,13 @@ def run_case(name: str, wind: np.ndarray, repeats: int, plan: FlightPlan | None 
     first_aircraft = JSBSimAircraft(wind_ned=wind)
     record = fly(first_aircraft, plan, controller)
     replay = replay_of(record, plan, first_aircraft.dt)
+    estimate_plan = replace(plan, feedback="estimate")
+    onboard = onboard_factory(wind, backend)
+    log(f"{name}: first flight on the estimate (untimed: its commands to replay; the filter compiles)")
+    estimate_aircraft = JSBSimAircraft(wind_ned=wind)
+    estimate_record = fly(estimate_aircraft, estimate_plan, controller, onboard=onboard(estimate_aircraft.dt))
+    estimate_replay = replay_of(estimate_record, estimate_plan, estimate_aircraft.dt)
+    estimate_ratios: list[float] = []
     wall: dict[str, list[float]] = {key: [] for key in VARIANTS}
     cpu: dict[str, list[float]] = {key: [] for key in VARIANTS}
     paired_ratios: list[float] = []
@@ -218,6 +251,15 @@ def run_case(name: str, wind: np.ndarray, repeats: int, plan: FlightPlan | None 
         paired_ratios_cpu.append(paired.closed_loop[1] / paired.jsbsim_alone[1])
         matches = (matches and paired.replay_matches_flight
                    and bool(np.array_equal(paired.record.pos_ned, record.pos_ned)))
+        log(f"{name}: on the estimate and JSBSim alone, paired (repeat {repeat + 1}/{repeats})")
+        paired = time_paired(wind, estimate_plan, controller, estimate_replay, onboard)
+        for variant, (seconds, cpu_seconds) in (("estimate_loop", paired.closed_loop),
+                                                ("estimate_jsbsim_alone", paired.jsbsim_alone)):
+            wall[variant].append(seconds)
+            cpu[variant].append(cpu_seconds)
+        estimate_ratios.append(paired.closed_loop[0] / paired.jsbsim_alone[0])
+        matches = (matches and paired.replay_matches_flight
+                   and bool(np.array_equal(paired.record.pos_ned, estimate_record.pos_ned)))
         log(f"{name}: JSBSim with the read-out, with the state, and FDM run() alone over the same {replay.steps} steps")
         for variant, readout in _READOUT.items():
             elapsed, replayed = time_replay(wind, replay, readout)
@@ -226,8 +268,13 @@ def run_case(name: str, wind: np.ndarray, repeats: int, plan: FlightPlan | None 
             if readout != "run":
                 matches = matches and bool(np.array_equal(replayed.state().pos_ned, record.pos_ned[-1]))
     simulated = float(replay.steps) * float(replay.dt)
+    simulated_on_estimate = float(estimate_replay.steps) * float(estimate_replay.dt)
     best_wall = {key: min(values) for key, values in wall.items()}
     best_cpu = {key: min(values) for key, values in cpu.items()}
+
+    def flown(key: str) -> float:
+        return simulated_on_estimate if key.startswith("estimate_") else simulated
+
     summary = record.summary
     out: dict[str, Any] = {
         "simulated_s": round(simulated, 2),
@@ -235,13 +282,19 @@ def run_case(name: str, wind: np.ndarray, repeats: int, plan: FlightPlan | None 
         "status": summary.status,
         "completed": summary.completed,
     }
-    out.update({f"realtime_factor_{key}": round(simulated / best_wall[key], 1) for key in VARIANTS})
+    out.update({f"realtime_factor_{key}": round(flown(key) / best_wall[key], 1) for key in VARIANTS})
     out["realtime_factor_reported_by_fly"] = round(summary.realtime_factor, 1)
     out["closed_loop_over_jsbsim_alone"] = round(_median(paired_ratios), 2)
     out["closed_loop_over_jsbsim_alone_cpu"] = round(_median(paired_ratios_cpu), 2)
     out["closed_loop_over_jsbsim_alone_each_repeat"] = [round(ratio, 3) for ratio in paired_ratios]
     out["closed_loop_over_fdm_run_only"] = round(best_wall["closed_loop"] / best_wall["fdm_run_only"], 2)
-    out["cpu_realtime_factor"] = {key: round(simulated / best_cpu[key], 1) for key in VARIANTS}
+    out["cpu_realtime_factor"] = {key: round(flown(key) / best_cpu[key], 1) for key in VARIANTS}
+    out["estimate_simulated_s"] = round(simulated_on_estimate, 2)
+    out["estimate_completed"] = estimate_record.summary.completed
+    out["estimate_loop_over_jsbsim_alone"] = round(_median(estimate_ratios), 2)
+    out["estimate_loop_over_jsbsim_alone_each_repeat"] = [round(ratio, 3) for ratio in estimate_ratios]
+    out["estimate_loop_over_closed_loop"] = round(best_wall["estimate_loop"] / best_wall["closed_loop"]
+                                                  * simulated / simulated_on_estimate, 2)
     out["replay_matches_flight"] = matches
     out["wall_s"] = {key: [round(value, 6) for value in values] for key, values in wall.items()}
     out["cpu_s"] = {key: [round(value, 6) for value in values] for key, values in cpu.items()}
@@ -266,8 +319,11 @@ def main() -> None:
         "closed_loop_over_jsbsim_alone_worst": max(case["closed_loop_over_jsbsim_alone"] for case in cases.values()),
         "closed_loop_over_jsbsim_alone_cpu_worst": max(case["closed_loop_over_jsbsim_alone_cpu"]
                                                        for case in cases.values()),
+        "estimate_loop_over_jsbsim_alone_worst": max(case["estimate_loop_over_jsbsim_alone"]
+                                                     for case in cases.values()),
         "target_realtime_factor": TARGET_REALTIME_FACTOR,
         "target_cost_ratio": TARGET_COST_RATIO,
+        "target_estimate_cost_ratio": TARGET_ESTIMATE_COST_RATIO,
         "environment": environment(load),
     }))
 

@@ -357,6 +357,9 @@ def fly(
                                            "(Sec. 4.5, Tables 4.3-4.5) with every estimator: campaign.csv and "
                                            "campaign.md")] = False,
     seeds: Annotated[int, typer.Option(min=1, help="seeds per noisy case with --campaign")] = 5,
+    feedback: Annotated[str | None, typer.Option(help="what the roll channel measures: truth, or estimate (the "
+                                                 "attitude filter on the in-flight sensors; each case flies its "
+                                                 "own trajectory); default: the plan's feedback key")] = None,
     wind_speed: Annotated[float, typer.Option(help="steady wind of the W cases, m/s")] = 6.0,
     wind_from_deg: Annotated[float, typer.Option(help="direction the wind blows from, deg")] = 277.0,
     turbulence: Annotated[str, typer.Option(help="JSBSim turbulence in the W flights: none, light, moderate, "
@@ -386,7 +389,7 @@ def fly(
         config = fly_config(plan=None if plan is None else str(plan), cases=tuple(case or ("N/NB/W",)),
                             controller=controller.value, seed=seed, seeds=seeds, wind_speed_mps=wind_speed,
                             wind_from_deg=wind_from_deg, turbulence=turbulence, pitot_scale=pitot_scale,
-                            gps_dropouts=outages)
+                            gps_dropouts=outages, feedback=feedback)
         prepare_output_dir(out)
         runner_of = run_fly_campaign if campaign else run_fly
         with FolderLock(out, "fly"), (errors.status("flying", spinner="dots") if not quiet
@@ -407,6 +410,20 @@ def fly(
         table.add_row(name, str(s.lifted_off), str(s.landed), str(s.stopped), f"{s.max_sink_rate_mps:.2f}",
                       f"{s.waypoints_passed}/{s.waypoints_total}", f"{s.realtime_factor:.0f}")
     Console(width=TABLE_WIDTH, emoji=False).print(table)
+    for name, flight in summary["flights"].items():
+        onboard = flight.get("onboard_estimator")
+        if onboard is not None:
+            rms = ", ".join(f"{v:.2f}" for v in onboard["rms_deg"])
+            console.print(f"{name}: flown on the attitude filter, airborne error RMS roll, pitch, yaw {rms} deg; "
+                          f"wings held level {onboard['held_s']:.1f} s ({onboard['held_airborne_s']:.1f} s airborne)",
+                          highlight=False, markup=False)
+    if run.closed_loop is not None:
+        console.print(f"closed loop: six cases flown on the estimate in {run.closed_loop.wall_s:.0f} s "
+                      "(closed_loop.md)", highlight=False, markup=False)
+        for label, record in run.closed_loop.flights.items():
+            if not record.summary.completed:
+                console.print(f"closed loop {label} did not complete: {record.summary.reason}", highlight=False,
+                              markup=False)
     if run.campaign is not None:
         for claim in run.campaign.claims:
             console.print(f"{claim.name}: {'holds' if claim.holds else 'does NOT hold'}: {claim.detail}",
@@ -423,7 +440,8 @@ def fly(
     for name, why in summary.get("not_completed", {}).items():
         console.print(f"flight {name} did not complete: {why}", highlight=False, markup=False)
     console.print(f"wrote {len(run.files)} files to {out}/", highlight=False)
-    completed = all(r.summary.completed for r in run.flights.values())
+    completed = all(r.summary.completed for r in run.flights.values()) and (
+        run.closed_loop is None or all(r.summary.completed for r in run.closed_loop.flights.values()))
     claims_hold = run.campaign is None or all(c.holds for c in run.campaign.claims)
     if not (completed and claims_hold):
         raise typer.Exit(code=1)

@@ -16,6 +16,7 @@ from uavtrack.analysis.attitude_campaign import CAMPAIGN_COLUMNS
 from uavtrack.cli import app
 from uavtrack.estimation.attitude import AttitudeEKFConfig, run_attitude_ekf
 from uavtrack.estimation.logs import detect_format, read_log
+from uavtrack.experiments.fly.runner import fly_config
 
 pytest.importorskip("jsbsim", reason="the nonlinear flight needs jsbsim (the [sim] extra, installed by make test)")
 
@@ -100,7 +101,8 @@ def test_bad_fly_options_exit_2_naming_the_option(tmp_path: Path, arguments: lis
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("campaign")
-    result = runner.invoke(app, ["fly", "--campaign", "--seeds", "1", "--no-figures", "--quiet", "--out", str(out)])
+    result = runner.invoke(app, ["fly", "--campaign", "--seeds", "1", "--feedback", "estimate", "--no-figures",
+                                 "--quiet", "--out", str(out)])
     assert result.exit_code in (0, 1), result.output  # 1: a claim does not hold (the tables say which)
     return out
 
@@ -136,6 +138,27 @@ def test_wind_correction_lowers_the_windy_yaw_error(campaign: Path) -> None:
     assert {c["name"] for c in claims} == {"C2", "C3", "C4", "init-offset", "provisional goal", "lag T_e", "saw"}
 
 
+def test_closed_loop_rows_set_the_estimate_beside_the_truth(campaign: Path) -> None:
+    """--feedback estimate: each case flies its own trajectory on the filter; its doublets beside the truth's."""
+    from uavtrack.experiments.fly.closed_loop import CLOSED_LOOP_COLUMNS
+
+    with (campaign / "closed_loop.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert tuple(rows[0]) == CLOSED_LOOP_COLUMNS
+    cases = {"NN/NB/NW", "NN/NB/W", "N/NB/NW", "N/NB/W", "N/B/NW", "N/B/W"}
+    assert {(r["case"], r["feedback"]) for r in rows} == {(c, f) for c in cases for f in ("truth", "estimate")}
+    assert all(sum(1 for r in rows if (r["case"], r["feedback"]) == key) == 4 for key in {(c, "estimate")
+                                                                                      for c in cases})
+    assert all(r["Ts2_s"] != "" and float(r["steady_error_deg"]) < 2.0 for r in rows)
+    closed = json.loads((campaign / "flight.json").read_text())["closed_loop"]
+    assert closed["wall_s"] > 0 and set(closed["cases"]) == cases
+    for case, entry in closed["cases"].items():
+        assert entry["completed"], case
+        assert entry["onboard_estimator"]["held_airborne_s"] == 0.0
+        assert max(entry["onboard_estimator"]["rms_deg"][:2]) < 1.0, case
+    assert "| N/B/W | yes |" in (campaign / "closed_loop.md").read_text()
+
+
 def test_write_plan_gives_the_editable_default_and_an_edited_plan_is_used(tmp_path: Path) -> None:
     from uavtrack.experiments.fly.plan_file import load_plan
     from uavtrack.sim.fixed_wing.plan import default_plan
@@ -147,6 +170,26 @@ def test_write_plan_gives_the_editable_default_and_an_edited_plan_is_used(tmp_pa
     edited = plan_file.read_text().replace('feedback = "truth"', 'feedback = "estimate"')
     assert edited != plan_file.read_text()
     plan_file.write_text(edited)
-    refused = runner.invoke(app, ["fly", "--plan", str(plan_file), "--quiet", "--out", str(tmp_path / "x")])
+    assert fly_config(plan=str(plan_file)).setup().plan.feedback == "estimate"
+    # --feedback overrides the plan's key
+    assert fly_config(plan=str(plan_file), feedback="truth").setup().plan.feedback == "truth"
+    refused = runner.invoke(app, ["fly", "--feedback", "kalman", "--quiet", "--out", str(tmp_path / "x")])
     assert refused.exit_code == 2
-    assert "feedback" in refused.output and "not available" in refused.output
+    assert "--feedback: expected" in refused.output and "'kalman'" in refused.output
+
+
+def test_fly_on_the_estimate_writes_the_in_flight_errors_and_doublets(tmp_path: Path) -> None:
+    out = tmp_path / "fly"
+    result = runner.invoke(app, ["fly", "--feedback", "estimate", "--case", "N/B/NW", "--no-figures", "--quiet",
+                                 "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "flight.json").read_text())
+    assert summary["feedback"] == "estimate" and summary["completed"]
+    flight = summary["flights"]["N-B-NW"]  # each case flies its own trajectory
+    assert flight["feedback"] == "estimate" and flight["status"] == "completed"
+    onboard = flight["onboard_estimator"]
+    assert onboard["held_airborne_s"] == 0.0 and 9.9 < onboard["held_s"] < 10.1
+    assert max(onboard["rms_deg"][:2]) < 1.0 and onboard["max_deg"][0] < 3.0
+    assert len(flight["doublets"]) == 4 and all(d["Ts2_s"] is not None for d in flight["doublets"])
+    assert (out / "truth_N-B-NW.npz").is_file() and (out / "log_N-B-NW.npz").is_file()
+    assert summary["cases"]["N/B/NW"]["estimated"]

@@ -46,7 +46,7 @@ def test_cases_are_calm_and_the_fly_wind(bench: ModuleType) -> None:
 
 def test_case_replays_the_same_flight_and_reports_every_figure(bench: ModuleType) -> None:
     plan = replace(default_plan(), max_duration_s=25.0)
-    out = bench.run_case("wind", bench.CASES["wind"], 2, plan=plan)
+    out = bench.run_case("wind", bench.CASES["wind"], 2, plan=plan, backend="numpy")
     assert out["steps"] in (5000, 5001) and out["simulated_s"] == pytest.approx(25.0, abs=0.01)
     assert out["replay_matches_flight"] is True
     for variant in bench.VARIANTS:
@@ -57,6 +57,10 @@ def test_case_replays_the_same_flight_and_reports_every_figure(bench: ModuleType
                                                       strict=True)]
     assert out["closed_loop_over_jsbsim_alone_each_repeat"] == pytest.approx(paired, abs=1e-3)
     assert out["closed_loop_over_jsbsim_alone"] == pytest.approx(sum(paired) / 2, abs=0.01)  # the median of two
+    on_estimate = [closed / alone for closed, alone in zip(out["wall_s"]["estimate_loop"],
+                                                           out["wall_s"]["estimate_jsbsim_alone"], strict=True)]
+    assert out["estimate_loop_over_jsbsim_alone_each_repeat"] == pytest.approx(on_estimate, abs=1e-3)
+    assert out["estimate_simulated_s"] == pytest.approx(25.0, abs=0.01)
 
 
 def test_paired_run_replays_the_flight_it_times(bench: ModuleType) -> None:
@@ -78,7 +82,8 @@ def test_default_mode_flies_the_whole_default_plan(bench: ModuleType, monkeypatc
 
     def fake_case(name: str, wind: np.ndarray, repeats: int, plan: object = None) -> dict[str, object]:
         calls.append((name, repeats, plan))
-        return {"closed_loop_over_jsbsim_alone": 1.0, "closed_loop_over_jsbsim_alone_cpu": 1.0}
+        return {"closed_loop_over_jsbsim_alone": 1.0, "closed_loop_over_jsbsim_alone_cpu": 1.0,
+                "estimate_loop_over_jsbsim_alone": 2.0}
 
     monkeypatch.setattr(bench, "run_case", fake_case)
     for argv, repeats in ((["bench_flight.py", "--quick"], 1), (["bench_flight.py"], 3)):

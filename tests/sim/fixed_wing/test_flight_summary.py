@@ -50,5 +50,5 @@ def test_summary_short_hop_crash_and_rolling_end() -> None:
 
 def test_fly_needs_a_hook_for_estimate_feedback() -> None:
     plan = replace(default_plan(), feedback="estimate")
-    with pytest.raises(InvalidValueError, match="feedback = 'estimate' needs a phi_feedback callable"):
+    with pytest.raises(InvalidValueError, match="needs an onboard estimator or a phi_feedback callable"):
         fly(object(), plan, object())  # type: ignore[arg-type]

@@ -126,6 +126,23 @@ def test_sampled_loop_calls_the_estimate_hook_with_full_states(controller: Contr
     _assert_same_record(fast, slow)
 
 
+def test_both_loops_fly_the_same_on_the_onboard_filter(controller: Controller) -> None:
+    """feedback = "estimate" with the on-board filter: the same record and the same filter track on both loops."""
+    from uavtrack.sim.fixed_wing.onboard import OnboardEstimator
+
+    plan = replace(default_plan(), max_duration_s=30.0, feedback="estimate")
+    records = [fly(aircraft, plan, controller,
+                   onboard=OnboardEstimator(aircraft.dt, noise=True, bias=True, wind=True, seed=5, backend="numpy"))
+               for aircraft in (_aircraft(), _StatesOnly(_aircraft()))]
+    fast, slow = records
+    _assert_same_record(fast, slow)
+    assert fast.onboard is not None and slow.onboard is not None
+    for name in ("t", "euler", "bias", "valid", "mode", "flags"):
+        np.testing.assert_array_equal(getattr(fast.onboard, name), getattr(slow.onboard, name), err_msg=name)
+    np.testing.assert_array_equal(fast.estimate_held, slow.estimate_held)
+    assert fast.onboard.valid[-1] and fast.summary.lifted_off  # the roll channel flew on the filter
+
+
 def test_stack_samples_is_state_of_row_by_row() -> None:
     """The conversion of many rows at once equals that of each row (and ``state()`` is ``state_of(sample())``)."""
     aircraft = _aircraft()

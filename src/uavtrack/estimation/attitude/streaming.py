@@ -388,10 +388,14 @@ def _compiled_entry(dispatcher: Any, arguments: tuple[Any, ...]) -> Any:
 
 
 def _run_step(compiled: Any, buffer: FloatArray, par: FilterParameters, arguments: tuple[Any, ...],
-              quiet: bool = False) -> tuple[FloatArray, FloatArray]:
-    """Run one step into fresh output arrays; ``quiet``: the compiled backend, which raises no FP warnings."""
-    out = np.empty(st.OUTPUT_SIZE)
-    rows = np.empty((st.MAX_INNOVATIONS_PER_STEP, N_INNOVATION_COLUMNS))
+              quiet: bool = False, into: tuple[FloatArray, FloatArray] | None = None) -> tuple[FloatArray, FloatArray]:
+    """Run one step into fresh output arrays (or ``into``); ``quiet``: the compiled backend, which raises no FP
+    warnings."""
+    if into is None:
+        out = np.empty(st.OUTPUT_SIZE)
+        rows = np.empty((st.MAX_INNOVATIONS_PER_STEP, N_INNOVATION_COLUMNS))
+    else:
+        out, rows = into
     if quiet:
         compiled(buffer, par, *arguments, out, rows)
     else:
@@ -436,6 +440,7 @@ class AttitudeFilter:
         self._filter, self.backend = select_filter(check_backend(backend), 0)
         self._buffer = _initial_buffer(self.config, self._par, calibration)
         self._step = self._filter.step
+        self._scratch = (np.empty(st.OUTPUT_SIZE), np.empty((st.MAX_INNOVATIONS_PER_STEP, N_INNOVATION_COLUMNS)))
         self.events: list[ModeEvent] = []
 
     @property
@@ -464,11 +469,28 @@ class AttitudeFilter:
         """
         return self._advance((t, gyro, accel, mag, mag_new, ias, throttle, sideslip, gps_code, gps_vel, force_mode))
 
-    def _advance(self, arguments: tuple[Any, ...]) -> StepOutput:
-        raw, rows = _run_step(self._step, self._buffer, self._par, arguments, self.backend == "numba")
+    def update_raw(
+        self, t: float, gyro: FloatArray, accel: FloatArray, mag: FloatArray, mag_new: bool, ias: float,
+        throttle: float, sideslip: float, gps_code: int, gps_vel: FloatArray, force_mode: int,
+    ) -> FloatArray:
+        """:meth:`update_arrays` for a loop that reads a few fields: the raw output vector, no :class:`StepOutput`.
+
+        The vector (layout :data:`~.state.OUTPUT_FIELDS`) is the filter's own buffer, overwritten by the next
+        call (the innovation rows are not kept); the mode events still go to :attr:`events`.
+        """
+        arguments = (t, gyro, accel, mag, mag_new, ias, throttle, sideslip, gps_code, gps_vel, force_mode)
+        raw, _ = self._step_into(arguments, self._scratch)
+        return raw
+
+    def _step_into(self, arguments: tuple[Any, ...], into: tuple[FloatArray, FloatArray] | None
+                   ) -> tuple[FloatArray, FloatArray]:
+        raw, rows = _run_step(self._step, self._buffer, self._par, arguments, self.backend == "numba", into)
         if self._step is self._filter.step and self.backend == "numba":
             self._step = _compiled_entry(self._filter.step, (self._buffer, self._par, *arguments, raw, rows))
-        output = StepOutput(float(arguments[0]), raw, rows, self._par.mekf)
         if not math.isnan(raw[st.O_EVENT]):
             self.events.append(event_tuple(raw[None, st.O_EVENT:st.O_EVENT + 4])[0])
-        return output
+        return raw, rows
+
+    def _advance(self, arguments: tuple[Any, ...]) -> StepOutput:
+        raw, rows = self._step_into(arguments, None)
+        return StepOutput(float(arguments[0]), raw, rows, self._par.mekf)

@@ -29,8 +29,8 @@ from ...sim.fixed_wing.record import FlightRecord
 from .cases import ESTIMATOR_CASES
 from .flights import FlightSetup, case_log
 
-__all__ = ["CAMPAIGN_ESTIMATORS", "INIT_BIAS", "INIT_OFFSETS_DEG", "CampaignResult", "Claim", "run_estimators",
-           "score_campaign"]
+__all__ = ["CAMPAIGN_ESTIMATORS", "INIT_BIAS", "INIT_OFFSETS_DEG", "CampaignResult", "Claim", "campaign_backend",
+           "run_estimators", "score_campaign"]
 
 CAMPAIGN_ESTIMATORS = ("thesis-no-wind", "thesis", "ref42", "ahrs")
 """Estimators of the campaign tables, by their registry names (docs/theory/nonlinear-flight.md, outputs)."""
@@ -67,7 +67,7 @@ class CampaignResult:
     notes: tuple[str, ...] = ()
 
 
-def _backend() -> Backend:
+def campaign_backend() -> Backend:
     """numba when installed (many runs of one log length: one compilation pays), else NumPy."""
     return "numba" if available_backends().get("numba") is None else "numpy"
 
@@ -75,7 +75,7 @@ def _backend() -> Backend:
 def run_estimators(log: FlightLog, names: Sequence[str], *, backend: Backend | None = None,
                    config: AttitudeEKFConfig | None = None) -> dict[str, AttitudeResult]:
     """Run the registry's estimators ``names`` on one case log (``ahrs`` starts from the ``thesis`` run)."""
-    return registry.run_estimators(log, names, config, backend=backend or _backend())
+    return registry.run_estimators(log, names, config, backend=backend or campaign_backend())
 
 
 def score_campaign(flights: Mapping[str, FlightRecord], setup: FlightSetup, *, seeds: int = NOISY_SEEDS,
@@ -194,7 +194,7 @@ def _extra_runs(flights: Mapping[str, FlightRecord], setup: FlightSetup, names: 
         if progress is not None:
             progress(f"init-offset {offset}")
         cfg = AttitudeEKFConfig(init_bias=INIT_BIAS, init_offset_deg=offset)
-        result = run_attitude_ekf(log, cfg, backend=backend or _backend())
+        result = run_attitude_ekf(log, cfg, backend=backend or campaign_backend())
         label = f"N/B/NW init-offset {offset[0]:g}/{offset[1]:g}/{offset[2]:g} deg"
         rows.extend(campaign_rows({"thesis": result}, log, case=label, seed="0"))
         settle.append(_bias_settle_time(result, log))
@@ -219,7 +219,7 @@ def _extra_runs(flights: Mapping[str, FlightRecord], setup: FlightSetup, names: 
         if finite.size:
             notes.append(f"pitot 1.05 run: the wind filter's final k is {finite[-1]:.3f}")
     goal_log = case_log(w, "N/NB/W", seed=setup.seed, sensors=setup.sensors)
-    goal = run_attitude_ekf(goal_log, AttitudeEKFConfig(), backend=backend or _backend())
+    goal = run_attitude_ekf(goal_log, AttitudeEKFConfig(), backend=backend or campaign_backend())
     rms = _airborne_rms(goal, goal_log)
     claims.append(Claim("provisional goal", bool(rms[0] <= 1.5 and rms[1] <= 1.5 and rms[2] <= 3.0),
                         f"N/NB/W thesis airborne RMS {rms[0]:.2f} / {rms[1]:.2f} / {rms[2]:.2f} deg "

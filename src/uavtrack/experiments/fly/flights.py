@@ -3,6 +3,9 @@
 The thesis added noise and bias to recorded HIL data with one trajectory for all cases; so does this
 module: :func:`fly_wind_setting` flies the plan once for NW and once for W (the autopilot is fed the true
 attitude), and :func:`case_log` applies a case's sensor noise and bias to that flight's exact state.
+With the estimate fed back, each case flies its own trajectory: :func:`fly_case` runs the case's sensors
+and the attitude filter inside the flight loop (the case log of that flight then holds the readings the
+filter had in flight).
 """
 
 from __future__ import annotations
@@ -15,18 +18,20 @@ import numpy as np
 
 from ...design.controller import Controller
 from ...errors import InvalidValueError
+from ...estimation.attitude.runner import Backend
 from ...estimation.logs.types import FlightLog, TimedChannel
 from ...models.flight import JSBSimAircraft, Turbulence
 from ...models.flight.sensors import FlightTruthRecord, SensorConfig
 from ...models.flight.wind import steady_wind_ned
 from ...sim.fixed_wing.flight import fly
+from ...sim.fixed_wing.onboard import OnboardEstimator
 from ...sim.fixed_wing.plan import FlightPlan
 from ...sim.fixed_wing.record import FlightRecord
 from ...sim.logs.flight_log import sensor_log
 from ..config import CONFIGS
 from .cases import EstimatorCase, parse_case
 
-__all__ = ["FlightSetup", "case_log", "controller_of", "fly_wind_setting", "truth_record"]
+__all__ = ["FlightSetup", "case_log", "controller_of", "fly_case", "fly_wind_setting", "truth_record"]
 
 
 @dataclass(frozen=True)
@@ -55,10 +60,27 @@ def controller_of(name: str) -> Controller:
 
 def fly_wind_setting(setup: FlightSetup, windy: bool, *, progress: Callable[[float, float], None] | None = None
                      ) -> FlightRecord:
-    """Fly ``setup.plan`` in the NW or W setting (the truth feeds the autopilot)."""
+    """Fly ``setup.plan`` in the NW or W setting (the truth feeds the autopilot, whatever the plan's feedback)."""
     aircraft = JSBSimAircraft(seed=setup.seed, wind_ned=setup.wind_ned(windy),
                               turbulence=setup.turbulence if windy else None)
-    return fly(aircraft, setup.plan, controller_of(setup.controller), progress=progress)
+    return fly(aircraft, replace(setup.plan, feedback="truth"), controller_of(setup.controller), progress=progress)
+
+
+def fly_case(setup: FlightSetup, case: EstimatorCase | str, *, backend: Backend = "auto",
+             progress: Callable[[float, float], None] | None = None) -> FlightRecord:
+    """Fly ``setup.plan`` on the estimate: the case's sensors and the attitude filter in the loop.
+
+    The sensors sample the case's noise and bias (its wind setting sets the flight's wind) with the seed of
+    ``setup`` and repetition 0, the streams of :func:`case_log` for the same seed; the roll channel gets
+    φ and the bias-corrected p, r from the filter (:mod:`uavtrack.sim.fixed_wing.onboard`).
+    """
+    parsed = parse_case(case)
+    aircraft = JSBSimAircraft(seed=setup.seed, wind_ned=setup.wind_ned(parsed.wind),
+                              turbulence=setup.turbulence if parsed.wind else None)
+    onboard = OnboardEstimator(aircraft.dt, sensors=setup.sensors, noise=parsed.noise, bias=parsed.bias,
+                               wind=parsed.wind, seed=setup.seed, backend=backend)
+    return fly(aircraft, replace(setup.plan, feedback="estimate"), controller_of(setup.controller),
+               progress=progress, onboard=onboard)
 
 
 def truth_record(record: FlightRecord, origin: tuple[float, float, float] = (44.7260, -93.0750, 0.0)

@@ -12,10 +12,11 @@ import numpy as np
 
 from ..._files import atomic_open, atomic_path, atomic_write_text
 from ...analysis.attitude_campaign import ANGLES, CAMPAIGN_COLUMNS, CampaignRow
+from ...analysis.flight_metrics import flight_doublets, onboard_errors
 from ...sim.fixed_wing.record import FlightRecord
 from .campaign import CampaignResult, result_summary
 
-__all__ = ["campaign_markdown", "flight_summary_json", "save_truth", "write_campaign"]
+__all__ = ["campaign_markdown", "flight_json", "flight_summary_json", "save_truth", "write_campaign"]
 
 _TRUTH_FIELDS = ("t", "pos_ned", "vel_ned", "q_wxyz", "euler", "omega_body", "specific_force_body", "airspeed",
                  "alpha", "beta", "wheels_on_ground", "airframe_contact", "surfaces", "throttle", "wind_ned",
@@ -47,8 +48,18 @@ def flight_summary_json(flights: Mapping[str, FlightRecord]) -> dict[str, Any]:
         "waypoints_passed": min(s.waypoints_passed for s in summaries.values()),
         "waypoints_total": max(s.waypoints_total for s in summaries.values()),
         "realtime_factor": min(s.realtime_factor for s in summaries.values()),
-        "flights": {name: s.to_json() for name, s in summaries.items()},
+        "flights": {name: flight_json(record) for name, record in flights.items()},
     }
+
+
+def flight_json(record: FlightRecord) -> dict[str, Any]:
+    """One flight's entry of ``flight.json``: its summary, what the roll channel measured, its roll doublets
+    (:func:`~uavtrack.analysis.flight_metrics.flight_doublets`) and, flown on the estimate, the on-board
+    filter's airborne error against the truth (:func:`~uavtrack.analysis.flight_metrics.onboard_errors`)."""
+    errors = onboard_errors(record)
+    return {**record.summary.to_json(), "feedback": record.plan.feedback,
+            "doublets": [d.to_json() for d in flight_doublets(record)],
+            "onboard_estimator": None if errors is None else errors.to_json()}
 
 
 def _write_csv(rows: Iterable[CampaignRow], path: Path) -> None:

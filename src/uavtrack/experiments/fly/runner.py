@@ -2,17 +2,19 @@
 
 The flight, autopilot, sensors and wind are described in docs/theory/nonlinear-flight.md.
 
-:func:`run_fly` flies the plan once per wind setting the requested cases need, writes one log per case
+:func:`run_fly` flies the plan once per wind setting the requested cases need (once per case with
+``--feedback estimate``: each case's sensors and the attitude filter in the loop), writes one log per case
 (``log_<case>.npz`` + its JSON sidecar, readable by ``uavtrack estimate``), the 200 Hz truth per flight,
 the figures, ``flight.json`` and ``meta.json``, and scores our EKF on each log (RMS against the truth,
-mode switches). :func:`run_fly_campaign` flies NW and W and runs the synthetic estimator campaign.
+mode switches). :func:`run_fly_campaign` flies NW and W and runs the synthetic estimator campaign, and with
+``--feedback estimate`` the closed-loop rows (:mod:`.closed_loop`).
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -22,7 +24,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from ..._files import atomic_write_text, prepare_output_dir
 from ...analysis.attitude_campaign import window_masks
 from ...analysis.attitude_scores import angle_errors, reference_at
-from ...errors import InvalidValueError, LogFormatError
+from ...errors import LogFormatError
 from ...estimation.attitude import AttitudeEKFConfig, run_attitude_ekf
 from ...estimation.attitude.samples import check_imu_time
 from ...estimation.logs.npz import save_flight_log
@@ -32,9 +34,10 @@ from ...option_errors import option_error
 from ...sim.fixed_wing.record import FlightRecord
 from ..estimate.runner import require_estimate
 from ..outputs import write_meta
-from .campaign import NOISY_SEEDS, CampaignResult, Claim, score_campaign
+from .campaign import NOISY_SEEDS, CampaignResult, Claim, campaign_backend, score_campaign
 from .cases import ESTIMATOR_CASES, parse_case
-from .flights import FlightSetup, case_log, fly_wind_setting
+from .closed_loop import ClosedLoopResult, run_closed_loop, write_closed_loop
+from .flights import FlightSetup, case_log, fly_case, fly_wind_setting
 from .outputs import flight_summary_json, save_truth, write_campaign
 from .plan_file import load_plan
 
@@ -58,6 +61,8 @@ class FlyConfig(BaseModel):
     pitot_scale: float = Field(default=1.0, gt=0.5, lt=2.0)
     gps_dropouts: tuple[tuple[float, float], ...] = ()
     seeds: int = Field(default=NOISY_SEEDS, ge=1, description="seeds per noisy case of --campaign")
+    feedback: Literal["truth", "estimate"] | None = Field(
+        default=None, description="what the roll channel measures (default: the plan's feedback key)")
 
     def to_json(self) -> dict[str, Any]:
         """The settings as plain JSON types (tuples become lists): the ``config`` of the ``meta.json`` written.
@@ -80,10 +85,8 @@ class FlyConfig(BaseModel):
         severity = {"none": None, "light": 1, "moderate": 3, "severe": 5}[self.turbulence]
         sensors = SensorConfig(pitot_scale=self.pitot_scale, gps_dropouts=self.gps_dropouts)
         plan = load_plan(self.plan)
-        if plan.feedback != "truth":
-            raise InvalidValueError(
-                f"plan key 'feedback' = {plan.feedback!r} is not available in uavtrack fly yet: the attitude EKF runs "
-                "over whole logs, not step by step inside the flight; use feedback = \"truth\"")
+        if self.feedback is not None:
+            plan = replace(plan, feedback=self.feedback)
         return FlightSetup(plan=plan, controller=self.controller, seed=self.seed,
                            wind_speed_mps=self.wind_speed_mps, wind_from_deg=self.wind_from_deg,
                            turbulence=None if severity is None else Turbulence(severity=severity), sensors=sensors)
@@ -92,7 +95,7 @@ class FlyConfig(BaseModel):
 FLY_OPTIONS: Mapping[str, str] = {
     "plan": "--plan", "cases": "--case", "controller": "--controller", "seed": "--seed", "seeds": "--seeds",
     "wind_speed_mps": "--wind-speed", "wind_from_deg": "--wind-from-deg", "turbulence": "--turbulence",
-    "pitot_scale": "--pitot-scale", "gps_dropouts": "--drop-gps",
+    "pitot_scale": "--pitot-scale", "gps_dropouts": "--drop-gps", "feedback": "--feedback",
 }
 """FlyConfig field -> the ``uavtrack fly`` option it comes from (for messages)."""
 
@@ -121,6 +124,7 @@ class FlyRun:
     summary: dict[str, Any]
     files: tuple[Path, ...]
     campaign: CampaignResult | None = None
+    closed_loop: ClosedLoopResult | None = None
 
 
 def _slug(case: str) -> str:
@@ -133,6 +137,16 @@ def _fly_all(setup: FlightSetup, settings: list[str], progress: Progress | None)
         if progress is not None:
             progress(f"flying the plan ({setting})")
         flights[setting] = fly_wind_setting(setup, setting == "W")
+    return flights
+
+
+def _fly_cases(setup: FlightSetup, cases: list[str], progress: Progress | None) -> dict[str, FlightRecord]:
+    """One flight per case with the case's sensors and the filter in the loop, by the case's file slug."""
+    flights = {}
+    for case in cases:
+        if progress is not None:
+            progress(f"flying the plan on the estimate ({case})")
+        flights[_slug(case)] = fly_case(setup, case)
     return flights
 
 
@@ -201,20 +215,24 @@ def run_fly(config: FlyConfig, out: Path, *, progress: Progress | None = None, f
     prepare_output_dir(out)
     setup = config.setup()
     cases = [parse_case(c).label for c in config.cases]
-    settings = sorted({"W" if parse_case(c).wind else "NW" for c in cases}, key=["NW", "W"].index)
-    flights = _fly_all(setup, settings, progress)
+    on_estimate = setup.plan.feedback == "estimate"
+    if on_estimate:  # each case flies its own trajectory, on its own sensors
+        flights = _fly_cases(setup, cases, progress)
+    else:
+        settings = sorted({"W" if parse_case(c).wind else "NW" for c in cases}, key=["NW", "W"].index)
+        flights = _fly_all(setup, settings, progress)
     files = _write_flights(flights, out, figures)
     estimates = {}
     for case in cases:
         if progress is not None:
             progress(f"log and estimate {case}")
-        record = flights["W" if parse_case(case).wind else "NW"]
+        record = flights[_slug(case) if on_estimate else "W" if parse_case(case).wind else "NW"]
         path = out / f"log_{_slug(case)}.npz"
         estimates[case] = _estimate_summary(record, case, setup, path)
         files.extend([path, path.with_suffix(".json")])
     failures = _not_completed(flights)
-    summary = {**flight_summary_json(flights), "completed": not failures, "not_completed": failures,
-               "cases": estimates}
+    summary = {**flight_summary_json(flights), "feedback": setup.plan.feedback, "completed": not failures,
+               "not_completed": failures, "cases": estimates}
     files.append(atomic_write_text(out / "flight.json", json.dumps(summary, indent=2)))
     files.append(write_meta(out, "fly", config.to_json(), seed=config.seed))
     return FlyRun(flights, summary, tuple(files))
@@ -234,8 +252,15 @@ def run_fly_campaign(config: FlyConfig, out: Path, *, progress: Progress | None 
     else:
         result = score_campaign(flights, setup, seeds=config.seeds, progress=progress)
     files.extend(write_campaign(result, flights, out, config.seeds))
-    summary = {**flight_summary_json(flights), "completed": not failures, "not_completed": failures,
-               "cases": [c.label for c in ESTIMATOR_CASES], "claims": {c.name: c.holds for c in result.claims}}
+    summary = {**flight_summary_json(flights), "feedback": setup.plan.feedback, "completed": not failures,
+               "not_completed": failures, "cases": [c.label for c in ESTIMATOR_CASES],
+               "claims": {c.name: c.holds for c in result.claims}}
+    closed = None
+    if setup.plan.feedback == "estimate" and not failures:
+        closed = run_closed_loop(setup, flights, backend=campaign_backend(), progress=progress)
+        files.extend(write_closed_loop(closed, out))
+        summary["closed_loop"] = closed.to_json()
+        summary["completed"] = all(r.summary.completed for r in closed.flights.values())
     files.append(atomic_write_text(out / "flight.json", json.dumps(summary, indent=2)))
     files.append(write_meta(out, "fly --campaign", config.to_json(), seed=config.seed))
-    return FlyRun(flights, summary, tuple(files), result)
+    return FlyRun(flights, summary, tuple(files), result, closed)

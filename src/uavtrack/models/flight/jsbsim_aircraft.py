@@ -32,7 +32,7 @@ import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -43,7 +43,7 @@ from ...errors import InvalidValueError, TrimError, UavtrackError
 from .actuators import SurfaceActuators
 from .definition import AIRCRAFT_NAME, SURFACE_LIMITS_RAD, aircraft_paths
 
-__all__ = ["AircraftState", "JSBSimAircraft", "TrimPoint", "Turbulence"]
+__all__ = ["AircraftState", "JSBSimAircraft", "SensorTruth", "TrimPoint", "Turbulence"]
 
 FT = 0.3048
 """One foot in metres."""
@@ -110,11 +110,16 @@ def _quaternion(phi: float, theta: float, psi: float) -> FloatArray:
     NumPy's cosine and sine of the half angles (not :mod:`math`'s, which may round differently),
     then the products in the same order, so the quaternion is bitwise that of the array function.
     """
+    return np.array(_quaternion_floats(phi, theta, psi))
+
+
+def _quaternion_floats(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """:func:`_quaternion` as four floats."""
     halves = np.array([phi, theta, psi]) / 2
     cr, cp, cy = np.cos(halves).tolist()
     sr, sp, sy = np.sin(halves).tolist()
-    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 
 
 @contextmanager
@@ -164,6 +169,18 @@ class Turbulence:
 
 
 Vector3 = tuple[float, float, float]
+class SensorTruth(NamedTuple):
+    """The true state the sensor models read at one step (the fields of :class:`AircraftState` they use)."""
+
+    t: float
+    pos_ned: Vector3
+    vel_ned: Vector3
+    q_wxyz: tuple[float, float, float, float]
+    omega_body: Vector3
+    specific_force_body: Vector3
+    airspeed_mps: float
+
+
 Navigation = tuple[float, Vector3, Vector3, Vector3, Vector3, float, tuple[bool, bool, bool]]
 """``(t, pos_ned, vel_ned, euler, omega_body, airspeed_mps, wheels_on_ground)`` of a state (:class:`AircraftState`),
 the vectors as tuples of floats."""
@@ -626,6 +643,17 @@ class JSBSimAircraft:
             v[_VT] * FT,
             (v[wheel] > 0.5, v[wheel + 1] > 0.5, v[wheel + 2] > 0.5),
         )
+
+    def sample_sensor_truth(self, sample: Sequence[float]) -> SensorTruth:
+        """What the sensor models read of a :meth:`sample` row, with the values of :meth:`state_of`.
+
+        The in-flight sensors read this at every IMU and GPS step; it skips the state's other fields and
+        arrays (the same conversions, so the values are those of the state).
+        """
+        v = sample
+        t, pos, vel, _, omega, airspeed, _ = self.sample_navigation(v)
+        return SensorTruth(t, pos, vel, _quaternion_floats(v[_PHI], v[_THETA], v[_PSI]), omega,
+                           (v[_AX] * FT, v[_AY] * FT, v[_AZ] * FT), airspeed)
 
     def state_of(self, sample: Sequence[float]) -> AircraftState:
         """The :class:`AircraftState` of a :meth:`sample` row (taken since the last reset)."""

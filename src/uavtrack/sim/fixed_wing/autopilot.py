@@ -103,6 +103,13 @@ class NavInput(NamedTuple):
         Contact of each wheel.
     phi_feedback : float or None
         Roll angle fed to the roll controller instead of ``euler[0]`` (an estimate), or ``None``.
+    rate_feedback : (float, float) or None
+        ``(p, r)`` fed to the roll controller instead of ``omega[0], omega[2]`` (the bias-corrected gyro),
+        or ``None``.
+    hold_level : bool
+        The estimate is not available (the filter's initialisation, a numeric fault): the roll channel
+        holds the wings level, its reference 0 and its measurement the level, still attitude
+        (``phi = p = r = 0``), so that it commands no roll from what it cannot measure.
     """
 
     t: float
@@ -113,6 +120,8 @@ class NavInput(NamedTuple):
     airspeed: float
     wheels_on_ground: tuple[bool, ...]
     phi_feedback: float | None = None
+    rate_feedback: tuple[float, float] | None = None
+    hold_level: bool = False
 
     @property
     def on_ground(self) -> bool:
@@ -514,14 +523,26 @@ class Autopilot:
         aileron = 0.0
         if memory.lateral is not None:
             # the roll channel keeps the wings level (phi_ref = 0) while the rudder steers on the runway
-            out, lateral = self.lateral.step(memory.lateral, float(nav.omega[0]), float(nav.omega[2]),
-                                             self._phi_measured(nav), 0.0, 0.0)
+            p, r = self._rates_measured(nav)
+            out, lateral = self.lateral.step(memory.lateral, p, r, self._phi_measured(nav), 0.0, 0.0)
             aileron = out.applied[0]
             memory = _evolve(memory, lateral=lateral)
         return self._command(memory, aileron=aileron, elevator=elevator, rudder=rudder, throttle=0.0, brake=brake)
 
-    def _phi_measured(self, nav: NavInput) -> float:
+    @staticmethod
+    def _phi_measured(nav: NavInput) -> float:
+        if nav.hold_level:
+            return 0.0
         return float(nav.euler[0]) if nav.phi_feedback is None else float(nav.phi_feedback)
+
+    @staticmethod
+    def _rates_measured(nav: NavInput) -> tuple[float, float]:
+        """``(p, r)`` of the roll channel: the truth, the fed-back gyro, or zero while the wings are held."""
+        if nav.hold_level:
+            return 0.0, 0.0
+        if nav.rate_feedback is None:
+            return float(nav.omega[0]), float(nav.omega[2])
+        return float(nav.rate_feedback[0]), float(nav.rate_feedback[1])
 
     def _bank_limit(self, memory: AutopilotMemory, nav: NavInput) -> float:
         if memory.phase == FLARE:
@@ -559,10 +580,10 @@ class Autopilot:
     def _airborne(self, memory: AutopilotMemory, nav: NavInput) -> tuple[AutopilotCommand, AutopilotMemory]:
         plan, g = self.plan, self.gains
         phase = memory.phase
-        phi_ref, phi_next = self._roll_reference(memory, nav)
+        phi_ref, phi_next = (0.0, 0.0) if nav.hold_level else self._roll_reference(memory, nav)
         lateral = memory.lateral if memory.lateral is not None else self.lateral.initial_memory(memory.applied)
-        out, lateral = self.lateral.step(lateral, float(nav.omega[0]), float(nav.omega[2]), self._phi_measured(nav),
-                                         phi_ref, phi_next)
+        p, r = self._rates_measured(nav)
+        out, lateral = self.lateral.step(lateral, p, r, self._phi_measured(nav), phi_ref, phi_next)
         height = self.height(memory, nav)
         climb_rate = -float(nav.velocity[2])
         throttle_override: float | None = None

@@ -7,9 +7,13 @@ every step, with the commands held over it. The flight ends after the final stan
 an airframe part other than the wheels touches the ground (``"crashed"``), or at the plan's
 ``max_duration_s`` (``"timeout"``).
 
-``feedback = "estimate"``: a ``phi_feedback`` callable, given the state at a control sample, returns
-the roll angle fed to the roll controller (an estimator's); by default the controller gets the true
-roll angle, so every estimator case flies the same trajectory, as in the thesis' HIL tests (Sec. 4.5).
+By default the roll controller gets the true roll angle and rates, so every estimator case flies the same
+trajectory, as in the thesis' HIL tests (Sec. 4.5). With ``feedback = "estimate"`` it flies on an
+estimate: an :class:`~uavtrack.sim.fixed_wing.onboard.OnboardEstimator` (the in-flight sensors and the
+attitude filter, stepped at every sensor sample before the control sample of the same instant) gives φ
+and the bias-corrected ``p, r``, and while it reports no attitude the roll channel holds the wings level
+(``NavInput.hold_level``; the record's ``estimate_held``); or, for a stand-in, a ``phi_feedback``
+callable gives φ from the state at the control sample.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from ...status import RunStatus
 from .aircraft_protocol import FlightAircraft, SampledAircraft, airspeed_of
 from .autopilot import DONE, PHASES, Autopilot, AutopilotGains, AutopilotMemory, NavInput
 from .loops import LongitudinalTrim
+from .onboard import OnboardEstimator, OnboardTrack
 from .plan import FlightPlan
 from .record import STATUS_COMPLETED, STATUS_CRASHED, STATUS_TIMEOUT, FlightRecord, summarize
 from .trim import lateral_trim_of, trim_of
@@ -60,6 +65,14 @@ def nav_input(state: Any, phi_feedback: float | None = None) -> NavInput:
     return NavInput(t=float(state.t), position=_floats3(state.pos_ned), velocity=_floats3(state.vel_ned),
                     euler=_floats3(state.euler), omega=_floats3(state.omega_body), airspeed=airspeed_of(state),
                     wheels_on_ground=tuple(bool(w) for w in contacts), phi_feedback=phi_feedback)
+
+
+def _with_estimate(nav: NavInput, onboard: OnboardEstimator) -> NavInput:
+    """``nav`` with the roll channel's measurement from the on-board filter (or the wings held level)."""
+    fed = onboard.feedback()
+    if fed is None:
+        return nav._replace(hold_level=True)
+    return nav._replace(phi_feedback=fed.phi, rate_feedback=(fed.p, fed.r))
 
 
 _TOTAL_WIND = ("atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps")
@@ -93,7 +106,7 @@ def _state_names(state: Any) -> tuple[str, ...]:
 
 def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
         progress: ProgressCallback | None = None, phi_feedback: PhiFeedback | None = None,
-        gains: AutopilotGains | None = None,
+        onboard: OnboardEstimator | None = None, gains: AutopilotGains | None = None,
         trim: tuple[LongitudinalTrim, tuple[float, float]] | None = None) -> FlightRecord:
     """Fly ``plan`` with ``controller`` in the roll channel.
 
@@ -112,8 +125,12 @@ def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
         Optional ``progress(t, max_duration_s)`` (two floats, seconds), called about once per simulated
         second.
     phi_feedback : callable or None
-        With ``plan.feedback == "estimate"``: the roll angle [rad] (a float) fed to the controller, from
-        the state at the control sample. Ignored with ``"truth"``.
+        With ``plan.feedback == "estimate"`` and no ``onboard``: the roll angle [rad] (a float) fed to the
+        controller, from the state at the control sample. Ignored with ``"truth"``.
+    onboard : OnboardEstimator or None
+        With ``plan.feedback == "estimate"``: the in-flight sensors and attitude filter whose output the
+        roll channel flies on (module docstring); its outputs are the record's ``onboard`` track. Ignored
+        with ``"truth"``.
     gains : AutopilotGains or None
         Autopilot gains (default :class:`AutopilotGains`).
     trim : tuple (LongitudinalTrim, tuple of 2 floats) or None
@@ -130,8 +147,8 @@ def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
     Raises
     ------
     InvalidValueError
-        ``plan.feedback == "estimate"`` without ``phi_feedback``, or an ``aircraft.dt`` that does not divide
-        the control step.
+        ``plan.feedback == "estimate"`` with neither ``onboard`` nor ``phi_feedback``, or an ``aircraft.dt``
+        that does not divide the control step.
 
     Examples
     --------
@@ -158,15 +175,18 @@ def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
     >>> bool(record.wheels_on_ground[-1].all()), bool(8.0 < np.rad2deg(record.euler[-1, 1]) < 11.0)
     (True, True)
     """
-    if plan.feedback == "estimate" and phi_feedback is None:
-        raise InvalidValueError("plan.feedback = 'estimate' needs a phi_feedback callable; got None")
+    if plan.feedback == "estimate" and phi_feedback is None and onboard is None:
+        raise InvalidValueError("plan.feedback = 'estimate' needs an onboard estimator or a phi_feedback callable; "
+                                "got neither")
     dt = float(aircraft.dt)
     ratio = SAMPLE_TIME / dt
     decimation = int(round(ratio))
     if decimation < 1 or abs(ratio - decimation) > 1e-9:
         raise InvalidValueError(
             f"aircraft.dt must divide the control step {SAMPLE_TIME} s into whole steps; got dt = {dt}")
-    feedback = phi_feedback if plan.feedback == "estimate" else None
+    estimate = plan.feedback == "estimate"
+    feedback = phi_feedback if estimate and onboard is None else None
+    onboard = onboard if estimate else None
     if trim is None:
         point = aircraft.reset_trimmed(airspeed_mps=plan.cruise_speed_mps, altitude_m=100.0,
                                        heading_rad=plan.runway_heading_deg * math.pi / 180.0)
@@ -174,13 +194,15 @@ def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
     autopilot = Autopilot(plan, controller, gains=gains, trim=trim[0], lateral_trim=trim[1])
     aircraft.reset_on_runway(plan.runway_heading_deg * math.pi / 180.0)
     loop = _loop_on_samples if isinstance(aircraft, SampledAircraft) else _loop_on_states
-    result = loop(aircraft, autopilot, plan, decimation, feedback, progress)
+    result = loop(aircraft, autopilot, plan, decimation, feedback, progress, onboard)
     return _record(result.times, result.rows, result.commands, result.controls, result.memory, plan, controller,
-                   aircraft, result.wall_s, result.status, result.reason)
+                   aircraft, result.wall_s, result.status, result.reason,
+                   None if onboard is None else onboard.track())
 
 
-Control = tuple[int, int, float, float, float, bool, bool]
-"""What a record keeps of a control sample: phase, waypoint, ``phi_ref``, lateral command (2), saturated (2)."""
+Control = tuple[int, int, float, float, float, bool, bool, bool]
+"""What a record keeps of a control sample: phase, waypoint, ``phi_ref``, lateral command (2), saturated (2),
+and whether the roll channel held the wings level for want of an estimate."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,7 +214,7 @@ class _LoopResult:
     commands: Any
     """``(T, 5)`` held commands (rows or an array)."""
     controls: Any
-    """``(T, 7)`` control records (rows or an array)."""
+    """``(T, 8)`` control records (rows or an array)."""
     memory: AutopilotMemory
     wall_s: float
     status: RunStatus
@@ -205,7 +227,8 @@ def _control_sample(autopilot: Autopilot, memory: AutopilotMemory, nav: NavInput
     command, memory = autopilot.step(memory, nav)
     held = (command.aileron, command.elevator, command.rudder, command.throttle, command.brake)
     (aileron, rudder), (aileron_saturated, rudder_saturated) = command.lateral_command, command.lateral_saturated
-    control = (memory.phase, memory.waypoint, command.phi_ref, aileron, rudder, aileron_saturated, rudder_saturated)
+    control = (memory.phase, memory.waypoint, command.phi_ref, aileron, rudder, aileron_saturated, rudder_saturated,
+               nav.hold_level)
     return held, control, memory
 
 
@@ -214,11 +237,12 @@ def _timeout_reason(plan: FlightPlan, memory: AutopilotMemory) -> str:
 
 
 _STANDING: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 1.0)
-_NO_CONTROL: Control = (0, 0, math.nan, 0.0, 0.0, False, False)
+_NO_CONTROL: Control = (0, 0, math.nan, 0.0, 0.0, False, False, False)
 
 
 def _loop_on_states(aircraft: FlightAircraft, autopilot: Autopilot, plan: FlightPlan, decimation: int,
-                    feedback: PhiFeedback | None, progress: ProgressCallback | None) -> _LoopResult:
+                    feedback: PhiFeedback | None, progress: ProgressCallback | None,
+                    onboard: OnboardEstimator | None = None) -> _LoopResult:
     """The loop on any aircraft of the protocol: its full state read and recorded at every step."""
     state = aircraft.state()
     names = _state_names(state)
@@ -235,9 +259,13 @@ def _loop_on_states(aircraft: FlightAircraft, autopilot: Autopilot, plan: Flight
     wall_start = time.perf_counter()
     k = 0
     while True:
+        if onboard is not None and onboard.wants(k):
+            onboard.observe(k, state, held[3])
         if k % decimation == 0:
             phi = None if feedback is None else float(feedback(state))
-            held, control, memory = _control_sample(autopilot, memory, nav_input(state, phi))
+            nav = nav_input(state, phi)
+            held, control, memory = _control_sample(autopilot, memory,
+                                                    nav if onboard is None else _with_estimate(nav, onboard))
             aircraft.command(*held)
         times.append(float(state.t))
         for name in rows:
@@ -268,7 +296,8 @@ def _loop_on_states(aircraft: FlightAircraft, autopilot: Autopilot, plan: Flight
 
 
 def _loop_on_samples(aircraft: Any, autopilot: Autopilot, plan: FlightPlan, decimation: int,
-                     feedback: PhiFeedback | None, progress: ProgressCallback | None) -> _LoopResult:
+                     feedback: PhiFeedback | None, progress: ProgressCallback | None,
+                     onboard: OnboardEstimator | None = None) -> _LoopResult:
     """The same loop on a :class:`SampledAircraft`: raw rows recorded; at the control samples the
     navigation fields of the row, and the full state only for a ``phi_feedback`` hook.
 
@@ -280,6 +309,8 @@ def _loop_on_samples(aircraft: Any, autopilot: Autopilot, plan: FlightPlan, deci
     sample, sample_time, contact = aircraft.sample, aircraft.sample_time, aircraft.sample_airframe_contact
     state_of, navigation, command = aircraft.state_of, aircraft.sample_navigation, aircraft.command
     step_sample = aircraft.step_sample
+    # what the in-flight sensors read of a row: the wrapper's lean read-out when it has one
+    truth_of = getattr(aircraft, "sample_sensor_truth", state_of)
     row = sample()
     state = state_of(row)
     width = len(row)
@@ -295,10 +326,14 @@ def _loop_on_samples(aircraft: Any, autopilot: Autopilot, plan: FlightPlan, deci
     wall_start = time.perf_counter()
     k = 0
     while True:
+        if onboard is not None and onboard.wants(k):
+            onboard.observe(k, truth_of(row), held[3])
         if k % decimation == 0:
             if feedback is None:  # what nav_input(state_of(row)) holds, without the rest of the state
                 t, position, velocity, euler, omega, airspeed, wheels = navigation(row)
                 nav = NavInput(t, position, velocity, euler, omega, airspeed, wheels)
+                if onboard is not None:
+                    nav = _with_estimate(nav, onboard)
             else:
                 state = state_of(row)
                 nav = nav_input(state, float(feedback(state)))
@@ -332,7 +367,7 @@ def _loop_on_samples(aircraft: Any, autopilot: Autopilot, plan: FlightPlan, deci
 
 def _record(times: Any, rows: dict[str, Any], command_rows: Any, control_rows: Any, memory: AutopilotMemory,
             plan: FlightPlan, controller: Controller, aircraft: Any, wall: float, status: RunStatus,
-            reason: str) -> FlightRecord:
+            reason: str, onboard: OnboardTrack | None = None) -> FlightRecord:
     t = readonly(times, float, copy=False)
     stacked = {_ALIASES.get(name, name): readonly(values, bool if name in ("wheels_on_ground", "airframe_contact")
                                                   else float, copy=False)
@@ -363,7 +398,7 @@ def _record(times: Any, rows: dict[str, Any], command_rows: Any, control_rows: A
         lateral_command=readonly(control[:, 3:5], float, copy=False),
         lateral_saturated=readonly(control[:, 5:7], bool, copy=False), summary=summary, plan=plan,
         controller=str(getattr(controller, "name", type(controller).__name__)), waypoints_reached=memory.passed,
-        extra=extra)
+        extra=extra, estimate_held=readonly(control[:, 7], bool, copy=False), onboard=onboard)
 
 
 def _numeric(value: Any) -> bool:

@@ -159,7 +159,8 @@ class FlightPlan:
     max_duration_s : float
         Safety bound on the whole flight [s].
     feedback : {"truth", "estimate"}
-        Roll angle fed to the roll channel: the true one or the estimator's.
+        What the roll channel measures: the true state, or the attitude filter run in the loop
+        (:mod:`~uavtrack.sim.fixed_wing.onboard`).
     """
 
     waypoints: tuple[Waypoint, ...]

@@ -13,7 +13,7 @@ import math
 import warnings
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +21,9 @@ from numpy.typing import NDArray
 from ..._types import FloatArray
 from ...status import RunStatus
 from .plan import FlightPlan
+
+if TYPE_CHECKING:
+    from .onboard import OnboardTrack
 
 __all__ = [
     "COMMAND_NAMES",
@@ -267,6 +270,11 @@ class FlightRecord:
         Per waypoint of the plan: passed within its radius (``False``: skipped after overshooting it).
     extra : mapping of str to array
         Further fields of the wrapper's state, stacked the same way.
+    estimate_held : (T,) bool or None
+        With ``feedback = "estimate"``: where the roll channel held the wings level because the on-board
+        filter reported no attitude (its initialisation, a numeric fault); all False with the truth fed back.
+    onboard : OnboardTrack or None
+        With ``feedback = "estimate"`` and the on-board filter: its outputs at the IMU rate.
     """
 
     t: FloatArray
@@ -296,6 +304,8 @@ class FlightRecord:
     controller: str
     waypoints_reached: tuple[bool, ...] = ()
     extra: Mapping[str, FloatArray] = field(default_factory=dict)
+    estimate_held: NDArray[np.bool_] | None = None
+    onboard: OnboardTrack | None = None
 
     @property
     def on_ground(self) -> NDArray[np.bool_]:
