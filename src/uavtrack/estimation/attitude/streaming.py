@@ -478,6 +478,13 @@ class AttitudeFilter:
         The vector (layout :data:`~.state.OUTPUT_FIELDS`) is the filter's own buffer, overwritten by the next
         call (the innovation rows are not kept); the mode events still go to :attr:`events`.
         """
+        raw, rows = self._scratch
+        if self._step is not self._filter.step:  # the compiled entry point, found at the first call
+            self._step(self._buffer, self._par, t, gyro, accel, mag, mag_new, ias, throttle, sideslip, gps_code,
+                       gps_vel, force_mode, raw, rows)
+            if raw[st.O_EVENT] == raw[st.O_EVENT]:  # not NaN: a mode switch
+                self.events.append(event_tuple(raw[None, st.O_EVENT:st.O_EVENT + 4])[0])
+            return raw
         arguments = (t, gyro, accel, mag, mag_new, ias, throttle, sideslip, gps_code, gps_vel, force_mode)
         raw, _ = self._step_into(arguments, self._scratch)
         return raw

@@ -64,7 +64,7 @@ def _field_in_body(q_wxyz: Any, field_n: tuple[float, float, float]) -> tuple[fl
     the post-flight sampling's sum over them, in the same order of floating-point operations (so the
     reading is the same to the last bit), without its array machinery, which costs more than the rest of
     the sample."""
-    q0, q1, q2, q3 = q_wxyz if type(q_wxyz) is tuple else (float(v) for v in q_wxyz)
+    q0, q1, q2, q3 = q_wxyz
     m0, m1, m2 = field_n
     r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
     r01 = 2 * (q1 * q2 - q0 * q3)
@@ -141,6 +141,8 @@ class OnboardSensors:
         streams = sensor_streams(seed, noise=noise, bias=bias, wind=wind, repetition=repetition)
         sigma = config.sigmas(noise)
         self._noise = {name: _Noise(streams[name], sigma[name], 1 if name == "airspeed" else 3) for name in streams}
+        self._gyro_noise, self._accel_noise = self._noise["gyro"], self._noise["accel"]
+        self._mag_noise, self._ias_noise = self._noise["mag"], self._noise["airspeed"]
         self._bias = config.bias(bias)
         self._bias_floats = (float(self._bias[0]), float(self._bias[1]), float(self._bias[2]))
         self._zero_bias = np.zeros(3)
@@ -162,24 +164,24 @@ class OnboardSensors:
         post-flight sampling.
         """
         imu = gps = None
-        noise = self._noise
         if k % self.imu_step == 0:
             bias = self.bias_at(t)
-            # the post-flight sampling's arithmetic, element by element: (omega + bias) + noise, f + noise,
-            # R_bn m_n + noise
+            # the post-flight sampling's arithmetic, element by element (float64 either way): (omega + bias)
+            # + noise, f + noise, R_bn m_n + noise
             b0, b1, b2 = self._bias_floats if bias is self._bias else (0.0, 0.0, 0.0)
-            o0, o1, o2 = (float(v) for v in omega_body)
-            n0, n1, n2 = noise["gyro"].draw()
-            gyro = np.array([(o0 + b0) + n0, (o1 + b1) + n1, (o2 + b2) + n2])
-            f0, f1, f2 = (float(v) for v in specific_force_body)
-            n0, n1, n2 = noise["accel"].draw()
-            accel = np.array([f0 + n0, f1 + n1, f2 + n2])
+            o0, o1, o2 = omega_body
+            n0, n1, n2 = self._gyro_noise.draw()
+            gyro = np.array([(o0 + b0) + n0, (o1 + b1) + n1, (o2 + b2) + n2], dtype=float)
+            f0, f1, f2 = specific_force_body
+            n0, n1, n2 = self._accel_noise.draw()
+            accel = np.array([f0 + n0, f1 + n1, f2 + n2], dtype=float)
             m0, m1, m2 = _field_in_body(q_wxyz, self._field_n)
-            n0, n1, n2 = noise["mag"].draw()
+            n0, n1, n2 = self._mag_noise.draw()
             mag = np.array([m0 + n0, m1 + n1, m2 + n2])
-            ias = max(float(airspeed) / self.config.pitot_scale + noise["airspeed"].draw()[0], 0.0)
+            ias = max(float(airspeed) / self.config.pitot_scale + self._ias_noise.draw()[0], 0.0)
             imu = ImuReading(float(t), gyro, accel, mag, ias, bias)
         if k % self.gps_step == 0:
+            noise = self._noise
             pos = np.array(pos_ned, dtype=float) + noise["gps_pos"].draw()
             vel = np.array(vel_ned, dtype=float) + noise["gps_vel"].draw()
             if not any(start <= t < start + duration for start, duration in self.config.gps_dropouts):

@@ -331,9 +331,13 @@ def _loop_on_samples(aircraft: Any, autopilot: Autopilot, plan: FlightPlan, deci
         if k % decimation == 0:
             if feedback is None:  # what nav_input(state_of(row)) holds, without the rest of the state
                 t, position, velocity, euler, omega, airspeed, wheels = navigation(row)
-                nav = NavInput(t, position, velocity, euler, omega, airspeed, wheels)
-                if onboard is not None:
-                    nav = _with_estimate(nav, onboard)
+                if onboard is None:
+                    nav = NavInput(t, position, velocity, euler, omega, airspeed, wheels)
+                else:  # as _with_estimate, built at once
+                    fed = onboard.feedback()
+                    nav = (NavInput(t, position, velocity, euler, omega, airspeed, wheels, hold_level=True)
+                           if fed is None else NavInput(t, position, velocity, euler, omega, airspeed, wheels,
+                                                        fed.phi, (fed.p, fed.r)))
             else:
                 state = state_of(row)
                 nav = nav_input(state, float(feedback(state)))

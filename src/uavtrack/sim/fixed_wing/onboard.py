@@ -38,6 +38,8 @@ from .aircraft_protocol import airspeed_of
 __all__ = ["OnboardEstimator", "OnboardTrack", "RollFeedback"]
 
 
+_INIT, _NUMERIC_FAULT = int(Mode.INIT), int(StatusFlag.NUMERIC_FAULT)
+"""Mode 1 and the numeric-fault bit as plain ints (the enum operators cost more than the test, per sample)."""
 _ABSENT = np.full(3, math.nan)
 """The step's input for a reading that did not arrive (the step never writes into its inputs)."""
 
@@ -154,7 +156,7 @@ class OnboardEstimator:
         q0, q1, q2, q3 = values[O_Q:O_Q + 4]
         b_p, b_q, b_r = values[O_BIAS:O_BIAS + 3]
         mode, flags = int(values[O_MODE]), int(values[O_FLAGS])
-        valid = mode != Mode.INIT and not flags & StatusFlag.NUMERIC_FAULT
+        valid = mode != _INIT and not flags & _NUMERIC_FAULT
         self._rows.append((t, q0, q1, q2, q3, b_p, b_q, b_r, float(valid), float(mode), float(flags)))
         if valid:  # roll of the ZYX angles (uavtrack.conventions.quaternion_to_euler), one quaternion
             phi = math.atan2(2 * (q0 * q1 + q2 * q3), 1 - 2 * (q1 * q1 + q2 * q2))
