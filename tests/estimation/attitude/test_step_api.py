@@ -31,12 +31,13 @@ from uavtrack.estimation.attitude import (
     StepSample,
     filter_parameters,
     init_state,
+    prepare_samples,
     run_attitude_ekf,
     run_streaming,
     step,
 )
 from uavtrack.estimation.attitude import state as st
-from uavtrack.estimation.attitude.runner import select_filter
+from uavtrack.estimation.attitude.runner import available_backends, select_filter
 from uavtrack.estimation.attitude.step import GPS_INVALID, GPS_STALE, GPS_VALID
 from uavtrack.estimation.logs import prepare_thor, read_log, read_umn_thor
 from uavtrack.estimation.logs.npz import save_flight_log
@@ -494,3 +495,25 @@ def test_numba_step_equals_numpy_step_on_a_short_log() -> None:
                             log.mag.field[k // 2] if k % 2 == 0 and k // 2 < log.mag.t.size else None)
         np.testing.assert_allclose(fast.update(sample).raw, plain.update(sample).raw, rtol=1e-12, atol=1e-15)
     assert fast.state.initialized
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_update_raw_gives_the_output_vector_of_update(backend) -> None:
+    """The flight loop's entry: the same step, the vector in the filter's own buffer, the events kept."""
+    if backend == "numba" and available_backends()["numba"] is not None:
+        pytest.skip(available_backends()["numba"])
+    log = still_log()
+    samples = prepare_samples(log)
+    objects, raw_entry = AttitudeFilter(backend=backend), AttitudeFilter(backend=backend)
+    first = None
+    for k in range(700):  # mode 1 ends at 10 s (500 samples)
+        arguments = (float(samples.t[k]), np.array(samples.gyro[k]), np.array(samples.accel[k]),
+                     np.array(samples.mag[k]), bool(samples.mag_new[k]), float(samples.ias[k]),
+                     float(samples.throttle[k]), float(samples.sideslip[k]), int(samples.gps_code[k]),
+                     np.array(samples.gps_vel[k]), 0)
+        expected = objects.update_arrays(*arguments).raw
+        raw = raw_entry.update_raw(*arguments)
+        first = raw if first is None else first
+        np.testing.assert_array_equal(raw, expected)
+    assert raw is first  # one buffer, overwritten
+    assert raw_entry.events == objects.events and [e.reason for e in objects.events] == ["init_complete"]

@@ -63,7 +63,7 @@ class OnboardTrack:
     euler : (M, 3)
         The filter's roll, pitch, yaw [rad] (NaN while it reports no attitude).
     bias : (M, 3)
-        Its gyro-bias estimate [rad/s] (NaN during mode 1).
+        Its gyro-bias estimate [rad/s] (NaN while it reports no attitude).
     valid : (M,) bool
         Whether it reported an attitude (mode 1 over, no numeric fault).
     mode, flags : (M,) int
