@@ -497,11 +497,9 @@ def test_numba_step_equals_numpy_step_on_a_short_log() -> None:
     assert fast.state.initialized
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("backend", ["numpy"] + (["numba"] if available_backends()["numba"] is None else []))
 def test_update_raw_gives_the_output_vector_of_update(backend) -> None:
     """The flight loop's entry: the same step, the vector in the filter's own buffer, the events kept."""
-    if backend == "numba" and available_backends()["numba"] is not None:
-        pytest.skip(available_backends()["numba"])
     log = still_log()
     samples = prepare_samples(log)
     objects, raw_entry = AttitudeFilter(backend=backend), AttitudeFilter(backend=backend)

@@ -482,8 +482,7 @@ class AttitudeFilter:
         if self._step is not self._filter.step:  # the compiled entry point, found at the first call
             self._step(self._buffer, self._par, t, gyro, accel, mag, mag_new, ias, throttle, sideslip, gps_code,
                        gps_vel, force_mode, raw, rows)
-            if raw[st.O_EVENT] == raw[st.O_EVENT]:  # not NaN: a mode switch
-                self.events.append(event_tuple(raw[None, st.O_EVENT:st.O_EVENT + 4])[0])
+            self._keep_event(raw)
             return raw
         arguments = (t, gyro, accel, mag, mag_new, ias, throttle, sideslip, gps_code, gps_vel, force_mode)
         raw, _ = self._step_into(arguments, self._scratch)
@@ -494,9 +493,13 @@ class AttitudeFilter:
         raw, rows = _run_step(self._step, self._buffer, self._par, arguments, self.backend == "numba", into)
         if self._step is self._filter.step and self.backend == "numba":
             self._step = _compiled_entry(self._filter.step, (self._buffer, self._par, *arguments, raw, rows))
+        self._keep_event(raw)
+        return raw, rows
+
+    def _keep_event(self, raw: FloatArray) -> None:
+        """Add the step's mode switch (``raw``'s event slots, NaN when none) to :attr:`events`."""
         if not math.isnan(raw[st.O_EVENT]):
             self.events.append(event_tuple(raw[None, st.O_EVENT:st.O_EVENT + 4])[0])
-        return raw, rows
 
     def _advance(self, arguments: tuple[Any, ...]) -> StepOutput:
         raw, rows = self._step_into(arguments, None)

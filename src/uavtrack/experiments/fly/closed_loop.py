@@ -66,13 +66,14 @@ def run_closed_loop(setup: FlightSetup, truth_flights: Mapping[str, FlightRecord
     flights: dict[str, FlightRecord] = {}
     doublets: dict[tuple[str, str], tuple[FlightDoublet, ...]] = {}
     errors: dict[str, OnboardErrors | None] = {}
+    on_truth = {name: flight_doublets(record) for name, record in truth_flights.items()}
     start = time.perf_counter()
     for case in ESTIMATOR_CASES:
         if progress is not None:
             progress(f"closed loop: flying {case.label} on the estimate")
         record = fly_case(setup, case, backend=backend)
         flights[case.label] = record
-        doublets[case.label, "truth"] = flight_doublets(truth_flights["W" if case.wind else "NW"])
+        doublets[case.label, "truth"] = on_truth["W" if case.wind else "NW"]
         doublets[case.label, "estimate"] = flight_doublets(record)
         errors[case.label] = onboard_errors(record)
     return ClosedLoopResult(flights, doublets, errors, time.perf_counter() - start)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import time
 from array import array
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields, is_dataclass
 from typing import Any
 
@@ -67,12 +67,14 @@ def nav_input(state: Any, phi_feedback: float | None = None) -> NavInput:
                     wheels_on_ground=tuple(bool(w) for w in contacts), phi_feedback=phi_feedback)
 
 
-def _with_estimate(nav: NavInput, onboard: OnboardEstimator) -> NavInput:
-    """``nav`` with the roll channel's measurement from the on-board filter (or the wings held level)."""
+def _with_estimate(fields: Sequence[Any], onboard: OnboardEstimator) -> NavInput:
+    """The :class:`NavInput` of the navigation fields ``(t, position, velocity, euler, omega, airspeed, wheels)``
+    with the roll channel's measurement from the on-board filter (or the wings held level)."""
+    t, position, velocity, euler, omega, airspeed, wheels = fields
     fed = onboard.feedback()
     if fed is None:
-        return nav._replace(hold_level=True)
-    return nav._replace(phi_feedback=fed.phi, rate_feedback=(fed.p, fed.r))
+        return NavInput(t, position, velocity, euler, omega, airspeed, wheels, hold_level=True)
+    return NavInput(t, position, velocity, euler, omega, airspeed, wheels, fed.phi, (fed.p, fed.r))
 
 
 _TOTAL_WIND = ("atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps")
@@ -265,7 +267,7 @@ def _loop_on_states(aircraft: FlightAircraft, autopilot: Autopilot, plan: Flight
             phi = None if feedback is None else float(feedback(state))
             nav = nav_input(state, phi)
             held, control, memory = _control_sample(autopilot, memory,
-                                                    nav if onboard is None else _with_estimate(nav, onboard))
+                                                    nav if onboard is None else _with_estimate(nav[:7], onboard))
             aircraft.command(*held)
         times.append(float(state.t))
         for name in rows:
@@ -330,14 +332,8 @@ def _loop_on_samples(aircraft: Any, autopilot: Autopilot, plan: FlightPlan, deci
             onboard.observe(k, truth_of(row), held[3])
         if k % decimation == 0:
             if feedback is None:  # what nav_input(state_of(row)) holds, without the rest of the state
-                t, position, velocity, euler, omega, airspeed, wheels = navigation(row)
-                if onboard is None:
-                    nav = NavInput(t, position, velocity, euler, omega, airspeed, wheels)
-                else:  # as _with_estimate, built at once
-                    fed = onboard.feedback()
-                    nav = (NavInput(t, position, velocity, euler, omega, airspeed, wheels, hold_level=True)
-                           if fed is None else NavInput(t, position, velocity, euler, omega, airspeed, wheels,
-                                                        fed.phi, (fed.p, fed.r)))
+                fields = navigation(row)
+                nav = NavInput(*fields) if onboard is None else _with_estimate(fields, onboard)
             else:
                 state = state_of(row)
                 nav = nav_input(state, float(feedback(state)))
