@@ -125,3 +125,12 @@ def test_hold_level_feeds_the_roll_channel_a_level_still_attitude() -> None:
     assert Autopilot._phi_measured(fed) == 0.25 and Autopilot._rates_measured(fed) == (0.1, 0.05)
     truth = fed._replace(phi_feedback=None, rate_feedback=None)
     assert Autopilot._phi_measured(truth) == 0.3 and Autopilot._rates_measured(truth) == (0.2, -0.1)
+
+
+def test_sample_steps_are_the_steps_the_estimator_wants() -> None:
+    """The flight loop tests ``k`` against ``sample_steps`` instead of calling ``wants`` at every step."""
+    onboard = OnboardEstimator(0.005, noise=False, bias=False, wind=False, seed=0, backend="numpy")
+    imu_every, gps_every = onboard.sample_steps
+    assert (imu_every, gps_every) == (4, 50)  # 50 Hz IMU, 4 Hz GPS at 200 Hz
+    assert [k for k in range(400) if k % imu_every == 0 or k % gps_every == 0] == [
+        k for k in range(400) if onboard.wants(k)]

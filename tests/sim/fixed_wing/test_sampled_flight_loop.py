@@ -167,16 +167,21 @@ def test_stack_samples_is_state_of_row_by_row() -> None:
     assert aircraft.sample_airframe_contact(rows[-1]) is states[-1].airframe_contact
 
 
-def test_quaternion_of_a_state_is_the_array_function_bit_for_bit() -> None:
+def test_quaternion_of_a_state_is_the_array_function_bit_for_bit(monkeypatch) -> None:
+    """Both ways of the scalar quaternion (NumPy's cosines, and math's where the machine's NumPy uses the C
+    library) give the array function's numbers."""
     from uavtrack.conventions import euler_to_quaternion
-    from uavtrack.models.flight.jsbsim_aircraft import _quaternion
+    from uavtrack.models.flight import jsbsim_aircraft
 
     rng = np.random.default_rng(7)
     angles = rng.uniform(-math.pi, math.pi, size=(2000, 3)) * np.array([1.0, 0.5, 1.0])
-    one_by_one = np.array([_quaternion(*row) for row in angles.tolist()])
+    whole = euler_to_quaternion(angles[:, 0].copy(), angles[:, 1].copy(), angles[:, 2].copy())
     scalars = np.array([euler_to_quaternion(*row) for row in angles.tolist()])
-    assert _same(one_by_one, scalars)
-    assert _same(one_by_one, euler_to_quaternion(angles[:, 0].copy(), angles[:, 1].copy(), angles[:, 2].copy()))
+    for libm in sorted({False, jsbsim_aircraft._numpy_trig_is_libm()}):
+        monkeypatch.setattr(jsbsim_aircraft, "_LIBM_TRIG", libm)
+        one_by_one = np.array([jsbsim_aircraft._quaternion(*row) for row in angles.tolist()])
+        assert _same(one_by_one, scalars), libm
+        assert _same(one_by_one, whole), libm
 
 
 def test_actuator_update_in_place_is_the_plain_expression() -> None:

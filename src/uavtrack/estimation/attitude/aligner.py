@@ -101,6 +101,31 @@ class SampleAligner:
         """The throttle (0-1) from ``t`` on."""
         self._throttle.append((float(t), float(value)))
 
+    def attach_gps(self, t: float) -> tuple[np.ndarray | None, int]:
+        """The GPS epoch attached to the IMU instant ``t``: its NED velocity (None when none) and code.
+
+        :meth:`sample` attaches it with the other readings; a loop whose magnetometer, air data and throttle are
+        sampled with the IMU (the flight's on-board sensors) calls this alone. Either way the instant counts as
+        sampled: later epochs time-stamped before the first instant are no longer dropped.
+
+        Examples
+        --------
+        >>> aligner = SampleAligner(gps_delay_s=0.1)
+        >>> aligner.add_gps(0.0, 44.7, -93.1, 300.0, [10.0, 0.0, 0.0], fix=3)
+        >>> aligner.attach_gps(0.0), aligner.attach_gps(0.02)
+        ((None, 1), (None, 1))
+        >>> vel, code = aligner.attach_gps(0.1)
+        >>> vel.tolist(), code
+        ([10.0, 0.0, 0.0], 1)
+        """
+        gps_vel, code = None, GPS_VALID
+        while self._gps and self._gps[0][0] <= t:
+            epoch_t, epoch_code, vel = self._gps.popleft()
+            if self._started or epoch_t >= t:  # prepare_samples drops the epochs before the first IMU instant
+                gps_vel, code = vel, epoch_code
+        self._started = True
+        return gps_vel, code
+
     def sample(self, t: float, gyro: Any, accel: Any, force_mode: int = 0, *, mag: Any = None,
                ias: float | None = None, throttle: float | None = None) -> StepSample:
         """The :class:`~.streaming.StepSample` of the IMU instant ``t`` with what has arrived attached.
@@ -114,11 +139,7 @@ class SampleAligner:
             latest = self._mag.popleft()[1]
         if mag is None:
             mag = latest
-        gps_vel, code = None, GPS_VALID
-        while self._gps and self._gps[0][0] <= t:
-            epoch_t, epoch_code, vel = self._gps.popleft()
-            if self._started or epoch_t >= t:  # prepare_samples drops the epochs before the first IMU instant
-                gps_vel, code = vel, epoch_code
+        gps_vel, code = self.attach_gps(t)
         while self._air and self._air[0][0] <= t:
             _, self._ias, self._sideslip = self._air.popleft()
         if ias is not None:
@@ -127,6 +148,5 @@ class SampleAligner:
             self._held_throttle = self._throttle.popleft()[1]
         if throttle is not None:
             self._held_throttle = float(throttle)
-        self._started = True
         return StepSample(t, gyro, accel, mag=mag, gps_vel=gps_vel, gps_code=code, ias=self._ias,
                           throttle=self._held_throttle, sideslip=self._sideslip, force_mode=force_mode)

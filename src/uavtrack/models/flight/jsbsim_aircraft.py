@@ -113,11 +113,42 @@ def _quaternion(phi: float, theta: float, psi: float) -> FloatArray:
     return np.array(_quaternion_floats(phi, theta, psi))
 
 
+def _numpy_trig_is_libm() -> bool:
+    """Whether NumPy's float64 cosine and sine give :mod:`math`'s numbers on this machine.
+
+    NumPy computes them with the C library, as :mod:`math` does, except on AVX-512 processors, where its
+    loops are SVML's, which round differently in the last bit. Checked both ways: the loops NumPy dispatches
+    to (``numpy.lib.introspect``) are below AVX-512, and a probe of 4,096 angles over [-pi, pi] agrees to the bit.
+    """
+    try:
+        from numpy.lib.introspect import opt_func_info
+
+        loops = opt_func_info(func_name="^(cos|sin)$", signature="float64")
+        current = [target["current"] for name in ("cos", "sin") for target in loops[name].values()]
+    except (ImportError, KeyError, TypeError):
+        return False
+    if any("AVX512" in target or "X86_V4" in target for target in current):
+        return False
+    probe = np.linspace(-math.pi, math.pi, 4096)
+    return (np.cos(probe).tolist() == [math.cos(v) for v in probe.tolist()]
+            and np.sin(probe).tolist() == [math.sin(v) for v in probe.tolist()])
+
+
+_LIBM_TRIG = _numpy_trig_is_libm()
+""":func:`_quaternion_floats` uses :mod:`math` (cheaper for three angles) when it gives NumPy's numbers."""
+
+
 def _quaternion_floats(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
-    """:func:`_quaternion` as four floats."""
-    halves = np.array([phi, theta, psi]) / 2
-    cr, cp, cy = np.cos(halves).tolist()
-    sr, sp, sy = np.sin(halves).tolist()
+    """:func:`_quaternion` as four floats (the half angles halved as floats: the same numbers as the array's ``/ 2``;
+    their cosines and sines NumPy's, by :mod:`math` where that gives the same bits)."""
+    h_phi, h_theta, h_psi = phi / 2, theta / 2, psi / 2
+    if _LIBM_TRIG:
+        cr, cp, cy = math.cos(h_phi), math.cos(h_theta), math.cos(h_psi)
+        sr, sp, sy = math.sin(h_phi), math.sin(h_theta), math.sin(h_psi)
+    else:
+        halves = np.array((h_phi, h_theta, h_psi))
+        cr, cp, cy = np.cos(halves).tolist()
+        sr, sp, sy = np.sin(halves).tolist()
     return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
             cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 

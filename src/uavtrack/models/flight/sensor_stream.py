@@ -87,11 +87,33 @@ class _Noise:
         self._block: list[list[float]] = []
         self._next = 0
 
+    def next_block(self) -> list[list[float]]:
+        """The stream's next ``_BLOCK`` rows (for a caller that keeps the rows itself, not mixed with :meth:`draw`)."""
+        return (self._sigma * self._rng.standard_normal((_BLOCK, self._columns))).tolist()
+
     def draw(self) -> list[float]:
         if self._next == len(self._block):
-            self._block = (self._sigma * self._rng.standard_normal((_BLOCK, self._columns))).tolist()
+            self._block = self.next_block()
             self._next = 0
         row = self._block[self._next]
+        self._next += 1
+        return row
+
+
+class _ImuNoise:
+    """The four streams drawn once per IMU sample (gyro, accelerometer, magnetometer, pitot), their blocks drawn
+    together: one call per sample instead of four (each stream's numbers are those of its own :class:`_Noise`)."""
+
+    def __init__(self, *streams: _Noise) -> None:
+        self._streams = streams
+        self._rows: list[tuple[list[float], ...]] = []
+        self._next = 0
+
+    def draw(self) -> tuple[list[float], ...]:
+        if self._next == len(self._rows):
+            self._rows = list(zip(*(stream.next_block() for stream in self._streams), strict=True))
+            self._next = 0
+        row = self._rows[self._next]
         self._next += 1
         return row
 
@@ -141,9 +163,9 @@ class OnboardSensors:
         streams = sensor_streams(seed, noise=noise, bias=bias, wind=wind, repetition=repetition)
         sigma = config.sigmas(noise)
         self._noise = {name: _Noise(streams[name], sigma[name], 1 if name == "airspeed" else 3) for name in streams}
-        self._gyro_noise, self._accel_noise = self._noise["gyro"], self._noise["accel"]
-        self._mag_noise, self._ias_noise = self._noise["mag"], self._noise["airspeed"]
+        self._imu_noise = _ImuNoise(*(self._noise[name] for name in ("gyro", "accel", "mag", "airspeed")))
         self._bias = config.bias(bias)
+        self._bias_step = config.gyro_bias_step_s
         self._bias_floats = (float(self._bias[0]), float(self._bias[1]), float(self._bias[2]))
         self._zero_bias = np.zeros(3)
         field = config.field_ned()
@@ -152,7 +174,7 @@ class OnboardSensors:
 
     def bias_at(self, t: float) -> FloatArray:
         """The true gyro bias at time ``t`` (zero before ``gyro_bias_step_s``), rad/s ``(3,)``."""
-        step = self.config.gyro_bias_step_s
+        step = self._bias_step
         return self._bias if step is None or t >= step else self._zero_bias
 
     def read(self, k: int, t: float, q_wxyz: Any, omega_body: Any, specific_force_body: Any, airspeed: float,
@@ -169,16 +191,17 @@ class OnboardSensors:
             # the post-flight sampling's arithmetic, element by element (float64 either way): (omega + bias)
             # + noise, f + noise, R_bn m_n + noise
             b0, b1, b2 = self._bias_floats if bias is self._bias else (0.0, 0.0, 0.0)
+            gyro_noise, accel_noise, mag_noise, ias_noise = self._imu_noise.draw()
             o0, o1, o2 = omega_body
-            n0, n1, n2 = self._gyro_noise.draw()
-            gyro = np.array([(o0 + b0) + n0, (o1 + b1) + n1, (o2 + b2) + n2], dtype=float)
+            n0, n1, n2 = gyro_noise
+            gyro = np.array(((o0 + b0) + n0, (o1 + b1) + n1, (o2 + b2) + n2))
             f0, f1, f2 = specific_force_body
-            n0, n1, n2 = self._accel_noise.draw()
-            accel = np.array([f0 + n0, f1 + n1, f2 + n2], dtype=float)
+            n0, n1, n2 = accel_noise
+            accel = np.array((f0 + n0, f1 + n1, f2 + n2))
             m0, m1, m2 = _field_in_body(q_wxyz, self._field_n)
-            n0, n1, n2 = self._mag_noise.draw()
-            mag = np.array([m0 + n0, m1 + n1, m2 + n2])
-            ias = max(float(airspeed) / self.config.pitot_scale + self._ias_noise.draw()[0], 0.0)
+            n0, n1, n2 = mag_noise
+            mag = np.array((m0 + n0, m1 + n1, m2 + n2))
+            ias = max(float(airspeed) / self.config.pitot_scale + ias_noise[0], 0.0)
             imu = ImuReading(float(t), gyro, accel, mag, ias, bias)
         if k % self.gps_step == 0:
             noise = self._noise

@@ -313,6 +313,8 @@ def _loop_on_samples(aircraft: Any, autopilot: Autopilot, plan: FlightPlan, deci
     step_sample = aircraft.step_sample
     # what the in-flight sensors read of a row: the wrapper's lean read-out when it has one
     truth_of = getattr(aircraft, "sample_sensor_truth", state_of)
+    # onboard.wants(k), inlined (it runs at every step): its IMU and GPS sample steps
+    imu_every, gps_every = (0, 0) if onboard is None else onboard.sample_steps
     row = sample()
     state = state_of(row)
     width = len(row)
@@ -328,7 +330,7 @@ def _loop_on_samples(aircraft: Any, autopilot: Autopilot, plan: FlightPlan, deci
     wall_start = time.perf_counter()
     k = 0
     while True:
-        if onboard is not None and onboard.wants(k):
+        if onboard is not None and (k % imu_every == 0 or k % gps_every == 0):
             onboard.observe(k, truth_of(row), held[3])
         if k % decimation == 0:
             if feedback is None:  # what nav_input(state_of(row)) holds, without the rest of the state

@@ -123,6 +123,8 @@ class OnboardEstimator:
         self.filter = AttitudeFilter(cfg, calibration=Calibration(declination_deg=sensors.declination_deg),
                                      backend=backend)
         self._imu_step, self._gps_step = self.sensors.imu_step, self.sensors.gps_step
+        self.sample_steps = (self._imu_step, self._gps_step)
+        """Every how many integration steps the IMU and the GPS sample: :meth:`wants` is ``k`` divisible by either."""
         self._feedback: RollFeedback | None = None
         self._rows: list[tuple[float, ...]] = []
 
@@ -144,14 +146,13 @@ class OnboardEstimator:
             aligner.add_gps(gps.t, gps.lat_deg, gps.lon_deg, gps.alt_m, gps.vel_ned, gps.fix)
         if imu is None:
             return
-        # magnetometer, pitot and throttle are sampled with the IMU: attached to this instant
-        sample = aligner.sample(t, imu.gyro, imu.accel, mag=imu.mag, ias=imu.ias, throttle=throttle)
-        # the aligner's sample is in the step's types already (fresh float arrays, a judged GPS code): the
-        # unchecked entry, as a log replay uses
-        has_gps = sample.gps_vel is not None
-        raw = self.filter.update_raw(t, imu.gyro, imu.accel, imu.mag if sample.mag is not None else _ABSENT,
-                                     sample.mag is not None, sample.ias, sample.throttle, sample.sideslip,
-                                     sample.gps_code if has_gps else 0, sample.gps_vel if has_gps else _ABSENT, 0)
+        # magnetometer, pitot and throttle are sampled with the IMU: attached to this instant (a new magnetometer
+        # reading, the pitot's airspeed with no sideslip, the throttle held), the GPS epoch by its latency;
+        # the readings are in the step's types already (fresh float arrays, a judged GPS code): the unchecked
+        # entry, as a log replay uses
+        gps_vel, code = aligner.attach_gps(t)
+        raw = self.filter.update_raw(t, imu.gyro, imu.accel, imu.mag, True, imu.ias, float(throttle), math.nan,
+                                     0 if gps_vel is None else code, _ABSENT if gps_vel is None else gps_vel, 0)
         values = raw.tolist()
         q0, q1, q2, q3 = values[O_Q:O_Q + 4]
         b_p, b_q, b_r = values[O_BIAS:O_BIAS + 3]
