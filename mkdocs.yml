@@ -22,6 +22,7 @@ nav:
       - Robustness campaign: theory/robustness-campaign.md
       - Nonlinear flight: theory/nonlinear-flight.md
       - Quadrotor experiments: theory/quadrotor-experiments.md
+      - C export: theory/c-export.md
   - API reference:
       - Overview: reference/index.md
       - uavtrack.design: reference/design.md

@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-LAYERS = ["linalg", "models", "design", "estimation", "sim", "analysis", "reporting", "experiments", "cli"]
+LAYERS = ["linalg", "models", "design", "estimation", "sim", "export", "analysis", "reporting", "experiments", "cli"]
 """Packages from the bottom up; ``design`` and ``estimation`` share a level."""
 ROOT = Path(__file__).resolve().parents[1]
 SOURCE = ROOT / "src" / "uavtrack"

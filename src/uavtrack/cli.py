@@ -447,6 +447,69 @@ def fly(
         raise typer.Exit(code=1)
 
 
+class PrecisionChoice(StrEnum):
+    """Values of ``uavtrack export --precision``."""
+
+    double = "double"
+    float = "float"
+
+
+@app.command("export")
+@guarded
+def export_c(
+    controller: Annotated[str | None, typer.Argument(help="controller id: lq-tracker, ff, simple-lq, mpc, hinf, "
+                                                     "minimax (linear form) or integral-ff, pid, lq-servo "
+                                                     "(piecewise-linear form, conditional integration)")] = None,
+    config: Annotated[Path | None, typer.Option(help="TOML file overriding the default weights")] = None,
+    precision: Annotated[PrecisionChoice, typer.Option(help="C type of every number")] = PrecisionChoice.double,
+    prefix: Annotated[str | None, typer.Option(help="C name of the module and prefix of its symbols (default: the "
+                                               "controller id with _ for -)")] = None,
+    out: Annotated[Path | None, typer.Option(help="export folder (new, empty or an earlier export)")] = None,
+    variant: Annotated[str, typer.Option(help="nominal, or disturbance: the variant of the disturbance runs "
+                                         "(exports for lq-tracker, mpc, hinf, minimax; the UDEB variants do "
+                                         "not)")] = "nominal",
+    check: Annotated[Path | None, typer.Option("--check", help="recompile this export folder and compare it with "
+                                               "the Python design of its meta.json (exit 1 on a mismatch)")] = None,
+) -> None:
+    """Write a controller as a self-contained C99 module (NAME.h, NAME.c, NAME_demo.c, README.md, meta.json).
+
+    All nine controllers export: six as their linear form, integral-ff, pid and lq-servo as a piecewise-linear form (integrating / frozen integrator and the anti-windup test). The export compares the compiled module with Python (double: 1e-12 rad; float: a per-sample bound). See docs/theory/c-export.md.
+
+    Not to be confused with `uavtrack robustness export DIR`, which writes a campaign's per-corner results as a CSV table: this command writes code for the flight computer.
+    """  # noqa: E501 (one paragraph per line: the help rewraps them)
+    from .experiments.export import check_export, export_controller
+
+    if check is not None:
+        if controller is not None or out is not None or variant != "nominal":
+            raise InvalidValueError("--check DIR takes no CONTROLLER, --out or --variant; it checks an existing "
+                                    "export")
+        report = check_export(check)
+        for case in ("roll_doublet", "random"):
+            result = report[case]
+            bound = f", largest difference / bound {result['max_diff_over_bound']:.3g}" if "max_bound" in result else ""
+            console.print(f"{case}: max |u_C - u_Python| = {result['max_abs_diff']:.3g} rad ({report['precision']}"
+                          f"{bound}): {'ok' if result['passed'] else 'MISMATCH'}", highlight=False, markup=False)
+        if not report["ok"]:
+            raise typer.Exit(code=1)
+        return
+    if controller is None:
+        raise InvalidValueError("CONTROLLER is required (or --check DIR)")
+    if out is None:
+        raise InvalidValueError("--out DIR is required: the folder the C module is written to")
+    result = export_controller(controller, config, precision=precision.value, prefix=prefix, out=out,
+                               variant=variant)
+    if result.comparison is not None:
+        for case in ("roll_doublet", "random"):
+            console.print(f"{case}: max |u_C - u_Python| = {result.comparison[case]['max_abs_diff']:.3g} rad",
+                          highlight=False, markup=False)
+    else:
+        console.print("no C compiler found: the code was written but not compared with Python", highlight=False,
+                      markup=False)
+    console.print(f"wrote {len(result.files)} files to {out}/", highlight=False, markup=False)
+    if result.comparison is not None and not result.comparison["ok"]:
+        raise typer.Exit(code=1)
+
+
 robustness_app = typer.Typer(no_args_is_help=True, help="Stochastic robustness campaigns (thesis Chapter 5).")
 app.add_typer(robustness_app, name="robustness")
 

@@ -39,6 +39,7 @@ COMMANDS: dict[str, list[str]] = {
     "robustness report": ["robustness", "report", "{out}", "--no-figures"],
     "robustness replay": ["robustness", "replay", "{out}", "--corner", "0,1"],
     "robustness export": ["robustness", "export", "{out}"],
+    "export": ["export", "ff", "--out", "{out}"],
 }
 """Commands whose ``{out}`` is the folder they write into (or, for report / replay / export, read)."""
 
@@ -49,6 +50,7 @@ FULL_DISK: dict[str, tuple[list[str], int, int]] = {
     "quadrotor": (COMMANDS["quadrotor"], 20_000, 2),
     "estimate": (COMMANDS["estimate"], 100_000, 2),
     "robustness run": (COMMANDS["robustness run"], 2_000, 74),
+    "export": (COMMANDS["export"], 1_000, 2),
 }
 """Commands run with a file-size limit (EFBIG, like a full disk): the limit in bytes and the exit code."""
 
@@ -159,6 +161,7 @@ CONFIG_COMMANDS = {
     "design": ["design", "lq-tracker", "--config", "{file}", "--out", "{out}"],
     "tune": ["tune", "simple-lq", "--budget", "2", "--quiet", "--config", "{file}", "--out", "{out}"],
     "fly": ["fly", "--plan", "{file}", "--no-figures", "--quiet", "--out", "{out}"],
+    "export": ["export", "ff", "--config", "{file}", "--out", "{out}"],
 }
 """Commands that read a TOML file of the user's."""
 
