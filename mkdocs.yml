@@ -18,6 +18,7 @@ nav:
       - Minimax tracker: theory/minimax-tracker.md
       - Baseline controllers: theory/baseline-controllers.md
       - Ultrastick 25e model: theory/ultrastick-model.md
+      - Aircraft model files: theory/aircraft-models.md
       - Attitude filters: theory/attitude-filters.md
       - Robustness campaign: theory/robustness-campaign.md
       - Nonlinear flight: theory/nonlinear-flight.md

@@ -635,6 +635,74 @@ def robustness_export(
     console.print(f"wrote {rows} corners to {target}", highlight=False, markup=False)
 
 
+models_app = typer.Typer(no_args_is_help=True, help="Aircraft model files: the packaged models and your own.")
+app.add_typer(models_app, name="models")
+
+
+@models_app.command("list")
+@guarded
+def models_list() -> None:
+    """List the packaged aircraft models (use a name or a model file with ``models show``)."""
+    from .models.aircraft_file import PACKAGED_MODELS, load_aircraft_model
+
+    table = Table(title="Aircraft models", title_justify="left")
+    for heading in ("name", "source", "states", "trim airspeed m/s", "sample time s", "standard errors"):
+        table.add_column(heading)
+    for name in PACKAGED_MODELS:
+        model = load_aircraft_model(name)
+        table.add_row(escape(model.name), escape(model.provenance.source), model.states, f"{model.trim_airspeed:g}",
+                      f"{model.sample_time:g}", "yes" if model.covariance is not None else "no")
+    Console(width=max(console.width, TABLE_WIDTH), emoji=False).print(table, highlight=False)
+
+
+@models_app.command("show")
+@guarded
+def models_show(
+    model: Annotated[str, typer.Argument(help="packaged name (NOMINAL, MOD1, MOD2, MOD3) or a model file (.toml)")],
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+) -> None:
+    """Show one aircraft model: derivatives, actuator, delay, washout, provenance."""
+    from .models.aircraft_file import load_aircraft_model
+
+    loaded = load_aircraft_model(model)
+    payload = loaded.to_json()
+    if as_json:
+        typer.echo(json.dumps(payload))
+        return
+    console.print(f"[bold]{escape(loaded.name)}[/] ({escape(loaded.origin)}): {escape(loaded.description)}",
+                  highlight=False)
+    table = Table(title=escape("3-state derivatives [p, r, phi] (per rad)"), title_justify="left")
+    for name in payload["three_state"]:
+        table.add_column(name, justify="right")
+    table.add_row(*(f"{value:.10g}" for value in payload["three_state"].values()))
+    console.print(table, highlight=False)
+    with np.printoptions(precision=6, suppress=True, linewidth=120):
+        if loaded.sideslip_A is not None:
+            console.print(f"4-state [v, p, r, phi] (v in m/s): A =\n{loaded.sideslip_A}\nB =\n{loaded.sideslip_B}",
+                          highlight=False, markup=False)
+        console.print(f"disturbance G (rows p', r' for [d_L, d_N], 1/(kg m^2)) =\n{loaded.disturbance_matrix}",
+                      highlight=False, markup=False)
+    act = loaded.actuator
+    shape = f"2nd order, {act.natural_frequency_hz:g} Hz, damping {act.damping:g}" if act.order == 2 else \
+        f"1st order, {act.natural_frequency_hz:g} Hz"
+    rate = "none" if act.rate_limit_deg_s is None else f"{act.rate_limit_deg_s:g} deg/s"
+    lines = [
+        f"trim airspeed {loaded.trim_airspeed:g} m/s; sample time {loaded.sample_time:g} s",
+        f"actuator: {shape}; limits aileron {act.aileron_limit_deg:g} deg, rudder {act.rudder_limit_deg:g} deg; "
+        f"rate limit {rate}",
+        f"input delay {loaded.input_delay:g} s ({loaded.input_delay_steps} samples; 2nd-order Pade in design)",
+        f"washout s / (s + {loaded.washout_corner:g})",
+        f"conventions: aileron {loaded.conventions['aileron']}, rudder {loaded.conventions['rudder']}",
+        "standard errors: " + (", ".join(f"{k} {v:.4g}" for k, v in loaded.standard_errors.items()) or "none"),
+        f"source: {loaded.provenance.source} ({loaded.provenance.date})",
+        f"citation: {loaded.provenance.citation}",
+    ]
+    if loaded.provenance.notes:
+        lines.append(f"notes: {loaded.provenance.notes}")
+    for line in lines:
+        console.print(line, highlight=False, markup=False)
+
+
 def main() -> None:
     """Entry point."""
     app()

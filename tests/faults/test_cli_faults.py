@@ -43,6 +43,12 @@ COMMANDS: dict[str, list[str]] = {
 }
 """Commands whose ``{out}`` is the folder they write into (or, for report / replay / export, read)."""
 
+NO_OUT: dict[str, list[str]] = {
+    "models list": ["models", "list"],
+    "models show": ["models", "show", "{file}"],
+}
+"""Commands without an output folder (they only print); ``{file}`` is a model file of the user's."""
+
 FULL_DISK: dict[str, tuple[list[str], int, int]] = {
     "compare": (COMMANDS["compare"], 20_000, 2),
     "design": (COMMANDS["design"], 600, 2),
@@ -57,7 +63,9 @@ FULL_DISK: dict[str, tuple[list[str], int, int]] = {
 NOT_WRITING = {"robustness report": "reads DIR; its writes are covered by the campaign tests",
                "robustness replay": "reads DIR; its writes are covered by the campaign tests",
                "robustness export": "reads DIR; its CSV target is covered below",
-               "fly": "a whole flight per case; its disk-full case is in tests/experiments/test_fly_faults.py"}
+               "fly": "a whole flight per case; its disk-full case is in tests/experiments/test_fly_faults.py",
+               "models list": "prints the packaged models; writes no file",
+               "models show": "prints one model; writes no file"}
 """Commands left out of :data:`FULL_DISK`, with the reason."""
 
 
@@ -72,7 +80,7 @@ def _cli_commands() -> set[str]:
 
 def test_every_command_has_fault_cases():
     commands = _cli_commands()
-    assert commands == set(COMMANDS), "give every CLI command its cases in COMMANDS"
+    assert commands == set(COMMANDS) | set(NO_OUT), "give every CLI command its cases in COMMANDS or NO_OUT"
     assert commands == set(FULL_DISK) | set(NOT_WRITING), "give every command a disk-full case or a reason"
 
 
@@ -183,6 +191,44 @@ def test_toml_input_that_is_a_folder(name, tmp_path):
     out = tmp_path / "out"
     args = [part.format(file=tmp_path, out=out) for part in CONFIG_COMMANDS[name]]
     assert_one_line_error(invoke(args), mentions=(str(tmp_path),))
+
+
+@pytest.mark.parametrize("name", sorted(NO_OUT))
+def test_printing_commands_write_nothing(name, tmp_path, monkeypatch):
+    from uavtrack.models.aircraft_file import packaged_model_text
+
+    source = tmp_path / "model.toml"
+    source.write_text(packaged_model_text("MOD1"))
+    monkeypatch.chdir(tmp_path)
+    outcome = invoke([part.format(file=source) for part in NO_OUT[name]])
+    assert outcome.exit_code == 0, outcome.stdout + outcome.stderr
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["model.toml"]
+
+
+@pytest.mark.parametrize("name", sorted(NO_OUT))
+def test_os_error_reading_a_model_is_one_line(name, monkeypatch, tmp_path):
+    import errno
+
+    import uavtrack.models.aircraft_file as aircraft_file
+
+    def unreadable(*args, **kwargs):
+        raise OSError(errno.EIO, "Input/output error", "ultrastick-nominal.toml")
+
+    monkeypatch.setattr(aircraft_file, "packaged_model_text", unreadable)
+    monkeypatch.setattr(aircraft_file, "_read_text", unreadable)
+    args = [part.format(file=tmp_path / "model.toml") for part in NO_OUT[name]]
+    assert_one_line_error(invoke(args), mentions=("Input/output error",))
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGED_TEXT))
+def test_damaged_model_file(damage, tmp_path):
+    source = tmp_path / f"{damage}.toml"
+    source.write_bytes(DAMAGED_TEXT[damage])
+    assert_one_line_error(invoke(["models", "show", str(source)]), mentions=(str(source),))
+
+
+def test_model_file_that_is_a_folder(tmp_path):
+    assert_one_line_error(invoke(["models", "show", str(tmp_path)]), mentions=(str(tmp_path), "is a folder"))
 
 
 def test_written_files_get_the_mode_of_a_new_file(tmp_path):

@@ -149,24 +149,34 @@ TRACKED = ("phi", "r_bar")
 """Tracked outputs of the design model: roll angle and washed-out yaw rate."""
 
 
-def lateral_model(params: LateralParameters = NOMINAL) -> LinearSystem:
-    """Continuous 3-state model ``[p, r, phi]`` (thesis eq. 1.3), outputs ``p, r, phi``."""
-    G = np.vstack([DISTURBANCE_MATRIX, np.zeros((1, 2))])
+def lateral_model(params: LateralParameters = NOMINAL, *,
+                  disturbance: FloatArray = DISTURBANCE_MATRIX) -> LinearSystem:
+    """Continuous 3-state model ``[p, r, phi]`` (thesis eq. 1.3), outputs ``p, r, phi``.
+
+    ``disturbance`` is the 2 x 2 block of ``G`` (rows ``p'``, ``r'``; default :data:`DISTURBANCE_MATRIX`).
+    """
+    G = np.vstack([disturbance, np.zeros((1, 2))])
     return LinearSystem(A=params.state_matrix(), B=params.input_matrix(), C=np.eye(3), G=G,
                         state_names=STATES, input_names=INPUTS, output_names=STATES,
                         disturbance_names=DISTURBANCES)
 
 
-def sideslip_model() -> LinearSystem:
-    """Continuous UMN 4-state model ``[v, p, r, phi]`` at 17 m/s, outputs ``p, r, phi``."""
-    G = np.vstack([np.zeros((1, 2)), DISTURBANCE_MATRIX, np.zeros((1, 2))])
+def sideslip_model(*, A: FloatArray = SIDESLIP_A, B: FloatArray = SIDESLIP_B,
+                   disturbance: FloatArray = DISTURBANCE_MATRIX) -> LinearSystem:
+    """Continuous 4-state model ``[v, p, r, phi]`` (default the UMN one at 17 m/s), outputs ``p, r, phi``.
+
+    ``A`` (4, 4) and ``B`` (4, 2) default to :data:`SIDESLIP_A` and :data:`SIDESLIP_B`, ``disturbance``
+    (the ``p'``, ``r'`` block of ``G``) to :data:`DISTURBANCE_MATRIX`.
+    """
+    G = np.vstack([np.zeros((1, 2)), disturbance, np.zeros((1, 2))])
     C = np.eye(4)[1:]
-    return LinearSystem(A=SIDESLIP_A, B=SIDESLIP_B, C=C, G=G, state_names=("v", *STATES),
+    return LinearSystem(A=A, B=B, C=C, G=G, state_names=("v", *STATES),
                         input_names=INPUTS, output_names=STATES, disturbance_names=DISTURBANCES)
 
 
 def design_model(params: LateralParameters = NOMINAL, dt: float = SAMPLE_TIME,
-                 delay: float = INPUT_DELAY) -> LinearSystem:
+                 delay: float = INPUT_DELAY, *, washout: float = WASHOUT_CORNER,
+                 disturbance: FloatArray = DISTURBANCE_MATRIX) -> LinearSystem:
     """The 8-state augmented design model (thesis eq. 1.7), ZOH-discretized at ``dt``.
 
     States ``[p, r, phi, delta_a_z1, delta_a_z2, delta_r_z1, delta_r_z2, r_washout]`` (plant,
@@ -182,6 +192,10 @@ def design_model(params: LateralParameters = NOMINAL, dt: float = SAMPLE_TIME,
         Sample time [s] (default :data:`SAMPLE_TIME`, 0.04 s).
     delay : float
         Input delay [s] of the second-order Padé approximation (default :data:`INPUT_DELAY`, 0.2 s).
+    washout : float
+        Corner [rad/s] of the yaw-rate washout (default :data:`WASHOUT_CORNER`, 15 rad/s).
+    disturbance : ndarray, shape (2, 2)
+        Rows ``p'``, ``r'`` of ``G`` for ``[d_L, d_N]`` (default :data:`DISTURBANCE_MATRIX`).
 
     Returns
     -------
@@ -200,8 +214,8 @@ def design_model(params: LateralParameters = NOMINAL, dt: float = SAMPLE_TIME,
     >>> bool(np.isclose(np.abs(np.linalg.eigvals(model.A)).max(), 1.0))  # the roll integrator
     True
     """
-    delayed = series(pade_delay(delay, INPUTS), lateral_model(params))
-    washed = append_output_filter(delayed, first_order_washout(WASHOUT_CORNER, "r", "r_bar"), ["r"])
+    delayed = series(pade_delay(delay, INPUTS), lateral_model(params, disturbance=disturbance))
+    washed = append_output_filter(delayed, first_order_washout(washout, "r", "r_bar"), ["r"])
     order = (*STATES, "delta_a_z1", "delta_a_z2", "delta_r_z1", "delta_r_z2", "r_washout")
     return washed.reorder_states(order).select_outputs(TRACKED).discretize(dt)
 
@@ -212,24 +226,36 @@ TRUTH_PLANTS = ("design", "thesis", "sideslip")
 
 def truth_plant(kind: str, params: LateralParameters = NOMINAL, *, dt: float = SAMPLE_TIME,
                 natural_frequency: float = ACTUATOR_NATURAL_FREQUENCY,
-                damping: float = ACTUATOR_DAMPING, delay_steps: int = INPUT_DELAY_STEPS) -> SampledPlant:
+                damping: float = ACTUATOR_DAMPING, delay_steps: int = INPUT_DELAY_STEPS,
+                delay: float = INPUT_DELAY, washout: float = WASHOUT_CORNER,
+                disturbance: FloatArray = DISTURBANCE_MATRIX, input_limits: FloatArray = INPUT_LIMITS,
+                sideslip: LinearSystem | None = None, actuator: LinearSystem | None = None) -> SampledPlant:
     """A truth plant for simulation, measuring ``[p, r, phi]``.
 
     ``design``
-        the design model itself (Padé delay, washout state inside, no extra delay);
+        the design model itself (Padé delay of ``delay``, washout state inside, no extra delay);
     ``thesis``
         the 3-state plant with 2nd-order actuators and a ``delay_steps``-sample delay (thesis Fig. 1.2);
     ``sideslip``
-        the UMN 4-state model at 17 m/s with the same actuators and delay (``params`` unused).
+        the 4-state model ``sideslip`` (default :func:`sideslip_model`, the UMN one at 17 m/s) with the
+        same actuators and delay (``params`` unused).
+
+    ``actuator`` replaces the second-order lag of ``natural_frequency`` and ``damping`` by another
+    continuous actuator system from ``[delta_a_cmd, delta_r_cmd]`` to ``[delta_a, delta_r]`` (its
+    states follow the airframe's). The defaults of every keyword are the package's constants.
     """
     if kind == "design":
-        model = design_model(params, dt)
+        model = design_model(params, dt, delay, washout=washout, disturbance=disturbance)
         measured = model.with_outputs(np.eye(model.n)[:3], names=STATES)
-        return SampledPlant(measured, 0, INPUT_LIMITS, "design")
+        return SampledPlant(measured, 0, input_limits, "design")
     if kind not in TRUTH_PLANTS:
         raise InvalidValueError(f"kind must be one of {TRUTH_PLANTS}; got {kind!r}")
-    airframe = lateral_model(params) if kind == "thesis" else sideslip_model()
-    actuated = series(second_order_lag(natural_frequency, damping, INPUTS), airframe)
-    actuator_states = actuated.state_names[:4]
+    if kind == "thesis":
+        airframe = lateral_model(params, disturbance=disturbance)
+    else:
+        airframe = sideslip_model(disturbance=disturbance) if sideslip is None else sideslip
+    lag = second_order_lag(natural_frequency, damping, INPUTS) if actuator is None else actuator
+    actuated = series(lag, airframe)
+    actuator_states = actuated.state_names[:lag.n]
     actuated = actuated.reorder_states((*airframe.state_names, *actuator_states))
-    return SampledPlant(actuated.discretize(dt), delay_steps, INPUT_LIMITS, kind)
+    return SampledPlant(actuated.discretize(dt), delay_steps, input_limits, kind)
