@@ -23,7 +23,16 @@ from .design.minimax import MinimaxTracker
 from .errors import InvalidValueError, UavtrackError
 from .experiments import resolve_plants, run_comparison
 from .experiments.compare import default_configs
-from .experiments.config import CONFIGS, load_config
+from .experiments.config import (
+    CONFIGS,
+    DEFAULT_MODEL,
+    ControllerConfig,
+    is_ultrastick,
+    load_config,
+    model_label,
+    model_source,
+    on_model,
+)
 from .experiments.design_output import design_json, design_notes
 from .experiments.outputs import write_comparison, write_meta
 from .experiments.quadrotor import SCENARIOS as QUADROTOR_SCENARIOS
@@ -45,6 +54,29 @@ TABLE_WIDTH = 180
 
 ControllerChoice = StrEnum("ControllerChoice", {name.replace("-", "_"): name for name in CONFIGS})  # type: ignore[misc]
 """Controller ids that ``uavtrack design`` and ``uavtrack tune`` know."""
+
+
+MODEL_HELP = ("aircraft model: a packaged name (NOMINAL, MOD1, MOD2, MOD3; default: the configuration's "
+              "parameters, NOMINAL) or a model file (.toml); see docs/theory/aircraft-models.md")
+ModelOption = Annotated[str | None, typer.Option("--model", help=MODEL_HELP)]
+
+
+def _with_model_record(config: dict[str, object], settings: ControllerConfig) -> dict[str, object]:
+    """``config`` with the ``model`` record added when the model is not the default (default: unchanged)."""
+    record = settings.model_record()
+    return config if record is None else {**config, "model": record}
+
+
+def _ultrastick_only(command: str, model: str | None) -> None:
+    """Refuse, in one line, a ``--model`` other than the default for a command that flies the Ultrastick only."""
+    if model is None:
+        return
+    source = model_source(model)
+    if source == DEFAULT_MODEL:
+        return
+    kind = "an Ultrastick derivative set" if is_ultrastick(source) else "not an Ultrastick model"
+    raise InvalidValueError(f"--model {model}: {command} supports the nominal Ultrastick 25e only (NOMINAL); "
+                            f"the model is {kind}")
 
 
 EXIT_INTERRUPTED = 130
@@ -89,11 +121,26 @@ def compare(
     disturbances: Annotated[bool, typer.Option("--disturbances", help="also run with the disturbance steps")] = False,
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/compare"),
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress display")] = False,
+    model: ModelOption = None,
 ) -> None:
-    """Thesis Chapter 2 and 3 comparisons: design, fly the roll doublet, print and save the tables and figures."""
+    """Thesis Chapter 2 and 3 comparisons: design, fly the roll doublet, print and save the tables and figures.
+
+    With --model every controller is designed on that model and flown on its truth plants (design, thesis; sideslip when the model has a 4-state form: --plant all leaves it out otherwise, --plant sideslip is refused); --plant nonlinear needs an Ultrastick model.
+    """  # noqa: E501 (one paragraph per line: the help rewraps them)
+    from .experiments.compare import check_plants
+
     plants = resolve_plants(plant)
+    source = DEFAULT_MODEL if model is None else model_source(model)
+    skipped = None
+    if source != DEFAULT_MODEL and "sideslip" in plants and "all" in [p.strip() for p in plant.split(",")]:
+        from .experiments.config import aircraft_model
+
+        if aircraft_model(source).sideslip_A is None:
+            plants = tuple(p for p in plants if p != "sideslip")
+            skipped = f"sideslip: skipped (model {aircraft_model(source).name} has no 4-state form)"
+    check_plants(plants, source)
     prepare_output_dir(out)
-    configs = default_configs()
+    configs = default_configs(source)
     with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
                   console=errors, transient=True, disable=quiet) as bar:
         total = len(plants) * (2 if disturbances else 1) * len(configs)
@@ -111,6 +158,8 @@ def compare(
     Console(width=max(console.width, TABLE_WIDTH), emoji=False).print(table, highlight=False)
     for name, reason in comparison.unavailable:
         console.print(f"{name}: {reason}")
+    if skipped is not None:
+        console.print(skipped, highlight=False, markup=False)
     if not quiet:
         console.print(f"wrote {len(written)} files to {out}/")
 
@@ -122,22 +171,23 @@ def design(
     config: Annotated[Path | None, typer.Option(help="TOML file overriding the default weights")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/design"),
+    model: ModelOption = None,
 ) -> None:
-    """Design one controller and print its gains and diagnostics."""
+    """Design one controller and print its gains and diagnostics (on --model's design model when given)."""
     name = str(controller.value)
     try:
-        settings = load_config(name, config)
+        settings = on_model(load_config(name, config), model)
         prepare_output_dir(out)
         result = settings.design()
     except ImportError as exc:
         _fail(Exception(f"{name} is not available: {exc}"))
     payload = design_json(settings, result)
     atomic_write_text(out / f"{name}.json", json.dumps(payload, indent=2) + "\n")
-    write_meta(out, f"design {name}", settings.to_json())
+    write_meta(out, f"design {name}", _with_model_record(settings.to_json(), settings))
     if as_json:
         typer.echo(json.dumps(payload))
         return
-    console.print(f"[bold]{name}[/] on the {settings.parameters} design model, dt = {settings.dt} s")
+    console.print(f"[bold]{name}[/] on the {escape(model_label(settings))} design model, dt = {settings.dt} s")
     for line in design_notes({name: settings}):
         console.print(line, highlight=False)
     if isinstance(result, LQTracker):
@@ -164,14 +214,20 @@ def tune(
     budget: Annotated[int, typer.Option(help="largest number of simulations")] = 400,
     out: Annotated[Path, typer.Option(help="output directory")] = Path("results/tune"),
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress display")] = False,
+    model: ModelOption = None,
 ) -> None:
-    """Tune a controller by the thesis' rules (shortest Ts1 + Ts2, overshoot <= 5 %, commands <= 90 % of limits)."""
+    """Tune a controller by the thesis' rules (shortest Ts1 + Ts2, overshoot <= 5 %, commands <= 90 % of limits).
+
+    With --model the designs use that model and the doublet is flown on its truth plant --plant.
+    """
+    from .experiments.compare import check_plants
+
     name = str(controller.value)
     if budget < 1:
         raise InvalidValueError(f"--budget must be a whole number >= 1 (simulations); got {budget}")
-    start = load_config(name, config)
+    start = on_model(load_config(name, config), model)
     start_point(start)  # every tunable start value can be searched (before any folder or simulation)
-    resolve_plants(plant)
+    check_plants(resolve_plants(plant), start.parameters)
     prepare_output_dir(out)
     with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
                   console=errors, transient=True, disable=quiet) as bar:
@@ -182,8 +238,8 @@ def tune(
     tuned = result.config.to_json()
     toml_text = config_toml(tuned)
     atomic_write_text(out / f"{name}.toml", toml_text)
-    write_meta(out, f"tune {name}", {"start": start.to_json(), "plant": plant, "budget": budget,
-                                     "tuned": tuned, "evaluations": result.evaluations})
+    write_meta(out, f"tune {name}", _with_model_record({"start": start.to_json(), "plant": plant, "budget": budget,
+                                                        "tuned": tuned, "evaluations": result.evaluations}, start))
     e0, e1 = result.initial, result.evaluation
     console.print(f"start: Ts1 + Ts2 = {e0.Ts1_s + e0.Ts2_s:.2f} s ({e0.reason}); "
                   f"tuned: Ts1 = {e1.Ts1_s:.2f} s, Ts2 = {e1.Ts2_s:.2f} s, overshoot {100 * e1.overshoot:.1f} % "
@@ -371,6 +427,9 @@ def fly(
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress display")] = False,
     force: Annotated[bool, typer.Option("--force", help="let --write-plan overwrite an existing file")] = False,
+    model: Annotated[str | None, typer.Option("--model", help="aircraft model: fly flies the JSBSim Ultrastick 25e "
+                                              "with the nominal design, so only NOMINAL (or a copy of its file) is "
+                                              "accepted")] = None,
 ) -> None:
     """Fly the nonlinear 6-DOF Ultrastick (JSBSim) through the flight plan with sensors and wind (exit 1 when
     the flight does not complete, or with --campaign when a claim of the thesis' HIL campaign, Sec. 4.5, fails;
@@ -380,6 +439,7 @@ def fly(
     from .experiments.fly.plan_file import write_default_plan
     from .experiments.fly.runner import fly_config, run_fly, run_fly_campaign
 
+    _ultrastick_only("fly", model)
     if write_plan is not None:
         write_default_plan(write_plan, force=force)
         console.print(f"wrote the default flight plan to {write_plan}", highlight=False, markup=False)
@@ -470,6 +530,7 @@ def export_c(
                                          "not)")] = "nominal",
     check: Annotated[Path | None, typer.Option("--check", help="recompile this export folder and compare it with "
                                                "the Python design of its meta.json (exit 1 on a mismatch)")] = None,
+    model: ModelOption = None,
 ) -> None:
     """Write a controller as a self-contained C99 module (NAME.h, NAME.c, NAME_demo.c, README.md, meta.json).
 
@@ -480,9 +541,9 @@ def export_c(
     from .experiments.export import check_export, export_controller
 
     if check is not None:
-        if controller is not None or out is not None or variant != "nominal":
-            raise InvalidValueError("--check DIR takes no CONTROLLER, --out or --variant; it checks an existing "
-                                    "export")
+        if controller is not None or out is not None or variant != "nominal" or model is not None:
+            raise InvalidValueError("--check DIR takes no CONTROLLER, --out, --variant or --model; it checks an "
+                                    "existing export with the model its meta.json records")
         report = check_export(check)
         for case in ("roll_doublet", "random"):
             result = report[case]
@@ -497,7 +558,7 @@ def export_c(
     if out is None:
         raise InvalidValueError("--out DIR is required: the folder the C module is written to")
     result = export_controller(controller, config, precision=precision.value, prefix=prefix, out=out,
-                               variant=variant)
+                               variant=variant, model=model)
     if result.comparison is not None:
         for case in ("roll_doublet", "random"):
             console.print(f"{case}: max |u_C - u_Python| = {result.comparison[case]['max_abs_diff']:.3g} rad",
@@ -547,8 +608,13 @@ def robustness_run(
     dist: Annotated[str, typer.Option(help="Monte Carlo distribution: uniform, normal or corner")] = "uniform",
     out: Annotated[Path, typer.Option(help="campaign folder")] = Path("results/robustness"),
     quiet: Annotated[bool, typer.Option("--quiet", help="final summary only")] = False,
+    model: Annotated[str | None, typer.Option("--model", help="aircraft model: NOMINAL (or a copy of its file) "
+                                              "only; the uncertain parameters and corner plants are built from "
+                                              "the nominal Ultrastick 25e (docs/theory/aircraft-models.md)")
+                     ] = None,
 ) -> None:
     """Run a campaign: every corner of every level, stability, saturation, settling; ``summary.json``."""
+    _ultrastick_only("robustness run", model)
     from .experiments.robustness import ProgressPrinter
     from .experiments.robustness.job import levels_from_text, robustness_config, run_robustness
 

@@ -66,7 +66,7 @@ def test_unknown_field_raises_naming_file_and_field(
         ("R_diag = [1.0, 'x']\n", "R_diag.1: Input should be a valid number"),
         (
             "parameters = 'MOD9'\n",
-            "parameters: Input should be 'NOMINAL', 'MOD1', 'MOD2' or 'MOD3'",
+            "parameters: expected one of NOMINAL, MOD1, MOD2, MOD3 or a model file (.toml), found 'MOD9'",
         ),
         (
             "[prestabilize]\nmethod = 'riccati'\n",

@@ -13,12 +13,13 @@ from ..analysis.comparison import Comparison, ComparisonRun
 from ..analysis.metrics import roll_doublet_metrics
 from ..design.controller import Controller
 from ..errors import InvalidValueError
+from ..models.plant import SampledPlant
 from ..models.ultrastick import SAMPLE_TIME, TRUTH_PLANTS, truth_plant
 from ..sim import roll_doublet, simulate
 from ..sim.linear.result import SimulationResult
 from ..sim.linear.scenario import Scenario
 from ..status import RunStatus
-from .config import CONFIGS, ControllerConfig
+from .config import CONFIGS, DEFAULT_MODEL, ControllerConfig, aircraft_model, is_ultrastick
 
 COMPARED = ("lq-tracker", "ff", "integral-ff", "simple-lq", "pid", "lq-servo", "mpc", "hinf", "minimax")
 """Controller ids of the comparison, in the thesis' order."""
@@ -76,9 +77,40 @@ def _fly_nonlinear(controller: Controller, scenario: Scenario) -> SimulationResu
     return fly_roll_doublet(JSBSimAircraft(), controller, scenario)
 
 
-def default_configs() -> dict[str, ControllerConfig]:
-    """The tuned default configuration of every compared controller."""
-    return {name: CONFIGS[name]() for name in COMPARED if name in CONFIGS}
+def _truth_plant(plant_id: str, configs: dict[str, ControllerConfig]) -> SampledPlant:
+    """The truth plant of the compared configurations' model (they share one; the package's by default)."""
+    models = {config.parameters for config in configs.values()}
+    if len(models) > 1:
+        raise InvalidValueError(f"the compared configurations name different models: {sorted(models)}")
+    return next(iter(configs.values())).truth_plant(plant_id) if models - {DEFAULT_MODEL} else truth_plant(plant_id)
+
+
+def default_configs(model: str = DEFAULT_MODEL) -> dict[str, ControllerConfig]:
+    """The tuned default configuration of every compared controller, on the aircraft model ``model``.
+
+    ``model`` is a ``parameters`` value (:func:`~uavtrack.experiments.config.model_source`).
+    """
+    if model == DEFAULT_MODEL:
+        return {name: CONFIGS[name]() for name in COMPARED if name in CONFIGS}
+    return {name: CONFIGS[name]().with_model(model) for name in COMPARED if name in CONFIGS}
+
+
+def check_plants(plants: Sequence[str], model: str) -> None:
+    """Refuse, in one line, a plant the model cannot give.
+
+    ``nonlinear`` flies the JSBSim Ultrastick 25e: only with a packaged Ultrastick model; ``sideslip`` needs the
+    model's 4-state form.
+    """
+    if model == DEFAULT_MODEL:
+        return
+    if NONLINEAR in plants and not is_ultrastick(model):
+        raise InvalidValueError(f"--plant nonlinear flies the JSBSim Ultrastick 25e only; --model {model} is not "
+                                "an Ultrastick model (NOMINAL, MOD1, MOD2, MOD3)")
+    if "sideslip" in plants:
+        aircraft = aircraft_model(model)
+        if aircraft.sideslip_A is None:
+            raise InvalidValueError(f"--plant sideslip: model {aircraft.name} ({model}) has no 4-state form "
+                                    "([four_state] or [four_state_beta]); choose --plant design,thesis")
 
 
 def run_comparison(
@@ -138,7 +170,7 @@ def run_comparison(
     runs = []
     for plant_id in plants:
         nonlinear = plant_id == NONLINEAR
-        plant = None if nonlinear else truth_plant(plant_id)
+        plant = None if nonlinear else _truth_plant(plant_id, chosen)
         # the 6-DOF aircraft has no torque-step input: it flies the undisturbed doublet only
         for disturbed in (False,) if nonlinear else settings:
             scenario = roll_doublet(SAMPLE_TIME if plant is None else plant.dt, disturbances=disturbed)
@@ -155,4 +187,7 @@ def run_comparison(
     settings_used: dict[str, object] = {
         "plants": list(plants), "disturbances": disturbances, "controllers": list(chosen),
         "designs": {name: c.to_json() for name, c in chosen.items()}}
+    records = {c.parameters: c.model_record() for c in chosen.values()}
+    if set(records) - {DEFAULT_MODEL}:
+        settings_used["model"] = next(iter(records.values()))
     return Comparison(tuple(runs), tuple(unavailable), settings_used)

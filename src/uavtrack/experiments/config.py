@@ -18,14 +18,17 @@ below were produced by the command named next to them.
 
 from __future__ import annotations
 
+import hashlib
 import tomllib
 from dataclasses import dataclass
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any, ClassVar, Literal, cast
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from .._types import FloatArray
 from ..design import (
     LQTracker,
     NoPrestabilization,
@@ -51,9 +54,12 @@ from ..design.baselines.mpc import design_mpc, design_mpc_disturbance
 from ..design.baselines.pid import UMN_YAW_DAMPER, PIDDesign, design_pid
 from ..design.controller import Controller
 from ..design.minimax import design_minimax_tracker
-from ..errors import InvalidValueError
+from ..errors import InvalidValueError, UavtrackError
 from ..estimation.inversion_ude import design_inversion_ude
+from ..models.aircraft_file import PACKAGED_MODELS, load_aircraft_model, packaged_model_text
+from ..models.aircraft_model import AircraftModel
 from ..models.linear import LinearSystem
+from ..models.plant import SampledPlant
 from ..models.ultrastick import (
     INPUT_DELAY_STEPS,
     INPUT_LIMITS,
@@ -61,10 +67,108 @@ from ..models.ultrastick import (
     SAMPLE_TIME,
     design_model,
     lateral_model,
+    truth_plant,
 )
 
 MEASURED_STATES = (0, 1, 2)
 """The design-model states a lateral controller measures: ``p, r, phi``."""
+
+DEFAULT_MODEL = "NOMINAL"
+"""The aircraft model of a configuration that names none (the packaged Ultrastick 25e nominal model)."""
+
+
+def _packaged_sha256(name: str) -> str:
+    return hashlib.sha256(packaged_model_text(name).encode("utf-8")).hexdigest()
+
+
+@cache
+def _packaged_aircraft(name: str) -> AircraftModel:
+    return load_aircraft_model(name)
+
+
+@lru_cache(maxsize=32)
+def _file_aircraft(path: str, sha256: str) -> AircraftModel:
+    del sha256  # part of the cache key: an edited file is read again
+    return load_aircraft_model(Path(path))
+
+
+def _file_bytes(source: str) -> bytes:
+    try:
+        return Path(source).read_bytes()
+    except FileNotFoundError as exc:
+        raise InvalidValueError(f"model: file {source} does not exist") from exc
+    except OSError as exc:
+        raise InvalidValueError(f"model: file {source} cannot be read: {exc.strerror or exc}") from exc
+
+
+def aircraft_model(source: str) -> AircraftModel:
+    """The aircraft model a configuration's ``parameters`` names: a packaged name (exact case) or a ``.toml`` file.
+
+    Packaged models are read once; a file is read again when its bytes change.
+    """
+    if source in PACKAGED_MODELS:
+        return _packaged_aircraft(source)
+    return _file_aircraft(source, hashlib.sha256(_file_bytes(source)).hexdigest())
+
+
+def model_source(model: str | Path) -> str:
+    """The ``parameters`` value of a ``--model`` option: a packaged name (any case, returned upper case) or a file.
+
+    A file whose bytes are those of a packaged model's file is that model (so ``--model`` with a copy of the
+    NOMINAL file is the default, with byte-identical outputs); another file is returned as its absolute path,
+    after it has been loaded and checked. Raises the loader's one-line errors.
+
+    Examples
+    --------
+    >>> model_source("mod1")
+    'MOD1'
+    """
+    text = str(model)
+    if text.upper() in PACKAGED_MODELS:
+        return text.upper()
+    if not text.endswith(".toml") and not Path(text).exists():
+        raise InvalidValueError(f"--model: expected one of {', '.join(PACKAGED_MODELS)} or a model file (.toml); "
+                                f"got {text!r}")
+    digest = hashlib.sha256(_file_bytes(text)).hexdigest()
+    for name in PACKAGED_MODELS:
+        if digest == _packaged_sha256(name):
+            return name
+    path = str(Path(text).resolve())
+    aircraft_model(path)  # checked now, before any folder or design
+    return path
+
+
+def model_record(source: str) -> dict[str, Any] | None:
+    """What ``meta.json`` records of a configuration's model: ``None`` for the default, else name, source, sha256.
+
+    ``source`` is the ``parameters`` value; ``sha256`` is that of the model file's bytes (the packaged file for a
+    packaged name).
+    """
+    if source == DEFAULT_MODEL:
+        return None
+    aircraft = aircraft_model(source)
+    digest = _packaged_sha256(source) if source in PACKAGED_MODELS else hashlib.sha256(_file_bytes(source)).hexdigest()
+    return {"name": aircraft.name, "source": source, "sha256": digest}
+
+
+def on_model(settings: ControllerConfig, model: str | Path | None) -> ControllerConfig:
+    """``settings`` on the model of a ``--model`` option (:func:`model_source`); unchanged without one."""
+    if model is None:
+        return settings
+    source = model_source(model)
+    return settings if source == settings.parameters else settings.with_model(source)
+
+
+def model_label(settings: ControllerConfig) -> str:
+    """How outputs name the model: the packaged name, or ``NAME (file FILE)`` for a model file."""
+    if settings.parameters in PACKAGED_MODELS:
+        return settings.parameters
+    return f"{settings.aircraft().name} (file {Path(settings.parameters).name})"
+
+
+def is_ultrastick(source: str) -> bool:
+    """Whether a ``parameters`` value is one of the packaged Ultrastick 25e models (JSBSim flies only those)."""
+    return source in PACKAGED_MODELS
 
 
 @dataclass(frozen=True)
@@ -107,17 +211,97 @@ class PrestabilizationConfig(BaseModel):
 
 
 class ControllerConfig(BaseModel):
-    """Common part: the parameter set and sample time of the design model."""
+    """Common part: the aircraft model and the sample time of the design model.
+
+    ``parameters`` names the aircraft model: a packaged one (``NOMINAL``, ``MOD1``, ``MOD2``, ``MOD3``, in
+    capitals) or a model file (a path ending in ``.toml``, relative to the current folder). The designs use its
+    derivatives, delay, washout, disturbance matrix and surface limits, and the truth plants of ``compare`` and
+    ``tune`` are built from it. ``dt`` defaults to the model's sample time.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
     controller_id: ClassVar[str] = ""
     TUNABLE: ClassVar[tuple[Tunable, ...]] = ()
-    parameters: Literal["NOMINAL", "MOD1", "MOD2", "MOD3"] = "NOMINAL"
+    parameters: str = DEFAULT_MODEL
     dt: float = SAMPLE_TIME
 
+    @model_validator(mode="before")
+    @classmethod
+    def _model_sample_time(cls, data: Any) -> Any:
+        """Without ``dt``, a model file's sample time (the packaged models' is the default)."""
+        if isinstance(data, dict) and "dt" not in data:
+            source = data.get("parameters")
+            if isinstance(source, str) and source not in PACKAGED_MODELS and source.endswith(".toml"):
+                try:
+                    return {**data, "dt": aircraft_model(source).sample_time}
+                except (UavtrackError, np.linalg.LinAlgError):
+                    return data  # reported by the field's own check
+        return data
+
+    @field_validator("parameters")
+    @classmethod
+    def _known_model(cls, value: str) -> str:
+        if value in PACKAGED_MODELS:
+            return value
+        if not value.endswith(".toml"):
+            raise ValueError(f"expected one of {', '.join(PACKAGED_MODELS)} or a model file (.toml), found {value!r}")
+        try:
+            aircraft_model(value)
+        except (UavtrackError, np.linalg.LinAlgError) as exc:
+            raise ValueError(str(exc).splitlines()[0]) from exc
+        return value
+
+    def aircraft(self) -> AircraftModel:
+        """The configured aircraft model (loaded and checked)."""
+        return aircraft_model(self.parameters)
+
+    def _custom(self) -> AircraftModel | None:
+        """The aircraft model when it is not the default (the default keeps the package's constants)."""
+        return None if self.parameters == DEFAULT_MODEL else self.aircraft()
+
+    def input_limits(self) -> FloatArray:
+        """``[delta_a, delta_r]`` saturation limits [rad] of the model."""
+        aircraft = self._custom()
+        return INPUT_LIMITS if aircraft is None else aircraft.actuator.input_limits
+
+    def input_delay_steps(self) -> int:
+        """The model's input delay in whole samples of ``dt``."""
+        aircraft = self._custom()
+        return INPUT_DELAY_STEPS if aircraft is None else int(round(aircraft.input_delay / self.dt))
+
+    def lateral(self) -> LinearSystem:
+        """The continuous 3-state model ``[p, r, phi]`` of the model."""
+        aircraft = self._custom()
+        return lateral_model(PARAMETER_SETS[self.parameters]) if aircraft is None else aircraft.lateral_model()
+
+    def truth_plant(self, kind: str) -> SampledPlant:
+        """The truth plant ``kind`` (``design``, ``thesis``, ``sideslip``) of the model.
+
+        ``sideslip`` needs the model's 4-state form: :class:`InvalidValueError` when it has none.
+        """
+        aircraft = self._custom()
+        return truth_plant(kind) if aircraft is None else aircraft.truth_plant(kind)
+
+    def model_record(self) -> dict[str, Any] | None:
+        """``meta.json``'s record of the model (:func:`model_record`): ``None`` for the default."""
+        return model_record(self.parameters)
+
+    def with_model(self, source: str) -> ControllerConfig:
+        """This configuration on another model (``source`` as from :func:`model_source`); ``dt`` follows the
+        model unless the configuration set it."""
+        data = self.to_json()
+        data["parameters"] = source
+        if "dt" not in self.model_fields_set:
+            data.pop("dt")
+        return type(self).model_validate(data)
+
     def model(self) -> LinearSystem:
-        """The 8-state design model of the configured parameter set."""
-        return design_model(PARAMETER_SETS[self.parameters], self.dt)
+        """The 8-state design model of the configured aircraft model."""
+        aircraft = self._custom()
+        if aircraft is None:
+            return design_model(PARAMETER_SETS[self.parameters], self.dt)
+        return design_model(aircraft.parameters, self.dt, aircraft.input_delay, washout=aircraft.washout_corner,
+                            disturbance=aircraft.disturbance_matrix)
 
     def design(self) -> Any:
         """The design result (gains and diagnostics)."""
@@ -125,7 +309,7 @@ class ControllerConfig(BaseModel):
 
     def build(self, design: Any) -> Controller:
         """The design on the controller protocol, measuring ``p, r, phi``, saturating at the limits."""
-        return design.controller(measured=MEASURED_STATES, input_limits=INPUT_LIMITS, name=self.controller_id)
+        return design.controller(measured=MEASURED_STATES, input_limits=self.input_limits(), name=self.controller_id)
 
     def controller(self) -> Controller:
         """Design and build."""
@@ -197,7 +381,13 @@ class UDEBVariant:
 
     def disturbance_controller(self) -> Controller:
         """The tuned controller wrapped with the UDEB (3-state model, known delay, 0.32 s low-pass)."""
-        return with_udeb(self.controller(), name=self.controller_id)  # type: ignore[attr-defined]
+        config = cast(ControllerConfig, self)
+        aircraft = config._custom()
+        if aircraft is None:
+            return with_udeb(config.controller(), name=self.controller_id)
+        return with_udeb(config.controller(), params=aircraft.parameters, dt=config.dt,
+                         input_delay=config.input_delay_steps(), input_limits=config.input_limits(),
+                         name=self.controller_id)
 
 
 def _pole_tunables(field: str, count: int) -> tuple[Tunable, ...]:
@@ -253,9 +443,9 @@ class MinimaxConfig(LQTrackerConfig):
 
     def build(self, design: Any) -> Controller:
         """With the inversion UDE on ``p, r`` of the 3-state model, the known delay and the low-pass."""
-        aircraft = lateral_model(PARAMETER_SETS[self.parameters]).discretize(self.dt)
-        estimator = design_inversion_ude(aircraft, measured=(0, 1), input_delay=INPUT_DELAY_STEPS)
-        return design.controller(estimator, measured=MEASURED_STATES, input_limits=INPUT_LIMITS,
+        aircraft = self.lateral().discretize(self.dt)
+        estimator = design_inversion_ude(aircraft, measured=(0, 1), input_delay=self.input_delay_steps())
+        return design.controller(estimator, measured=MEASURED_STATES, input_limits=self.input_limits(),
                                  name=self.controller_id)
 
 
@@ -360,12 +550,12 @@ class PIDConfig(UDEBVariant, ControllerConfig):
     def design(self) -> PIDDesign:
         """The PID gains."""
         return design_pid(K_p=self.K_p, K_i=self.K_i, K_d=self.K_d, yaw_gain=self.yaw_gain,
-                          yaw_corner=self.yaw_corner, dt=self.dt, aileron_limit=float(INPUT_LIMITS[0]),
+                          yaw_corner=self.yaw_corner, dt=self.dt, aileron_limit=float(self.input_limits()[0]),
                           windup_fraction=self.windup_fraction)
 
     def build(self, design: Any) -> Controller:
         """The PID needs no state reconstruction."""
-        return design.controller(input_limits=INPUT_LIMITS, name=self.controller_id)
+        return design.controller(input_limits=self.input_limits(), name=self.controller_id)
 
 
 class MPCConfig(ControllerConfig):
@@ -390,10 +580,11 @@ class MPCConfig(ControllerConfig):
     def disturbance_controller(self) -> Controller:
         """The variant of the disturbance runs: exact delay states, ``Omega d^`` in the prediction from the UDE and
         input levels weighted about the steady input the estimate needs (its own tuned weights)."""
-        aircraft = lateral_model(PARAMETER_SETS[self.parameters])
+        aircraft = self.lateral()
+        extra = {} if self._custom() is None else {"delay_steps": self.input_delay_steps()}
         design = design_mpc_disturbance(aircraft, dt=self.dt, horizon_prediction=self.horizon_prediction,
-                                        horizon_control=self.horizon_control)
-        return design.controller(input_limits=INPUT_LIMITS, name=self.controller_id)
+                                        horizon_control=self.horizon_control, **extra)
+        return design.controller(input_limits=self.input_limits(), name=self.controller_id)
 
     def design(self) -> Any:
         """Design the static-gain MPC."""
@@ -439,14 +630,14 @@ class HinfConfig(ControllerConfig):
 
     def disturbance_controller(self) -> Controller:
         """The variant with the shaped torque input and the UDE estimate as a known input (Chapter 3)."""
-        aircraft = lateral_model(PARAMETER_SETS[self.parameters]).discretize(self.dt)
-        estimator = design_inversion_ude(aircraft, measured=(0, 1), input_delay=INPUT_DELAY_STEPS)
+        aircraft = self.lateral().discretize(self.dt)
+        estimator = design_inversion_ude(aircraft, measured=(0, 1), input_delay=self.input_delay_steps())
         design = design_hinf_disturbance(
             self.model(), Wd_shape=(self.Wd_shape[0], self.Wd_shape[1]), Wn_d=tuple(self.Wn_d), estimator=estimator,
             tau=self.tau,
             We1_gain=self.We1_gain, We1_zero=self.disturbance_We1_zero, We1_pole=self.We1_pole,
             We2_gain=self.We2_gain, Wp=self.Wp, Wu=self.Wu, Wn=self.Wn, Wd=self.Wd, reduce_to=self.reduce_to)
-        return design.controller(estimator=estimator, measured=MEASURED_STATES, input_limits=INPUT_LIMITS,
+        return design.controller(estimator=estimator, measured=MEASURED_STATES, input_limits=self.input_limits(),
                                  name=self.controller_id)
 
 
@@ -481,7 +672,8 @@ def load_config(controller: str, path: Path | None) -> ControllerConfig:
     try:
         return cls.model_validate(data)
     except ValidationError as exc:
-        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors())
+        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg'].removeprefix('Value error, ')}"
+                             for e in exc.errors())
         raise InvalidValueError(f"config file {path}: {problems}") from exc
 
 

@@ -23,11 +23,11 @@ from .._validation import positive_scalar, whole_number
 from ..analysis.metrics import roll_doublet_metrics
 from ..conventions import RAD_TO_DEG
 from ..errors import InvalidValueError, UavtrackError
-from ..models.ultrastick import AILERON_LIMIT, RUDDER_LIMIT, truth_plant
+from ..models.ultrastick import AILERON_LIMIT, RUDDER_LIMIT
 from ..sim import roll_doublet, simulate
 from ..sim.linear.scenario import ROLL_DOUBLET_TIMES
 from ..status import RunStatus
-from .config import ControllerConfig, Tunable
+from .config import DEFAULT_MODEL, ControllerConfig, Tunable
 
 AILERON_LIMIT_DEG = AILERON_LIMIT * RAD_TO_DEG
 RUDDER_LIMIT_DEG = RUDDER_LIMIT * RAD_TO_DEG
@@ -202,7 +202,7 @@ def evaluate(config: ControllerConfig, plant_id: str = "thesis") -> Evaluation:
         controller = config.controller()
     except (UavtrackError, np.linalg.LinAlgError, ValueError) as exc:
         return Evaluation(2 * INFEASIBLE, False, f"design failed: {exc}".splitlines()[0])
-    plant = truth_plant(plant_id)
+    plant = config.truth_plant(plant_id)
     scenario = roll_doublet(plant.dt)
     result = simulate(plant, controller, scenario)
     if result.status != RunStatus.OK:
@@ -211,7 +211,11 @@ def evaluate(config: ControllerConfig, plant_id: str = "thesis") -> Evaluation:
     over = overshoot(result.output("phi"), result.ref[:, 0], plant.dt)
     settle = metrics.Ts1_s + metrics.Ts2_s
     penalty, reasons = 0.0, []
-    peak_fraction = max(metrics.peak_da_deg / AILERON_LIMIT_DEG, metrics.peak_dr_deg / RUDDER_LIMIT_DEG)
+    if config.parameters == DEFAULT_MODEL:
+        aileron_deg, rudder_deg = AILERON_LIMIT_DEG, RUDDER_LIMIT_DEG
+    else:
+        aileron_deg, rudder_deg = (float(v) * RAD_TO_DEG for v in config.input_limits())
+    peak_fraction = max(metrics.peak_da_deg / aileron_deg, metrics.peak_dr_deg / rudder_deg)
     if metrics.saturated or peak_fraction > LIMIT_MARGIN:
         penalty += INFEASIBLE + 100 * peak_fraction
         reasons.append("saturates" if metrics.saturated else f"peak command at {100 * peak_fraction:.0f} % of a limit")

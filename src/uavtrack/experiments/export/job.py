@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
 from ... import __version__
 from ..._files import atomic_write_text, prepare_output_dir
@@ -26,10 +27,9 @@ from ...export.c_code import CModule, DemoPlant, Precision, Signal, c_module, ch
 from ...export.float_bound import float_command_bound, piecewise_float_bound
 from ...export.piecewise import PiecewiseForm, piecewise_form
 from ...export.steady import BumplessStart, bumpless_start, piecewise_start
-from ...models.ultrastick import INPUT_LIMITS
 from ...sim.linear.scenario import roll_doublet
 from ...sim.robust.linear_form import LinearForm, linear_form
-from ..config import MEASURED_STATES, ControllerConfig, config_class, load_config
+from ..config import MEASURED_STATES, ControllerConfig, config_class, load_config, model_label, model_record, on_model
 from ..outputs import git_revision, write_meta
 from .compiled import CompiledModule, compile_module
 
@@ -123,6 +123,14 @@ def _check_out(out: Path) -> None:
                               "give a new or empty folder")
 
 
+def _model_sentence(settings: ControllerConfig) -> str:
+    """The README's sentence on a model that is not the default (empty for the default)."""
+    record = settings.model_record()
+    if record is None:
+        return ""
+    return f" Aircraft model {record['name']} from `{record['source']}` (sha256 `{record['sha256']}`)."
+
+
 def _readme(name: str, settings: ControllerConfig, module: CModule, precision: str, steady_reason: str) -> str:
     P = module.prefix
     revision = git_revision()
@@ -132,15 +140,16 @@ def _readme(name: str, settings: ControllerConfig, module: CModule, precision: s
     return (
         f"# `{P}`: the {name} controller in C99\n\n"
         f"Exported by `uavtrack export {name}` (uavtrack {__version__}"
-        f"{f', git revision {revision}' if revision else ''}) from the {settings.parameters} design model; the "
-        f"configuration is in `meta.json`. Files: `{P}.h` (API, sizes, signal names), `{P}.c` (the controller), "
+        f"{f', git revision {revision}' if revision else ''}) from the {model_label(settings)} design model; the "
+        f"configuration is in `meta.json`.{_model_sentence(settings)} Files: `{P}.h` (API, sizes, signal names), "
+        f"`{P}.c` (the controller), "
         f"`{P}_demo.c` (the roll doublet on the discrete design model).\n\n"
         f"Numbers are `{precision}`. Sample time {settings.dt:g} s: call `{P}_step` once per sample with the "
         "reference of this sample (`r_now`) and of the next one (`r_next`).\n\n"
         "| argument | signal | unit | meaning |\n| --- | --- | --- | --- |\n" + rows + "\n"
         "Signs: feedback `u = u_ff - K x`; `delta_a > 0` gives `p > 0`, `delta_r > 0` the uavtrack sign of the "
         f"rudder. Commands are clamped to `{P}_limit` "
-        f"({', '.join(f'{np.rad2deg(v):g} deg' for v in INPUT_LIMITS)}).\n\n"
+        f"({', '.join(f'{np.rad2deg(v):g} deg' for v in settings.input_limits())}).\n\n"
         f"`{P}_init(&memory, y, r_now)`: {steady_reason}.\n\n"
         "Build and run the demonstration:\n\n"
         f"    cc -std=c99 -Wall -Wextra -pedantic -O2 {P}_demo.c {P}.c -o {P}_demo && ./{P}_demo\n\n"
@@ -153,13 +162,15 @@ def _readme(name: str, settings: ControllerConfig, module: CModule, precision: s
 
 
 def export_controller(name: str, config: Path | None, *, precision: Precision, prefix: str | None, out: Path,
-                      variant: str = "nominal") -> ExportResult:
+                      variant: str = "nominal", model: str | Path | None = None) -> ExportResult:
     """Design ``name``, write its C module into ``out`` and, when a compiler is found, compare it with Python.
 
     Every argument is checked before any work or any file: the controller id, the configuration, the variant,
     the prefix (default: the id with ``_`` for ``-``) and ``out`` (new, empty or an earlier export folder).
+    ``model`` (a packaged name or a model file) replaces the configuration's model; a model that is not the
+    default is named in the README and recorded (name, source, sha256) in ``meta.json``.
     """
-    settings = load_config(name, config)
+    settings = on_model(load_config(name, config), model)
     if precision not in ("double", "float"):
         raise InvalidValueError(f"--precision must be double or float; got {precision!r}")
     if variant not in VARIANTS:
@@ -170,14 +181,14 @@ def export_controller(name: str, config: Path | None, *, precision: Precision, p
     form = export_form(name, controller, variant)
     prepare_output_dir(out)
     start = export_start(form, settings)
-    model = settings.model()
+    system = settings.model()
     scenario = roll_doublet(dt=settings.dt)
     provenance = [f"controller {name}{' (disturbance variant)' if variant == 'disturbance' else ''} "
-                  f"({settings.parameters} design model, dt = {settings.dt:g} s), "
+                  f"({model_label(settings)} design model, dt = {settings.dt:g} s), "
                   f"uavtrack {__version__}", "configuration: meta.json of the export folder"]
     module = c_module(form, start, prefix=chosen, precision=precision, dt=settings.dt, measured=MEASURED,
                       reference=REFERENCE, commands=COMMANDS, provenance=provenance,
-                      plant=DemoPlant(model.A, model.B, MEASURED_STATES), demo_reference=scenario.reference)
+                      plant=DemoPlant(system.A, system.B, MEASURED_STATES), demo_reference=scenario.reference)
     files = [atomic_write_text(out / file, text) for file, text in module.files().items()]
     files.append(atomic_write_text(out / "README.md", _readme(name, settings, module, precision, start.reason)))
     comparison = None
@@ -185,10 +196,14 @@ def export_controller(name: str, config: Path | None, *, precision: Precision, p
 
     if find_compiler() is not None:
         comparison = _compare_folder(out, chosen, precision, controller, form, settings)
-    files.append(write_meta(out, f"{COMMAND} {name}", {
+    recorded: dict[str, Any] = {
         "controller": name, "controller_config": settings.to_json(), "precision": precision, "prefix": chosen,
         "variant": variant, "form": "piecewise" if isinstance(form, PiecewiseForm) else "linear",
-        "steady_start": start.steady, "comparison": comparison}))
+        "steady_start": start.steady, "comparison": comparison}
+    record = settings.model_record()
+    if record is not None:
+        recorded["model"] = record
+    files.append(write_meta(out, f"{COMMAND} {name}", recorded))
     return ExportResult(files=tuple(files), steady_start=start.steady, comparison=comparison)
 
 
@@ -319,7 +334,15 @@ def check_export(folder: Path) -> dict[str, Any]:
         raise InvalidValueError(f"--check {folder}: meta.json is not that of uavtrack export ({exc})") from exc
     if not str(meta.get("command", "")).startswith(f"{COMMAND} "):
         raise InvalidValueError(f"--check {folder}: meta.json is that of {meta.get('command')!r}, not of export")
-    settings = config_class(name).model_validate(config_json)
+    try:
+        settings = config_class(name).model_validate(config_json)
+    except ValidationError as exc:
+        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors())
+        raise InvalidValueError(f"--check {folder}: the recorded configuration cannot be rebuilt: {problems}") from exc
+    expected = recorded.get("model")
+    if expected is not None and model_record(settings.parameters) != expected:
+        raise InvalidValueError(f"--check {folder}: the recorded model {expected.get('source')} has changed since "
+                                f"the export (sha256 {expected.get('sha256')})")
     check_prefix(prefix)
     controller = _controller(settings, variant)
     form = export_form(name, controller, variant)
