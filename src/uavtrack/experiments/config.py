@@ -77,7 +77,9 @@ DEFAULT_MODEL = "NOMINAL"
 """The aircraft model of a configuration that names none (the packaged Ultrastick 25e nominal model)."""
 
 
+@cache
 def _packaged_sha256(name: str) -> str:
+    """The sha256 of a packaged model's file (package data: read once)."""
     return hashlib.sha256(packaged_model_text(name).encode("utf-8")).hexdigest()
 
 
@@ -108,7 +110,14 @@ def aircraft_model(source: str) -> AircraftModel:
     """
     if source in PACKAGED_MODELS:
         return _packaged_aircraft(source)
-    return _file_aircraft(source, hashlib.sha256(_file_bytes(source)).hexdigest())
+    return _file_aircraft(source, _model_sha256(source))
+
+
+def _model_sha256(source: str) -> str:
+    """The sha256 of a model's file: the packaged file for a packaged name, else the file's bytes."""
+    if source in PACKAGED_MODELS:
+        return _packaged_sha256(source)
+    return hashlib.sha256(_file_bytes(source)).hexdigest()
 
 
 def model_source(model: str | Path) -> str:
@@ -129,12 +138,12 @@ def model_source(model: str | Path) -> str:
     if not text.endswith(".toml") and not Path(text).exists():
         raise InvalidValueError(f"--model: expected one of {', '.join(PACKAGED_MODELS)} or a model file (.toml); "
                                 f"got {text!r}")
-    digest = hashlib.sha256(_file_bytes(text)).hexdigest()
+    digest = _model_sha256(text)
     for name in PACKAGED_MODELS:
         if digest == _packaged_sha256(name):
             return name
     path = str(Path(text).resolve())
-    aircraft_model(path)  # checked now, before any folder or design
+    _file_aircraft(path, digest)  # checked now, before any folder or design
     return path
 
 
@@ -146,8 +155,8 @@ def model_record(source: str) -> dict[str, Any] | None:
     """
     if source == DEFAULT_MODEL:
         return None
-    aircraft = aircraft_model(source)
-    digest = _packaged_sha256(source) if source in PACKAGED_MODELS else hashlib.sha256(_file_bytes(source)).hexdigest()
+    digest = _model_sha256(source)
+    aircraft = _packaged_aircraft(source) if source in PACKAGED_MODELS else _file_aircraft(source, digest)
     return {"name": aircraft.name, "source": source, "sha256": digest}
 
 

@@ -122,15 +122,15 @@ class OnboardEstimator:
         # the simulated magnetometer has no hard iron; the declination is the simulated field's, known beforehand
         self.filter = AttitudeFilter(cfg, calibration=Calibration(declination_deg=sensors.declination_deg),
                                      backend=backend)
-        self._imu_step, self._gps_step = self.sensors.imu_step, self.sensors.gps_step
-        self.sample_steps = (self._imu_step, self._gps_step)
+        self.sample_steps = (self.sensors.imu_step, self.sensors.gps_step)
         """Every how many integration steps the IMU and the GPS sample: :meth:`wants` is ``k`` divisible by either."""
         self._feedback: RollFeedback | None = None
         self._rows: list[tuple[float, ...]] = []
 
     def wants(self, k: int) -> bool:
         """Whether integration step ``k`` carries a sensor sample (IMU or GPS)."""
-        return k % self._imu_step == 0 or k % self._gps_step == 0
+        imu_every, gps_every = self.sample_steps
+        return k % imu_every == 0 or k % gps_every == 0
 
     def observe(self, k: int, state: Any, throttle: float) -> None:
         """The sensors' readings of step ``k`` from the true ``state``; an IMU sample steps the filter.
