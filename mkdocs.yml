@@ -19,6 +19,7 @@ nav:
       - Baseline controllers: theory/baseline-controllers.md
       - Ultrastick 25e model: theory/ultrastick-model.md
       - Aircraft model files: theory/aircraft-models.md
+      - Lateral identification: theory/identification.md
       - Attitude filters: theory/attitude-filters.md
       - Robustness campaign: theory/robustness-campaign.md
       - Nonlinear flight: theory/nonlinear-flight.md

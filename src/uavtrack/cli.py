@@ -18,13 +18,10 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from ._files import atomic_write_text, os_error_text, prepare_output_dir
-from .design import LQTracker
-from .design.minimax import MinimaxTracker
 from .errors import InvalidValueError, UavtrackError
 from .experiments import resolve_plants, run_comparison
 from .experiments.compare import default_configs
 from .experiments.config import (
-    CONFIGS,
     DEFAULT_MODEL,
     ControllerConfig,
     is_ultrastick,
@@ -33,12 +30,13 @@ from .experiments.config import (
     model_source,
     on_model,
 )
-from .experiments.design_output import design_json, design_notes
+from .experiments.design_output import design_json, design_notes, diagnostic_lines
 from .experiments.outputs import write_comparison, write_meta
 from .experiments.quadrotor import SCENARIOS as QUADROTOR_SCENARIOS
 from .experiments.quadrotor import QuadrotorConfig
 from .experiments.quadrotor.config import PLANT_CHOICES
 from .experiments.quadrotor.runner import resolve_scenarios, run_and_write
+from .experiments.registry import REGISTRY, disturbance_exportable, entry, piecewise_ids, robust_ids
 from .experiments.toml_output import config_toml
 from .experiments.tuning import start_point
 from .experiments.tuning import tune as tune_config
@@ -52,7 +50,7 @@ TABLE_WIDTH = 180
 """Width the comparison table is laid out for (wider than most terminals' default of 80)."""
 
 
-ControllerChoice = StrEnum("ControllerChoice", {name.replace("-", "_"): name for name in CONFIGS})  # type: ignore[misc]
+ControllerChoice = StrEnum("ControllerChoice", {name.replace("-", "_"): name for name in REGISTRY})  # type: ignore[misc]
 """Controller ids that ``uavtrack design`` and ``uavtrack tune`` know."""
 
 
@@ -190,18 +188,13 @@ def design(
     console.print(f"[bold]{name}[/] on the {escape(model_label(settings))} design model, dt = {settings.dt} s")
     for line in design_notes({name: settings}):
         console.print(line, highlight=False)
-    if isinstance(result, LQTracker):
-        console.print(f"DARE residual {result.dare_residual:.2e}", highlight=False)
-    if isinstance(result, MinimaxTracker):
-        console.print(f"gamma = {result.gamma:.6g} (critical {result.gamma_critical:.6g}); game DARE residual "
-                      f"{result.game_dare_residual:.2e}", highlight=False)
+    for line in diagnostic_lines(result):
+        console.print(line, highlight=False)
     for output in getattr(result, "zero_dc_gain_outputs", ()):
         console.print(f"{output} has zero DC gain from the inputs: its constant reference is not fed forward "
                       "(zero column of K_r)", highlight=False, markup=False)
     with np.printoptions(precision=4, suppress=True, linewidth=120):
-        gains = result.gains() if hasattr(result, "gains") else {"K_x": result.K_x, "K_S2": result.K_S2,
-                                                                  "K_r": result.K_r}
-        for key, value in gains.items():
+        for key, value in result.gains().items():
             console.print(f"{key} =\n{np.asarray(value)}", highlight=False)
 
 
@@ -402,7 +395,8 @@ def estimate(
 @app.command()
 @guarded
 def fly(
-    plan: Annotated[Path | None, typer.Option(help="flight-plan TOML (default: the packaged plan)")] = None,
+    plan: Annotated[Path | None, typer.Option(help="flight-plan TOML, or a packaged plan by name: default, "
+                                              "identification (default: default)")] = None,
     write_plan: Annotated[Path | None, typer.Option(help="write the default plan to this TOML file to edit, "
                                                     "and exit")] = None,
     case: Annotated[list[str] | None, typer.Option("--case", help="estimator case NOISE/BIAS/WIND, e.g. N/NB/W "
@@ -507,6 +501,79 @@ def fly(
         raise typer.Exit(code=1)
 
 
+@app.command()
+@guarded
+def identify(
+    log: Annotated[Path, typer.Argument(help="flight log with surface channels (.mat Thor, the .npz of uavtrack fly, "
+                                             "or any log whose extras hold delta_a and delta_r)")],
+    segment: Annotated[list[str], typer.Option("--segment", help="identification range T0:T1 s (repeatable, "
+                                                                  ">= 10 s each)")],
+    validate: Annotated[list[str] | None, typer.Option("--validate", help="validation range T0:T1 s (repeatable)")
+                        ] = None,
+    delay_s: Annotated[float | None, typer.Option("--delay-s", help="input delay [s]; default: estimated on a grid "
+                                                                     "0 ... --max-delay-s")] = None,
+    max_delay_s: Annotated[float, typer.Option("--max-delay-s", help="largest delay of the grid [s]")] = 0.3,
+    base: Annotated[str, typer.Option("--base", help="model giving the actuator, washout, sample time, inertias and "
+                                                      "the values of derivatives the data do not determine")
+                    ] = "NOMINAL",
+    servo_hz: Annotated[float | None, typer.Option("--servo-hz", help="natural frequency of the surface servos "
+                                                                       "[Hz] (default: the base model's)")] = None,
+    servo_damping: Annotated[float | None, typer.Option("--servo-damping", help="damping of the servos "
+                                                                                 "(default: the base model's)")
+                             ] = None,
+    window_s: Annotated[float, typer.Option("--window-s", help="length of the re-initialised windows [s]")] = 4.0,
+    sideslip: Annotated[bool | None, typer.Option("--sideslip/--no-sideslip", help="fit the 4-state model with the "
+                                                   "vane's sideslip (default: when the log has one)")] = None,
+    name: Annotated[str, typer.Option("--name", help="name of the identified model (and of NAME.toml)")
+                    ] = "identified",
+    log_format: Annotated[LogFormatChoice, typer.Option("--format", help="log format")] = LogFormatChoice.auto,
+    out: Annotated[Path, typer.Option(help="output directory")] = Path("results/identify"),
+    no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
+) -> None:
+    """Identify the lateral-directional model of an aircraft from a flight log; write a model file.
+
+    Equation-error start values, then an output-error fit of the 4-state model (3-state without a sideslip
+    vane) on re-initialised windows through the known actuator, the input delay on a grid, standard errors
+    corrected for coloured residuals; derivatives the data do not determine are held at the base model's
+    values and said so. Writes NAME.toml (a model file for --model), identify.json, figures and meta.json.
+    """
+    from ._files import FolderLock
+    from .experiments.identify.job import IdentifySettings, parse_segments, run_identify, write_identify
+
+    for option, value in (("--max-delay-s", max_delay_s), ("--window-s", window_s)):
+        if not (np.isfinite(value) and value > 0):
+            raise InvalidValueError(f"{option}: expected a positive number of seconds, found {value}")
+    if delay_s is not None and not (np.isfinite(delay_s) and 0 <= delay_s <= 2.0):
+        raise InvalidValueError(f"--delay-s: expected a delay in [0, 2] s, found {delay_s}")
+    settings = IdentifySettings(
+        segments=parse_segments(segment, "--segment"), validation=parse_segments(validate or [], "--validate"),
+        delay_s=delay_s, max_delay_s=max_delay_s, window_s=window_s, base=base, servo_hz=servo_hz,
+        servo_damping=servo_damping, sideslip=sideslip, name=name, log_format=log_format.value)
+    prepare_output_dir(out)
+    with FolderLock(out, "identify"), errors.status(f"identifying {log.name}", spinner="dots"):
+        run = run_identify(log, settings)
+        paths = write_identify(run, out, figures=not no_figures)
+    r = run.result
+    table = Table(title=escape(f"identify {log.name}: {settings.name}"), title_justify="left",
+                  caption=escape(f"delay {r.delay_s:.3f} s; standard errors corrected for coloured residuals"),
+                  caption_justify="left")
+    for heading in ("derivative", "estimate", "std error", "note"):
+        table.add_column(heading)
+    for derivative in r.structure.free:
+        error = r.standard_errors.get(derivative)
+        table.add_row(derivative, f"{r.estimates[derivative]:.4g}", "" if error is None else f"{error:.3g}",
+                      escape(r.held.get(derivative, "")))
+    Console(width=TABLE_WIDTH, emoji=False).print(table)
+    fits = r.fit_table()
+    for label, values in fits.items():
+        baseline = run.baseline.identification_fit if label == "identification" else run.baseline.validation_fit
+        ours = ", ".join(f"{k} {v:.1f}" for k, v in values.items())
+        theirs = "" if baseline is None else ", ".join(f"{k} {v:.1f}" for k, v in zip(r.outputs, baseline, strict=True))
+        console.print(f"{label} fit %: ours {ours}; N4SID {theirs}", highlight=False, markup=False)
+    console.print(f"wrote {len(paths)} files to {out}/ (model file {settings.name}.toml)", highlight=False,
+                  markup=False)
+
+
 class PrecisionChoice(StrEnum):
     """Values of ``uavtrack export --precision``."""
 
@@ -514,20 +581,24 @@ class PrecisionChoice(StrEnum):
     float = "float"
 
 
+EXPORT_CONTROLLER_HELP = (f"controller id: {', '.join(n for n in REGISTRY if n not in piecewise_ids())} (linear "
+                          f"form) or {', '.join(piecewise_ids())} (piecewise-linear form, conditional integration)")
+"""``uavtrack export CONTROLLER``'s help: the registry's controllers by export form."""
+EXPORT_VARIANT_HELP = ("nominal, or disturbance: the variant of the disturbance runs (exports for "
+                       f"{', '.join(disturbance_exportable())}; the UDEB variants do not)")
+"""``--variant``'s help: the registry's controllers whose disturbance variant has a linear form."""
+
+
 @app.command("export")
 @guarded
 def export_c(
-    controller: Annotated[str | None, typer.Argument(help="controller id: lq-tracker, ff, simple-lq, mpc, hinf, "
-                                                     "minimax (linear form) or integral-ff, pid, lq-servo "
-                                                     "(piecewise-linear form, conditional integration)")] = None,
+    controller: Annotated[str | None, typer.Argument(help=EXPORT_CONTROLLER_HELP)] = None,
     config: Annotated[Path | None, typer.Option(help="TOML file overriding the default weights")] = None,
     precision: Annotated[PrecisionChoice, typer.Option(help="C type of every number")] = PrecisionChoice.double,
     prefix: Annotated[str | None, typer.Option(help="C name of the module and prefix of its symbols (default: the "
                                                "controller id with _ for -)")] = None,
     out: Annotated[Path | None, typer.Option(help="export folder (new, empty or an earlier export)")] = None,
-    variant: Annotated[str, typer.Option(help="nominal, or disturbance: the variant of the disturbance runs "
-                                         "(exports for lq-tracker, mpc, hinf, minimax; the UDEB variants do "
-                                         "not)")] = "nominal",
+    variant: Annotated[str, typer.Option(help=EXPORT_VARIANT_HELP)] = "nominal",
     check: Annotated[Path | None, typer.Option("--check", help="recompile this export folder and compare it with "
                                                "the Python design of its meta.json (exit 1 on a mismatch)")] = None,
     model: ModelOption = None,
@@ -575,18 +646,20 @@ robustness_app = typer.Typer(no_args_is_help=True, help="Stochastic robustness c
 app.add_typer(robustness_app, name="robustness")
 
 
-class RobustController(StrEnum):
-    """Values of ``uavtrack robustness run --controller``."""
-
-    lq_tracker = "lq-tracker"
-    minimax = "minimax"
+RobustController = StrEnum("RobustController", {name.replace("-", "_"): name  # type: ignore[misc]
+                                                for name in robust_ids()})
+"""Values of ``uavtrack robustness run --controller``: the registry's controllers the robustness kernel runs."""
+ROBUST_DEFAULT = RobustController(robust_ids()[0])
+"""The default of ``--controller``: the first of them (the LQ tracker)."""
 
 
 @robustness_app.command("run")
 @guarded
 def robustness_run(
-    controller: Annotated[RobustController, typer.Option(help="tracker to campaign")] = RobustController.lq_tracker,
-    levels: Annotated[str, typer.Option(help="levels in %: START:STOP:STEP or a comma list")] = "0:90:5",
+    controller: Annotated[RobustController, typer.Option(help="tracker to campaign")] = ROBUST_DEFAULT,
+    levels: Annotated[str | None, typer.Option(help="levels in %: START:STOP:STEP or a comma list (default 0:90:5; "
+                                               "with --uncertainty model 15: the level of the non-identified "
+                                               "parameters' rules)")] = None,
     limit_corners: Annotated[int | None, typer.Option(min=1, help="first N corners of each level (quick runs)")
                              ] = None,
     workers: Annotated[int | None, typer.Option(min=1, help="worker processes (default: one per CPU)")] = None,
@@ -604,26 +677,48 @@ def robustness_run(
     chunk: Annotated[int, typer.Option(min=1, help="corners per chunk")] = 2048,
     mode: Annotated[str, typer.Option(help="corners (binary distribution, all 2^n) or mc (Monte Carlo)")
                     ] = "corners",
-    samples: Annotated[int | None, typer.Option(min=1, help="realisations per level with --mode mc")] = None,
+    samples: Annotated[int | None, typer.Option(min=1, help="realisations per level with --mode mc; with "
+                                                "--uncertainty model the derivative samples (and points per "
+                                                "ellipsoid) per group, default 512")] = None,
     dist: Annotated[str, typer.Option(help="Monte Carlo distribution: uniform, normal or corner")] = "uniform",
     out: Annotated[Path, typer.Option(help="campaign folder")] = Path("results/robustness"),
     quiet: Annotated[bool, typer.Option("--quiet", help="final summary only")] = False,
-    model: Annotated[str | None, typer.Option("--model", help="aircraft model: NOMINAL (or a copy of its file) "
-                                              "only; the uncertain parameters and corner plants are built from "
-                                              "the nominal Ultrastick 25e (docs/theory/aircraft-models.md)")
+    model: Annotated[str | None, typer.Option("--model", help="aircraft model: with --uncertainty thesis NOMINAL "
+                                              "(or a copy of its file) only; with --uncertainty model a model "
+                                              "file with an [uncertainty] table (docs/theory/aircraft-models.md)")
                      ] = None,
+    uncertainty: Annotated[str, typer.Option(help="thesis (percentage levels of the nominal derivatives) or model "
+                                             "(the --model file's identified covariance: Monte Carlo and the 1, 2, "
+                                             "3-sigma ellipsoids)")] = "thesis",
 ) -> None:
-    """Run a campaign: every corner of every level, stability, saturation, settling; ``summary.json``."""
-    _ultrastick_only("robustness run", model)
+    """Run a campaign: every corner of every level, stability, saturation, settling; ``summary.json``.
+
+    With --uncertainty model the controllers are designed on --model's design model and flown on plants built from it, with its derivatives drawn from the identified covariance (--samples N draws, and N points on each k-sigma ellipsoid, k = 1, 2, 3); the actuator, delay and estimator lag keep the thesis' rules at --levels. See docs/theory/robustness-campaign.md.
+    """  # noqa: E501 (one paragraph per line: the help rewraps them)
+    if uncertainty not in ("thesis", "model"):
+        raise InvalidValueError(f"--uncertainty: expected one of thesis, model, found {uncertainty!r}")
+    source = None
+    if uncertainty == "thesis":
+        if model is not None and model_source(model) != DEFAULT_MODEL:
+            raise InvalidValueError(f"--model {model}: robustness run --uncertainty thesis varies the nominal "
+                                    "Ultrastick 25e by the thesis' percentage levels (NOMINAL only); for a model file "
+                                    "with an [uncertainty] table use --uncertainty model")
+    elif model is None:
+        raise InvalidValueError("--uncertainty model needs --model FILE: a model file with an [uncertainty] table "
+                                "(docs/theory/aircraft-models.md)")
+    else:
+        source = model_source(model)
     from .experiments.robustness import ProgressPrinter
-    from .experiments.robustness.job import levels_from_text, robustness_config, run_robustness
+    from .experiments.robustness.job import DEFAULT_MODEL_LEVELS, levels_from_text, robustness_config, run_robustness
 
     try:
-        grid = levels_from_text(levels, controller.value)
+        text = levels if levels is not None else DEFAULT_MODEL_LEVELS if source is not None else "0:90:5"
+        grid = levels_from_text(text, controller.value)
+        extra = {} if source is None else {"uncertainty": "model", "model": source}
         config = robustness_config(controller=controller.value, levels_pct=grid, limit_corners=limit_corners,
                                    seed=seed, chunk_size=chunk, mode=mode, samples=samples, distribution=dist,
-                                   noise_mode=noise_mode, delay=delay)
-        printer = ProgressPrinter("LQ" if controller is RobustController.lq_tracker else "MM", quiet=quiet)
+                                   noise_mode=noise_mode, delay=delay, **extra)
+        printer = ProgressPrinter(entry(controller.value).short, quiet=quiet)
         outcome, summary = run_robustness(config, out, resume=resume, force_new=force_new, workers=workers,
                                           scheduler=scheduler, scheduler_timeout=scheduler_timeout,
                                           progress=printer)
@@ -631,14 +726,23 @@ def robustness_run(
         _fail(exc)
     printer.summary(outcome)
     if summary is not None and not quiet:
-        table = Table(title=escape(f"robustness {controller.value}"), title_justify="left")
-        for heading in ("level %", "n_valid", "PI", "PI upper", "P_sat", "Ts1 max s", "Ts2 max s"):
+        grouped = "group" in summary
+        table = Table(title=escape(f"robustness {controller.value}" + (
+            f" on {summary['model']['name']} (identified covariance)" if grouped else "")), title_justify="left")
+        for heading in (("group",) if grouped else ()) + ("level %", "n_valid", "PI", "PI upper", "P_sat",
+                                                          "Ts1 max s", "Ts2 max s"):
             table.add_column(heading)
         for i, level in enumerate(summary["levels_pct"]):
             row = [summary[key][i] for key in ("n_valid", "PI", "PI_upper", "P_sat", "Ts1_max_s", "Ts2_max_s")]
-            table.add_row(f"{level:g}", *("-" if v is None else f"{v:.4g}" for v in row))
+            first = (summary["group"][i],) if grouped else ()
+            table.add_row(*first, f"{level:g}", *("-" if v is None else f"{v:.4g}" for v in row))
         Console(width=TABLE_WIDTH, emoji=False).print(table)
-        console.print(f"wrote {out}/summary.json, comparison.md and report/", highlight=False, markup=False)
+        if grouped:
+            console.print(f"note: {summary['non_identified']}", highlight=False, markup=False)
+            console.print(f"wrote {out}/summary.json, comparison.md, envelopes.npz and report/", highlight=False,
+                          markup=False)
+        else:
+            console.print(f"wrote {out}/summary.json, comparison.md and report/", highlight=False, markup=False)
     if outcome.exit_code:
         raise typer.Exit(code=outcome.exit_code)
 

@@ -40,6 +40,7 @@ COMMANDS: dict[str, list[str]] = {
     "robustness replay": ["robustness", "replay", "{out}", "--corner", "0,1"],
     "robustness export": ["robustness", "export", "{out}"],
     "export": ["export", "ff", "--out", "{out}"],
+    "identify": ["identify", "{log}", "--segment", "0:30", "--no-figures", "--out", "{out}"],
 }
 """Commands whose ``{out}`` is the folder they write into (or, for report / replay / export, read)."""
 
@@ -64,6 +65,8 @@ NOT_WRITING = {"robustness report": "reads DIR; its writes are covered by the ca
                "robustness replay": "reads DIR; its writes are covered by the campaign tests",
                "robustness export": "reads DIR; its CSV target is covered below",
                "fly": "a whole flight per case; its disk-full case is in tests/experiments/test_fly_faults.py",
+               "identify": "needs a log with surface channels; its disk-full case is in "
+                           "tests/experiments/test_identify_command.py",
                "models list": "prints the packaged models; writes no file",
                "models show": "prints one model; writes no file"}
 """Commands left out of :data:`FULL_DISK`, with the reason."""
@@ -238,3 +241,34 @@ def test_written_files_get_the_mode_of_a_new_file(tmp_path):
     mask = os.umask(0)
     os.umask(mask)
     assert (tmp_path / "lq-tracker.json").stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def _model_without_table(folder: Path) -> Path:
+    from uavtrack.models.aircraft_file import packaged_model_text
+
+    path = folder / "plain.toml"
+    path.write_text(packaged_model_text("NOMINAL").replace('name = "NOMINAL"', 'name = "PLAIN"'))
+    return path
+
+
+UNCERTAINTY_FAULTS = {
+    "no-table": (["--model", "{plain}", "--uncertainty", "model"], ("--uncertainty model", "PLAIN", "[uncertainty]")),
+    "no-model": (["--uncertainty", "model"], ("--uncertainty model", "--model")),
+    "unknown-mode": (["--uncertainty", "identified"], ("--uncertainty", "identified", "thesis, model")),
+    "thesis-on-a-file": (["--model", "{plain}"], ("--model", "NOMINAL", "--uncertainty model")),
+    "mc-with-model": (["--model", "{table}", "--uncertainty", "model", "--mode", "mc"], ("--mode mc",)),
+}
+"""``robustness run --uncertainty``: arguments and what the one error line names."""
+
+
+@pytest.mark.parametrize("case", sorted(UNCERTAINTY_FAULTS))
+def test_robustness_uncertainty_errors_are_one_line(case, tmp_path):
+    plain = _model_without_table(tmp_path)
+    table = tmp_path / "table.toml"
+    table.write_text(plain.read_text() + "\n[uncertainty.standard_errors]\nLp = 0.8\n")
+    extra, mentions = UNCERTAINTY_FAULTS[case]
+    out = tmp_path / "out"
+    args = ["robustness", "run", "--levels", "0", "--samples", "2", "--workers", "1", "--quiet", "--out", str(out),
+            *(part.format(plain=plain, table=table) for part in extra)]
+    assert_one_line_error(invoke(args), mentions=mentions)
+    assert not out.exists()  # refused before the folder is made: nothing that looks complete

@@ -106,8 +106,13 @@ class GainsJson(ABC):
     A result class defines ``gains() -> dict[str, ndarray]`` (abstract: a class without it cannot be
     made) and, for a design with a state-feedback loop on the design model, the attribute
     ``closed_loop_eigenvalues`` (an output-feedback design such as the PID has none, and writes an empty
-    list).
+    list). The named residuals (:attr:`residuals`) are empty unless a class reports some.
     """
+
+    @property
+    def residuals(self) -> dict[str, float]:
+        """Named Riccati residuals (:class:`~uavtrack.design.result.DesignResult`); none by default."""
+        return {}
 
     @abstractmethod
     def gains(self) -> Mapping[str, ArrayLike]:

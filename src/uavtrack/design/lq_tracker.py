@@ -29,6 +29,7 @@ from .controller import ModelBasedController, StateReconstruction
 from .dc_gain import zero_dc_gain_outputs
 from .json_values import eigenvalues_json, matrix_json
 from .prestabilize import Prestabilization, prestabilizing_gain
+from .result import no_estimator
 from .weights import TrackingWeights, tracking_weights
 
 
@@ -117,14 +118,25 @@ class LQTracker:
                 "K_r": matrix_json(self.K_r), "dare_residual": float(self.dare_residual),
                 "closed_loop_eigenvalues": eigenvalues_json(self.closed_loop_eigenvalues)}
 
+    @property
+    def residuals(self) -> dict[str, float]:
+        """The named Riccati residuals (:class:`~uavtrack.design.result.DesignResult`): ``{"DARE": ...}``."""
+        return {"DARE": float(self.dare_residual)}
+
+    def gains(self) -> dict[str, FloatArray]:
+        """The gains of the control law eq. 2.47 by name: ``K_x``, ``K_S2``, ``K_r``."""
+        return {"K_x": self.K_x, "K_S2": self.K_S2, "K_r": self.K_r}
+
     def controller(self, measured: tuple[int, ...] | None = None, input_limits: ArrayLike | None = None,
-                   name: str = "lq-tracker") -> LQTrackerController:
+                   name: str = "lq-tracker", estimator: None = None) -> LQTrackerController:
         """This design on the controller protocol.
 
         ``measured`` lists the design states taken from the measurement (default all); the others
         are reconstructed with the design model (Padé and washout states). With ``input_limits``
-        the command is saturated inside the controller, so its delay model sees what was sent.
+        the command is saturated inside the controller, so its delay model sees what was sent. The
+        LQ tracker runs no disturbance estimator: ``estimator`` must be ``None``.
         """
+        no_estimator(name, estimator)
         indices = tuple(range(self.system.n)) if measured is None else tuple(measured)
         limits = None if input_limits is None else np.asarray(input_limits, dtype=float)
         return LQTrackerController(self, StateReconstruction(self.system.A, self.system.B, indices), limits, name)

@@ -129,13 +129,26 @@ class MinimaxTracker:
                 "G": matrix_json(self.system.G), "R_d": matrix_json(self.R_d),
                 "closed_loop_eigenvalues": eigenvalues_json(self.closed_loop_eigenvalues)}
 
-    def controller(self, estimator: InversionUDE, measured: tuple[int, ...] | None = None,
+    @property
+    def residuals(self) -> dict[str, float]:
+        """The named Riccati residuals (:class:`~uavtrack.design.result.DesignResult`): ``{"game DARE": ...}``."""
+        return {"game DARE": float(self.game_dare_residual)}
+
+    @property
+    def diagnostic_notes(self) -> tuple[str, ...]:
+        """What ``uavtrack design`` prints before the residuals: the gamma used and the critical gamma."""
+        return (f"gamma = {self.gamma:.6g} (critical {self.gamma_critical:.6g})",)
+
+    def controller(self, estimator: InversionUDE | None = None, measured: tuple[int, ...] | None = None,
                    input_limits: ArrayLike | None = None, estimator_states: tuple[int, ...] = (0, 1),
                    name: str = "minimax") -> MinimaxController:
         """This design with a disturbance estimator on the controller protocol.
 
-        ``estimator_states`` are the design states the estimator measures (``p, r``).
+        ``estimator`` is required (the law cancels its estimate; :class:`InvalidValueError` without
+        one); ``estimator_states`` are the design states the estimator measures (``p, r``).
         """
+        if estimator is None:
+            raise InvalidValueError(f"{name}: the minimax tracker needs a disturbance estimator (estimator=...)")
         indices = tuple(range(self.system.n)) if measured is None else tuple(measured)
         limits = None if input_limits is None else np.asarray(input_limits, dtype=float)
         if estimator.q != self.system.q:

@@ -19,12 +19,13 @@ from ..sim import roll_doublet, simulate
 from ..sim.linear.result import SimulationResult
 from ..sim.linear.scenario import Scenario
 from ..status import RunStatus
-from .config import CONFIGS, DEFAULT_MODEL, ControllerConfig, aircraft_model, is_ultrastick
+from .config import DEFAULT_MODEL, ControllerConfig, aircraft_model, is_ultrastick
+from .registry import CONFIGS, REGISTRY
 
-COMPARED = ("lq-tracker", "ff", "integral-ff", "simple-lq", "pid", "lq-servo", "mpc", "hinf", "minimax")
-"""Controller ids of the comparison, in the thesis' order."""
-EXTRA_OF = {"hinf": "robust"}
-"""The optional extra a controller needs."""
+COMPARED = tuple(REGISTRY)
+"""Controller ids of the comparison, in the thesis' order (the registry's)."""
+EXTRA_OF = {name: item.extra for name, item in REGISTRY.items() if item.extra is not None}
+"""The optional extra a controller needs (from the registry)."""
 
 
 NONLINEAR = "nonlinear"
@@ -146,7 +147,7 @@ def run_comparison(
     --------
     The LQ tracker and the PID on the "thesis" plant, without disturbances:
 
-    >>> from uavtrack.experiments.config import CONFIGS
+    >>> from uavtrack.experiments.registry import CONFIGS
     >>> configs = {name: CONFIGS[name]() for name in ("lq-tracker", "pid")}
     >>> comparison = run_comparison(["thesis"], configs=configs)
     >>> [(run.controller, run.plant, run.state_dim) for run in comparison.runs]

@@ -53,7 +53,8 @@ from ..design.baselines.mpc import DEFAULT_S as MPC_DEFAULT_S
 from ..design.baselines.mpc import design_mpc, design_mpc_disturbance
 from ..design.baselines.pid import UMN_YAW_DAMPER, PIDDesign, design_pid
 from ..design.controller import Controller
-from ..design.minimax import design_minimax_tracker
+from ..design.minimax import MinimaxTracker, design_minimax_tracker
+from ..design.result import DesignResult
 from ..errors import InvalidValueError, UavtrackError
 from ..estimation.inversion_ude import design_inversion_ude
 from ..models.aircraft_file import PACKAGED_MODELS, load_aircraft_model, packaged_model_text
@@ -313,10 +314,14 @@ class ControllerConfig(BaseModel):
                             disturbance=aircraft.disturbance_matrix)
 
     def design(self) -> Any:
-        """The design result (gains and diagnostics)."""
+        """The design result: gains and diagnostics on :class:`~uavtrack.design.result.DesignResult`.
+
+        Typed ``Any`` here so that callers that know the controller id may read the result's own fields
+        (``K_x`` of the LQ tracker); every subclass returns a :class:`~uavtrack.design.result.DesignResult`.
+        """
         raise InvalidValueError(f"{type(self).__name__} does not define a design")
 
-    def build(self, design: Any) -> Controller:
+    def build(self, design: DesignResult) -> Controller:
         """The design on the controller protocol, measuring ``p, r, phi``, saturating at the limits."""
         return design.controller(measured=MEASURED_STATES, input_limits=self.input_limits(), name=self.controller_id)
 
@@ -443,18 +448,18 @@ class MinimaxConfig(LQTrackerConfig):
     gamma_factor: float = 10.0
     gamma: float | None = None
 
-    def design(self) -> Any:
+    def design(self) -> MinimaxTracker:  # type: ignore[override]
         """Design the minimax tracker (gamma by bisection unless fixed)."""
         return design_minimax_tracker(self.model(), Q1=np.diag(self.Q1_diag), Q2=np.diag(self.Q2_diag),
                                       R=np.diag(self.R_diag), R_d=self.R_d_scale * np.eye(4),
                                       prestabilize=self.prestabilize.to_spec(), gamma=self.gamma,
                                       gamma_factor=self.gamma_factor)
 
-    def build(self, design: Any) -> Controller:
+    def build(self, design: DesignResult) -> Controller:
         """With the inversion UDE on ``p, r`` of the 3-state model, the known delay and the low-pass."""
         aircraft = self.lateral().discretize(self.dt)
         estimator = design_inversion_ude(aircraft, measured=(0, 1), input_delay=self.input_delay_steps())
-        return design.controller(estimator, measured=MEASURED_STATES, input_limits=self.input_limits(),
+        return design.controller(estimator=estimator, measured=MEASURED_STATES, input_limits=self.input_limits(),
                                  name=self.controller_id)
 
 
@@ -478,7 +483,7 @@ class FFConfig(UDEBVariant, ControllerConfig):
     poles: list[float] = Field(default_factory=lambda: list(FF_POLES))
     prestabilize: PrestabilizationConfig = Field(default_factory=_default_prestabilization)
 
-    def design(self) -> Any:
+    def design(self) -> DesignResult:
         """Design FF."""
         return design_ff(self.model(), prestabilize=self.prestabilize.to_spec(), poles=self.poles)
 
@@ -491,7 +496,7 @@ class IntegralFFConfig(UDEBVariant, ControllerConfig):
     poles: list[float] = Field(default_factory=lambda: list(INTEGRAL_FF_POLES))
     prestabilize: PrestabilizationConfig = Field(default_factory=_default_prestabilization)
 
-    def design(self) -> Any:
+    def design(self) -> DesignResult:
         """Design integral FF."""
         return design_integral_ff(self.model(), prestabilize=self.prestabilize.to_spec(), poles=self.poles)
 
@@ -511,7 +516,7 @@ class SimpleLQConfig(UDEBVariant, ControllerConfig):
     w_rbar: float = 5500.0
     R_diag: list[float] = Field(default_factory=lambda: [525.0, 0.603])
 
-    def design(self) -> Any:
+    def design(self) -> DesignResult:
         """Design Simple LQ."""
         return design_simple_lq(self.model(), w_p=self.w_p, w_phi=self.w_phi, w_rbar=self.w_rbar,
                                 R=np.diag(self.R_diag))
@@ -530,7 +535,7 @@ class LQServoConfig(UDEBVariant, ControllerConfig):
     w_integral: float = 100.0
     R_diag: list[float] = Field(default_factory=lambda: [525.0, 103.0])
 
-    def design(self) -> Any:
+    def design(self) -> DesignResult:
         """Design the LQ servo."""
         return design_lq_servo(self.model(), w_p=self.w_p, w_rbar=self.w_rbar, w_integral=self.w_integral,
                                R=np.diag(self.R_diag))
@@ -562,7 +567,7 @@ class PIDConfig(UDEBVariant, ControllerConfig):
                           yaw_corner=self.yaw_corner, dt=self.dt, aileron_limit=float(self.input_limits()[0]),
                           windup_fraction=self.windup_fraction)
 
-    def build(self, design: Any) -> Controller:
+    def build(self, design: DesignResult) -> Controller:
         """The PID needs no state reconstruction."""
         return design.controller(input_limits=self.input_limits(), name=self.controller_id)
 
@@ -595,7 +600,7 @@ class MPCConfig(ControllerConfig):
                                         horizon_control=self.horizon_control, **extra)
         return design.controller(input_limits=self.input_limits(), name=self.controller_id)
 
-    def design(self) -> Any:
+    def design(self) -> DesignResult:
         """Design the static-gain MPC."""
         return design_mpc(self.model(), Q=np.asarray(self.Q_diag), R=np.asarray(self.R_diag),
                           S=np.asarray(self.S_diag), horizon_prediction=self.horizon_prediction,
@@ -631,7 +636,7 @@ class HinfConfig(ControllerConfig):
     Wn_d: list[float] = Field(default_factory=lambda: list(HINF_DEFAULT_WN_D))
     """Noise weights of the disturbance estimates fed to the disturbance variant."""
 
-    def design(self) -> Any:
+    def design(self) -> DesignResult:
         """Synthesize (raises ImportError without slycot)."""
         return design_hinf(self.model(), tau=self.tau, We1_gain=self.We1_gain, We1_zero=self.We1_zero,
                            We1_pole=self.We1_pole, We2_gain=self.We2_gain, Wp=self.Wp, Wd=self.Wd, Wu=self.Wu,
@@ -650,19 +655,20 @@ class HinfConfig(ControllerConfig):
                                  name=self.controller_id)
 
 
-CONFIGS: dict[str, type[ControllerConfig]] = {
-    cls.controller_id: cls
-    for cls in (LQTrackerConfig, FFConfig, IntegralFFConfig, SimpleLQConfig, PIDConfig, LQServoConfig, MPCConfig,
-                HinfConfig, MinimaxConfig)
-}
-"""Controller id -> configuration class."""
+def __getattr__(name: str) -> dict[str, type[ControllerConfig]]:
+    """``CONFIGS`` (controller id -> configuration class) now lives in :mod:`uavtrack.experiments.registry`."""
+    if name == "CONFIGS":
+        from .registry import CONFIGS
+
+        return CONFIGS
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def config_class(controller: str) -> type[ControllerConfig]:
-    """The configuration class of a controller id."""
-    if controller not in CONFIGS:
-        raise InvalidValueError(f"controller must be one of {tuple(CONFIGS)}; got {controller!r}")
-    return CONFIGS[controller]
+    """The configuration class of a controller id (:data:`uavtrack.experiments.registry.REGISTRY`)."""
+    from .registry import entry
+
+    return entry(controller).config
 
 
 def load_config(controller: str, path: Path | None) -> ControllerConfig:

@@ -10,22 +10,23 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..design.json_values import gains_json, matrix_json
+from ..design.json_values import matrix_json
+from ..design.result import DesignResult
 from .config import ControllerConfig
 
-__all__ = ["complex_text", "design_json", "design_notes"]
+__all__ = ["complex_text", "design_json", "design_notes", "diagnostic_lines"]
 
 
-def design_json(config: ControllerConfig, design: object) -> dict[str, Any]:
+def design_json(config: ControllerConfig, design: DesignResult) -> dict[str, Any]:
     """The ``--json`` object of ``uavtrack design``: the design model, then the design's ``to_json()``.
 
     Parameters
     ----------
     config : ControllerConfig
         The configuration that was designed (its :meth:`~ControllerConfig.model` is the design model).
-    design : object
-        ``config.design()``: a result with ``to_json()`` (every design of :mod:`uavtrack.design`), or
-        any object with ``gains()`` and ``closed_loop_eigenvalues``.
+    design : DesignResult
+        ``config.design()`` (every design result offers ``to_json()``,
+        :class:`~uavtrack.design.result.DesignResult`).
 
     Returns
     -------
@@ -35,7 +36,7 @@ def design_json(config: ControllerConfig, design: object) -> dict[str, Any]:
     Examples
     --------
     >>> import json
-    >>> from uavtrack.experiments.config import CONFIGS
+    >>> from uavtrack.experiments.registry import CONFIGS
     >>> config = CONFIGS["pid"]()
     >>> data = design_json(config, config.design())
     >>> list(data)[:4], data["closed_loop_eigenvalues"]
@@ -46,13 +47,37 @@ def design_json(config: ControllerConfig, design: object) -> dict[str, Any]:
     model = config.model()
     payload: dict[str, Any] = {"dt": model.dt, "A": matrix_json(model.A), "B": matrix_json(model.B),
                                "C_r": matrix_json(model.C)}
-    to_json = getattr(design, "to_json", None)
-    if callable(to_json):
-        payload.update(to_json())
-    else:
-        gains = design.gains() if hasattr(design, "gains") else {}
-        payload.update(gains_json(gains, getattr(design, "closed_loop_eigenvalues", ())))
+    payload.update(design.to_json())
     return payload
+
+
+def diagnostic_lines(design: DesignResult) -> list[str]:
+    """The diagnostics line ``uavtrack design`` prints: the design's notes, then its named residuals.
+
+    Parameters
+    ----------
+    design : DesignResult
+        A design result; its optional ``diagnostic_notes`` (the minimax tracker's gammas) come first.
+
+    Returns
+    -------
+    list of str
+        One line, ``"<notes>; <name> residual <value>"``, or none for a design without residuals.
+
+    Examples
+    --------
+    >>> from uavtrack.experiments.registry import CONFIGS
+    >>> diagnostic_lines(CONFIGS["lq-tracker"]().design())[0].startswith("DARE residual ")
+    True
+    >>> diagnostic_lines(CONFIGS["pid"]().design())
+    []
+    """
+    residuals = design.residuals
+    if not residuals:
+        return []
+    parts = [*getattr(design, "diagnostic_notes", ()), *(f"{name} residual {value:.2e}"
+                                                         for name, value in residuals.items())]
+    return ["; ".join(parts)]
 
 
 def design_notes(configs: dict[str, ControllerConfig]) -> list[str]:
@@ -70,7 +95,7 @@ def design_notes(configs: dict[str, ControllerConfig]) -> list[str]:
 
     Examples
     --------
-    >>> from uavtrack.experiments.config import CONFIGS
+    >>> from uavtrack.experiments.registry import CONFIGS
     >>> design_notes({"pid": CONFIGS["pid"]()})[0].startswith("- pid: ")
     True
     """
@@ -80,8 +105,8 @@ def design_notes(configs: dict[str, ControllerConfig]) -> list[str]:
             design = config.design()
         except ImportError:
             continue
-        eigenvalues = getattr(design, "closed_loop_eigenvalues", None)
-        if eigenvalues is None:
+        eigenvalues = design.closed_loop_eigenvalues
+        if len(eigenvalues) == 0:  # output feedback (the PID): no loop on the design model
             notes.append(f"- {name}: {config.summary()}")
             continue
         poles = ", ".join(complex_text(z) for z in sorted(eigenvalues, key=abs, reverse=True)[:4])

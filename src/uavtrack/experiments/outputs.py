@@ -12,6 +12,7 @@ from .._files import atomic_write_text
 from ..analysis.comparison import Comparison
 from ..analysis.findings import disturbance_findings, no_disturbance_findings
 from ..reporting.tables import comparison_csv, comparison_markdown
+from .registry import plot_groups
 
 
 def git_revision() -> str | None:
@@ -61,7 +62,7 @@ def write_comparison(comparison: Comparison, out: Path, design_notes: list[str])
             continue
         suffix = "_disturbed" if disturbed else ""
         for plant in dict.fromkeys(run.plant for run in runs):
-            for group, members in plots.GROUPS:
+            for group, members in plot_groups():
                 chosen = [run for name in members for run in runs if run.plant == plant and run.controller == name]
                 if not chosen:
                     continue

@@ -89,15 +89,11 @@ def overview_figure(runs: Sequence[ComparisonRun], title: str = "") -> Figure:
     return fig
 
 
-GROUPS = (
-    ("group1", ("ff", "integral-ff", "simple-lq", "pid", "lq-tracker", "minimax")),
-    ("group2", ("lq-servo", "mpc", "hinf", "lq-tracker", "minimax")),
-)
-"""The thesis' two figure groups (Figs. 2.4-2.13, 3.3-3.12), each with the two trackers."""
-
-
 def group_figure(runs: Sequence[ComparisonRun], title: str, zoom: tuple[float, float] = (4.0, 9.0)) -> Figure:
-    """Five signals (rows) for several controllers, the whole run and the enlarged first transient."""
+    """Five signals (rows) for several controllers, the whole run and the enlarged first transient.
+
+    ``compare`` draws one per figure group of the controller registry
+    (:func:`uavtrack.experiments.registry.plot_groups`)."""
     fig, axes = plt.subplots(len(SIGNALS), 2, figsize=(12, 11), sharex="col",
                              gridspec_kw={"width_ratios": [2.2, 1]})
     for row, (key, label) in enumerate(SIGNALS):

@@ -22,7 +22,9 @@ from .plots import save
 
 __all__ = [
     "comparison_markdown",
+    "model_comparison_markdown",
     "write_envelope_figure",
+    "write_model_campaign_figures",
     "write_model_runs_figure",
     "write_replay_figure",
     "write_robustness_figures",
@@ -68,17 +70,10 @@ def comparison_markdown(summary: dict[str, Any]) -> str:
               "Ts2 max s", "Gr11 min", "Gr11 max")
     lines += ["", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
 
-    def cell(value: Any, digits: int = 4) -> str:
-        if value is None:
-            return "–"
-        if isinstance(value, float):
-            return f"{value:.{digits}g}"
-        return str(value)
-
     for i, level in enumerate(summary["levels_pct"]):
         keys = ("T_e_s", "n_valid", "n_unstable", "PI", "PI_upper", "P_sat", "P_NS", "Ts1_max_s", "Ts2_max_s",
                 "Gr11_min", "Gr11_max")
-        lines.append(f"| {level:g} | " + " | ".join(cell(summary[key][i]) for key in keys) + " |")
+        lines.append(f"| {level:g} | " + " | ".join(_cell(summary[key][i]) for key in keys) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -181,3 +176,84 @@ def write_model_runs_figure(path: Path, runs: dict[str, Any]) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)
+
+
+def _cell(value: Any, digits: int = 4) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+MODEL_TABLE = (("group", "group"), ("level %", "levels_pct"), ("T_e s", "T_e_s"), ("n_valid", "n_valid"),
+               ("n_unstable", "n_unstable"), ("PI", "PI"), ("PI upper 95 %", "PI_upper"), ("P_sat", "P_sat"),
+               ("P_sat upper 95 %", "P_sat_upper"), ("P_NS", "P_NS"), ("Ts1 max s", "Ts1_max_s"),
+               ("Ts2 max s", "Ts2_max_s"), ("Gr11 min", "Gr11_min"), ("Gr11 max", "Gr11_max"))
+"""Columns of the per-group table of a model campaign: heading and summary key."""
+
+
+def model_comparison_markdown(summary: dict[str, Any]) -> str:
+    """``comparison.md`` of a model campaign (``--uncertainty model``): the model, the rules, the per-group table."""
+    model = summary["model"]
+    errors = ", ".join(f"{name} {value:.4g}" for name, value in summary["standard_errors"].items())
+    lines = [
+        f"# Robustness campaign on an identified model: {summary['controller']}",
+        "",
+        f"Model {model['name']} ({model['source']}, sha256 {model['sha256']}). The derivatives "
+        f"{', '.join(summary['varied'])} are drawn from the identified covariance (standard errors {errors}; "
+        f"rank {summary['covariance_rank']}); the others stay at their estimates.",
+        "",
+        "Groups: " + "; ".join(f"{key}: {label}" for key, label in summary["group_labels"].items())
+        + f"; {summary['samples']} derivative samples (or ellipsoid points) per group, each flown with "
+        f"{summary['runs_per_sample']} corners of the non-identified parameters.",
+        "",
+        f"Note: {summary['non_identified']}.",
+        "",
+    ]
+    if summary.get("limited"):
+        lines += [f"Only the first {summary['corners_per_level']} runs of each group (in run-id order) were run.", ""]
+    lines += ["| " + " | ".join(heading for heading, _ in MODEL_TABLE) + " |", "|" + "---|" * len(MODEL_TABLE)]
+    for i in range(len(summary["group"])):
+        cells = [_cell(summary[key][i]) if key != "levels_pct" else f"{summary[key][i]:g}" for _, key in MODEL_TABLE]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_model_campaign_figures(out: Path, summary: dict[str, Any], t: np.ndarray,
+                                 envelopes: dict[str, tuple[np.ndarray, np.ndarray]]) -> list[Path]:
+    """``probabilities.png`` (PI and P_sat per group with 95 % bands) and ``envelopes_L<level>.png`` (per group).
+
+    ``envelopes`` maps ``"<group>_L<level>"`` to the per-sample min / max ``(K, 5)`` of the group's runs.
+    """
+    written = []
+    labels = [f"{g}\n{level:g} %" for g, level in zip(summary["group"], summary["levels_pct"], strict=True)]
+    x = np.arange(len(labels))
+    fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(labels)), 4))
+    for offset, (key, label, color) in zip((-0.1, 0.1), (("PI", "PI (instability)", "C3"),
+                                                         ("P_sat", "P_sat (saturation)", "C0")), strict=True):
+        value = _array(summary, key)
+        lower, upper = _array(summary, f"{key}_lower"), _array(summary, f"{key}_upper")
+        ax.errorbar(x + offset, value, yerr=[value - lower, upper - value], fmt="o", color=color, capsize=3,
+                    label=label)
+    ax.set_xticks(x, labels)
+    ax.set_ylabel("probability")
+    ax.set_title(f"{summary['controller']} on {summary['model']['name']}: 95 % Clopper-Pearson bands")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    written.append(_save(fig, out / "probabilities.png"))
+    for level in dict.fromkeys(summary["levels_pct"]):
+        groups = [g for g, lv in zip(summary["group"], summary["levels_pct"], strict=True) if lv == level]
+        fig, axes = plt.subplots(len(_ENVELOPE_LABELS), 1, figsize=(8, 9), sharex=True)
+        for ax, (label, j) in zip(axes, _ENVELOPE_LABELS, strict=True):
+            for k, group in enumerate(reversed(groups)):
+                low, high = envelopes[f"{group}_L{level:g}"]
+                ax.fill_between(t, np.degrees(low[:, j]), np.degrees(high[:, j]), alpha=0.25, color=f"C{k}",
+                                label=group)
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+        axes[0].legend(loc="upper right", fontsize=8)
+        axes[-1].set_xlabel("t [s]")
+        fig.suptitle(f"envelopes per group at level {level:g} % (non-identified parameters)")
+        written.append(_save(fig, out / f"envelopes_L{level:g}.png"))
+    return written

@@ -18,9 +18,10 @@ import numpy as np
 from ..._types import FloatArray
 from ...conventions import SCHUR_MARGIN
 from ...design.controller import Controller
+from ...errors import InvalidValueError
 from ...sim.linear.batch import PlantBatch
 from ...sim.linear.scenario import Scenario
-from ...sim.robust.corner_plants import corner_plants
+from ...sim.robust.corner_plants import DEFAULT_LAYOUT, CornerLayout, corner_plants
 from ...sim.robust.engine import (
     ENVELOPE_SIGNALS,
     NORM_SIGNALS,
@@ -63,9 +64,21 @@ class CampaignSetup:
     """Command register of the ``"exact"`` / ``"integer"`` delays, fixed for the campaign (chunk invariance)."""
     max_delay: float | None = None
     """Largest ``T_d`` the register holds; a corner beyond it is invalid (only far tails of a normal draw)."""
+    layout: CornerLayout = DEFAULT_LAYOUT
+    """Which plant state is which and the fixed parts of the plants (the aircraft model's; default Ultrastick)."""
+    model_values: Callable[[str, float, np.ndarray], FloatArray] | None = None
+    """A model campaign's ``(group, level_pct, runs) -> values (N, n)``
+    (:func:`~.model_uncertainty.model_run_values`); None: the thesis' corners or Monte Carlo draws."""
+    groups: tuple[str, ...] = ()
+    """The sample groups of a model campaign (block ``b`` of level position ``b // len(groups)`` is group
+    ``groups[b % len(groups)]``); empty for the thesis campaign."""
 
-    def values(self, level_pct: float, corners: np.ndarray) -> FloatArray:
-        """Parameter values ``(N, n)`` of corner (or Monte Carlo sample) ids at one level."""
+    def values(self, level_pct: float, corners: np.ndarray, group: str | None = None) -> FloatArray:
+        """Parameter values ``(N, n)`` of corner (or Monte Carlo sample, or model run) ids at one level."""
+        if self.model_values is not None:
+            if group is None:
+                raise InvalidValueError("a model campaign needs the sample group of its runs")
+            return self.model_values(group, level_pct, corners)
         if self.mode == "mc":
             return monte_carlo_values(self.parameters, level_pct, level_stream_index(level_pct), corners, self.seed,
                                       dist=self.distribution, te_rule=self.te_rule)  # type: ignore[arg-type]
@@ -74,13 +87,18 @@ class CampaignSetup:
     def plants(self, named: Mapping[str, FloatArray]) -> PlantBatch:
         """Truth plants of named corner values with the campaign's delay model."""
         return corner_plants(named, self.scenario.dt, delay=self.delay,  # type: ignore[arg-type]
-                             buffer_length=self.buffer_length)
+                             buffer_length=self.buffer_length, layout=self.layout)
 
-    def noise_for(self, level_pct: float, corners: np.ndarray) -> FloatArray | None:
-        """Measurement noise of the given corners: shared ``(K, 3)``, per corner ``(N, K, 3)`` or None."""
+    def noise_for(self, level_pct: float, corners: np.ndarray, group: str | None = None) -> FloatArray | None:
+        """Measurement noise of the given corners: shared ``(K, 3)``, per corner ``(N, K, 3)`` or None.
+
+        Per corner, stream ``(1, i, c)``; in a model campaign ``(1, G i + g, c)`` for group ``g`` of ``G``.
+        """
         if self.noise_mode == "per_corner":
-            return corner_noise(self.seed, level_stream_index(level_pct), np.asarray(corners, dtype=np.int64),
-                                self.scenario.steps)
+            index = level_stream_index(level_pct)
+            if group is not None and self.groups:
+                index = len(self.groups) * index + self.groups.index(group)
+            return corner_noise(self.seed, index, np.asarray(corners, dtype=np.int64), self.scenario.steps)
         return self.noise
 
 
@@ -94,10 +112,13 @@ def level_stream_index(level_pct: float) -> int:
     return int(LevelGrid((float(level_pct),)).indices[0])
 
 
-def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: int) -> dict[str, np.ndarray]:
+def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: int,
+                     group: str | None = None) -> dict[str, np.ndarray]:
     """Per-corner results of corners ``start..stop-1`` of one level (docs/theory/robustness-campaign.md).
 
-    In Monte Carlo mode (``setup.mode == "mc"``) the ids are sample ids ``s`` of ``SeedSequence(seed, (2, i, s))``.
+    In Monte Carlo mode (``setup.mode == "mc"``) the ids are sample ids ``s`` of ``SeedSequence(seed, (2, i, s))``;
+    in a model campaign (``setup.model_values``) they are the runs of sample group ``group``
+    (:mod:`.model_uncertainty`).
 
     Returns arrays ``corner, valid, stable, marginal, rho, lambda_dominant (N, 2)`` (real and imaginary part of
     the eigenvalue of largest modulus), ``diverged, saturated, settling (N, 2), norms (N, 5),
@@ -107,7 +128,7 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
     """
     corners = np.arange(start, stop, dtype=np.int64)
     n = corners.size
-    values = setup.values(level_pct, corners)
+    values = setup.values(level_pct, corners, group)
     valid = valid_mask(values, setup.parameters)
     if setup.max_delay is not None:
         delay_column = [p.name for p in setup.parameters].index("T_d")
@@ -166,22 +187,22 @@ def evaluate_corners(setup: CampaignSetup, level_pct: float, start: int, stop: i
             identity = np.eye(A_cl.shape[-1])
             try:
                 steady = np.linalg.solve(identity - A_cl[stable_index], B_ref[stable_index])
-                out["gain"][index[stable_index]] = steady[:, 2, :]
+                out["gain"][index[stable_index]] = steady[:, setup.layout.phi, :]
             except np.linalg.LinAlgError:
                 pass
             members = stable_index
             run: CornerRun | None = simulate_corners(
                 _subset(plants, members), setup.controller, setup.scenario,
-                noise=setup.noise_for(level_pct, corners[index[members]]), saw=setup.saw, form=setup.form,
-                compiled=setup.compiled)
+                noise=setup.noise_for(level_pct, corners[index[members]], group), saw=setup.saw, form=setup.form,
+                compiled=setup.compiled, layout=setup.layout)
             if run is not None and run.diverged.any():
                 # the chunk is run again without the diverged corners, so no envelope holds their trajectories
                 out["diverged"][index[members[run.diverged]]] = True
                 members = members[~run.diverged]
                 run = simulate_corners(
                     _subset(plants, members), setup.controller, setup.scenario,
-                    noise=setup.noise_for(level_pct, corners[index[members]]), saw=setup.saw, form=setup.form,
-                    compiled=setup.compiled) if members.size else None
+                    noise=setup.noise_for(level_pct, corners[index[members]], group), saw=setup.saw,
+                    form=setup.form, compiled=setup.compiled, layout=setup.layout) if members.size else None
             if run is not None and members.size:
                 target = index[members]
                 out["saturated"][target] = run.saturated

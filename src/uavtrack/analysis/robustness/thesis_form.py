@@ -18,28 +18,38 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..._types import FloatArray
-from ...models.ultrastick import DISTURBANCE_MATRIX, SAMPLE_TIME, WASHOUT_CORNER
+from ...models.ultrastick import SAMPLE_TIME
+from ...sim.robust.corner_plants import DEFAULT_LAYOUT, CornerLayout
 
 __all__ = ["design_models", "minimax_thesis_form", "thesis_form_gains"]
 
 _N = 8
+_WASHOUT = 7  # the washout state of the design model (after the airframe and the two Padé pairs)
 
 
 def design_models(values: Mapping[str, FloatArray], dt: float = SAMPLE_TIME,
-                  with_disturbance: bool = False) -> tuple[FloatArray, ...]:
+                  with_disturbance: bool = False, layout: CornerLayout = DEFAULT_LAYOUT) -> tuple[FloatArray, ...]:
     """ZOH design models ``A_i (N, 8, 8)``, ``B_i (N, 8, 2)`` (and ``G_i (N, 8, 2)``) of the corners, states as
     :func:`uavtrack.models.ultrastick.design_model`: ``[p, r, φ, δa_z1, δa_z2, δr_z1, δr_z2, r_washout]``.
 
-    ``G_i`` maps ``[d_L, d_N]`` through the corner's inertias when ``Ix, Ixz, Iz`` are given, else the nominal ones.
+    ``G_i`` maps ``[d_L, d_N]`` through the corner's inertias when ``Ix, Ixz, Iz`` are given, else the layout's
+    disturbance block. The airframe states, the derivatives set, the washout corner and that block come from
+    ``layout`` (default the Ultrastick 25e's, :data:`~uavtrack.sim.robust.corner_plants.DEFAULT_LAYOUT`).
     """
-    n = np.size(values["Lp"])
+    first = layout.derivatives[0] if layout.derivatives else "T_d"
+    n = np.size(values[first])
     A = np.zeros((n, _N, _N))
     B = np.zeros((n, _N, 2))
-    A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1] = values["Lp"], values["Lr"], values["Np"], values["Nr"]
-    A[:, 2, 0] = 1.0
+    ip, ir, iphi = layout.p, layout.r, layout.phi
+    for name in layout.derivatives:
+        if name[1:] in ("p", "r"):
+            row, column = layout.position(name)
+            A[:, row, column] = values[name]
+    A[:, iphi, ip] = 1.0
     delay = np.asarray(values["T_d"], dtype=float)
     gain = 12.0 / delay**2
-    control = ((values["Lda"], values["Nda"]), (values["Ldr"], values["Ndr"]))
+    zero = np.zeros(n)
+    control = ((values.get("Lda", zero), values.get("Nda", zero)), (values.get("Ldr", zero), values.get("Ndr", zero)))
     for i, z1 in enumerate((3, 5)):
         # Padé 1 - T s / den(s): z1' = z2, z2' = g (u - z1) - g T/2 z2, output u - T z2
         A[:, z1, z1 + 1] = 1.0
@@ -47,19 +57,19 @@ def design_models(values: Mapping[str, FloatArray], dt: float = SAMPLE_TIME,
         A[:, z1 + 1, z1 + 1] = -gain * delay / 2.0
         B[:, z1 + 1, i] = gain
         roll, yaw = control[i]
-        A[:, 0, z1 + 1] = -np.asarray(roll) * delay
-        A[:, 1, z1 + 1] = -np.asarray(yaw) * delay
-        B[:, 0, i] = roll
-        B[:, 1, i] = yaw
-    A[:, 7, 1] = 1.0  # washout x_F' = -a x_F + r
-    A[:, 7, 7] = -WASHOUT_CORNER
+        A[:, ip, z1 + 1] = -np.asarray(roll) * delay
+        A[:, ir, z1 + 1] = -np.asarray(yaw) * delay
+        B[:, ip, i] = roll
+        B[:, ir, i] = yaw
+    A[:, _WASHOUT, ir] = 1.0  # washout x_F' = -a x_F + r
+    A[:, _WASHOUT, _WASHOUT] = -layout.washout_corner
     G = np.zeros((n, _N, 2))
     if {"Ix", "Ixz", "Iz"} <= set(values):
         Ix, Ixz, Iz = (np.asarray(values[k], dtype=float) for k in ("Ix", "Ixz", "Iz"))
         det = Ix * Iz - Ixz * Ixz
-        G[:, 0, 0], G[:, 0, 1], G[:, 1, 0], G[:, 1, 1] = Iz / det, Ixz / det, Ixz / det, Ix / det
+        G[:, ip, 0], G[:, ip, 1], G[:, ir, 0], G[:, ir, 1] = Iz / det, Ixz / det, Ixz / det, Ix / det
     else:
-        G[:, :2, :] = DISTURBANCE_MATRIX
+        G[:, ip, :], G[:, ir, :] = layout.disturbance()
     block = np.zeros((n, _N + 4, _N + 4))
     block[:, :_N, :_N] = A
     block[:, :_N, _N:_N + 2] = B
@@ -70,19 +80,25 @@ def design_models(values: Mapping[str, FloatArray], dt: float = SAMPLE_TIME,
     return discrete[:, :_N, :_N], discrete[:, :_N, _N:_N + 2]
 
 
+def _tracked_outputs(layout: CornerLayout) -> FloatArray:
+    """``C_r`` of the design model: ``[phi, r_bar]`` with ``r_bar = r - a x_F`` (the washed-out yaw rate)."""
+    C_r = np.zeros((2, _N))
+    C_r[0, layout.phi] = 1.0
+    C_r[1, layout.r], C_r[1, _WASHOUT] = 1.0, -layout.washout_corner
+    return C_r
+
+
 def thesis_form_gains(values: Mapping[str, FloatArray], K_x: FloatArray, K_r: FloatArray,
-                      dt: float = SAMPLE_TIME) -> dict[str, FloatArray]:
+                      dt: float = SAMPLE_TIME, layout: CornerLayout = DEFAULT_LAYOUT) -> dict[str, FloatArray]:
     """``rho_design (N,)``, ``Gr (N, 2, 2)``, ``sigma_Ge (N,)`` and ``sigma_Ge_states (N,)`` (the p, r, φ columns).
 
-    Gains are NaN where ``Φ1i`` is not stable.
+    Gains are NaN where ``Φ1i`` is not stable; ``layout`` as in :func:`design_models`.
     """
-    A, B = design_models(values, dt)
+    A, B = design_models(values, dt, layout=layout)
     Phi = A - np.einsum("nij,jk->nik", B, K_x)
     rho = np.abs(np.linalg.eigvals(Phi)).max(axis=-1)
     n = rho.size
-    C_r = np.zeros((2, _N))
-    C_r[0, 2] = 1.0
-    C_r[1, 1], C_r[1, 7] = 1.0, -WASHOUT_CORNER
+    C_r = _tracked_outputs(layout)
     out = {"rho_design": rho, "Gr": np.full((n, 2, 2), np.nan), "sigma_Ge": np.full(n, np.nan),
            "sigma_Ge_states": np.full(n, np.nan)}
     stable = np.flatnonzero(rho < 1.0)
@@ -101,23 +117,21 @@ def _sigma_max(matrices: FloatArray) -> FloatArray:
 
 
 def minimax_thesis_form(values: Mapping[str, FloatArray], A: FloatArray, B: FloatArray, G: FloatArray,
-                        K_x: FloatArray, K_r: FloatArray, K_d: FloatArray, dt: float = SAMPLE_TIME
-                        ) -> dict[str, FloatArray]:
+                        K_x: FloatArray, K_r: FloatArray, K_d: FloatArray, dt: float = SAMPLE_TIME,
+                        layout: CornerLayout = DEFAULT_LAYOUT) -> dict[str, FloatArray]:
     """The minimax tracker's thesis form (eqs. 5.3-5.5) with a perfect-measurement UDE, per corner.
 
     ``A, B, G`` are the nominal design model; ``M = (C G)⁻¹`` with ``C`` selecting ``p, r``. The loop state is
     ``[x, d̂]`` with ``A_a = [[Φ1i, B_i K_d], [M C (Φ1i − Φ1), M C (B_i − B) K_d]]``. Returns ``rho_design``,
     ``Gr = C_r G^r_x`` and ``Gd = G^d_d`` (N, 2, 2), and the σ_max of ``C_r G^e_x`` (all and p, r, φ columns),
-    ``G^e_d``, ``C_r G^d_x`` and ``G^r_d``; NaN where ``A_a`` is not stable.
+    ``G^e_d``, ``C_r G^d_x`` and ``G^r_d``; NaN where ``A_a`` is not stable. ``layout`` as in :func:`design_models`.
     """
-    A_i, B_i, G_i = design_models(values, dt, with_disturbance=True)
+    A_i, B_i, G_i = design_models(values, dt, with_disturbance=True, layout=layout)
     n = A_i.shape[0]
     C = np.zeros((2, _N))
-    C[0, 0], C[1, 1] = 1.0, 1.0
+    C[0, layout.p], C[1, layout.r] = 1.0, 1.0
     MC = np.linalg.solve(C @ G, C)
-    C_r = np.zeros((2, _N))
-    C_r[0, 2] = 1.0
-    C_r[1, 1], C_r[1, 7] = 1.0, -WASHOUT_CORNER
+    C_r = _tracked_outputs(layout)
     Phi_i = A_i - np.einsum("nij,jk->nik", B_i, K_x)
     Phi = A - B @ K_x
     dB = B_i - B

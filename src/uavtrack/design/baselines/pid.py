@@ -15,11 +15,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..._types import FloatArray
+from ..._types import ComplexArray, FloatArray
 from ..._validation import positive_scalar, real_float
 from ...errors import InvalidValueError
 from ..json_values import GainsJson
+from ..result import fixed_measurement, no_estimator
 
+PID_MEASURED = (0, 1, 2)
+"""The design states of the PID's measurement ``[p, r, phi]``."""
 UMN_ROLL_GAINS = (0.64, 0.20, 0.07)
 """``(K_p, K_i, K_d)`` of the UMN Thor roll loop (PI + roll-rate damper), uavtrack signs."""
 UMN_YAW_DAMPER = (0.065, 2.0)
@@ -51,8 +54,17 @@ class PIDDesign(GainsJson):
             ("yaw_pole", self.yaw_pole))}
 
 
-    def controller(self, input_limits: ArrayLike | None = None, name: str = "pid") -> PIDController:
-        """This design on the controller protocol (measurement ``[p, r, phi]``)."""
+    @property
+    def closed_loop_eigenvalues(self) -> ComplexArray:
+        """None (output feedback: no loop on the design model): an empty array."""
+        return np.zeros(0, dtype=complex)
+
+    def controller(self, input_limits: ArrayLike | None = None, name: str = "pid", *,
+                   measured: tuple[int, ...] | None = None, estimator: None = None) -> PIDController:
+        """This design on the controller protocol (measurement ``[p, r, phi]``: ``measured`` must be ``None`` or
+        the design states ``(0, 1, 2)``; no ``estimator``)."""
+        fixed_measurement(name, measured, PID_MEASURED)
+        no_estimator(name, estimator)
         limits = None if input_limits is None else np.asarray(input_limits, dtype=float)
         return PIDController(self, limits, name)
 

@@ -18,6 +18,7 @@ from ...errors import InvalidValueError
 from ...models.linear import LinearSystem
 from ..controller import ModelBasedController, StateReconstruction
 from ..json_values import GainsJson
+from ..result import no_estimator
 
 TRACKED_ROLL = 0
 """Index of ``phi`` among the tracked outputs ``[phi, r_bar]`` (and in the references)."""
@@ -50,8 +51,9 @@ class StateFeedbackDesign(GainsJson):
 
 
     def controller(self, measured: tuple[int, ...] | None = None, input_limits: ArrayLike | None = None,
-                   name: str | None = None) -> StateFeedbackController:
-        """This design on the controller protocol (reconstructing the unmeasured design states)."""
+                   name: str | None = None, estimator: None = None) -> StateFeedbackController:
+        """This design on the controller protocol (reconstructing the unmeasured design states; no ``estimator``)."""
+        no_estimator(self.name if name is None else name, estimator)
         indices = tuple(range(self.system.n)) if measured is None else tuple(measured)
         limits = None if input_limits is None else np.asarray(input_limits, dtype=float)
         return StateFeedbackController(self, StateReconstruction(self.system.A, self.system.B, indices), limits,

@@ -31,6 +31,7 @@ from ...sim.linear.scenario import roll_doublet
 from ...sim.robust.linear_form import LinearForm, linear_form
 from ..config import MEASURED_STATES, ControllerConfig, config_class, load_config, model_label, model_record, on_model
 from ..outputs import git_revision, write_meta
+from ..registry import disturbance_exportable, piecewise_ids
 from .compiled import CompiledModule, compile_module
 
 __all__ = ["DOUBLE_TOLERANCE", "MEASURED", "PIECEWISE", "RANDOM_STEPS", "VARIANTS", "ExportResult", "check_export",
@@ -47,8 +48,8 @@ REFERENCE = (Signal("phi_ref", "rad", "roll-angle reference"),
 """The reference ``r``."""
 COMMANDS = (Signal("delta_a", "rad", "aileron command"), Signal("delta_r", "rad", "rudder command"))
 """The commands ``u``."""
-PIECEWISE = frozenset(("integral-ff", "pid", "lq-servo"))
-"""Controllers whose anti-windup freezes an integrator: exported as a piecewise-linear form."""
+PIECEWISE = frozenset(piecewise_ids())
+"""Controllers whose anti-windup freezes an integrator: exported as a piecewise-linear form (from the registry)."""
 VARIANTS = ("nominal", "disturbance")
 """``--variant``: the nominal controller or the variant of the disturbance runs (``disturbance_controller``)."""
 Form = LinearForm | PiecewiseForm
@@ -82,8 +83,8 @@ def export_form(name: str, controller: Controller, variant: str = "nominal") -> 
     return form
 
 
-DISTURBANCE_EXPORTABLE = ("lq-tracker", "mpc", "hinf", "minimax")
-"""The controllers whose disturbance variant has a linear form (the UDEB variants do not)."""
+DISTURBANCE_EXPORTABLE = disturbance_exportable()
+"""The controllers whose disturbance variant has a linear form (the UDEB variants do not; from the registry)."""
 
 
 def _controller(settings: ControllerConfig, variant: str) -> Controller:

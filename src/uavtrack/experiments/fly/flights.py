@@ -31,7 +31,8 @@ from ...sim.logs.flight_log import sensor_log
 from ..config import CONFIGS
 from .cases import EstimatorCase, parse_case
 
-__all__ = ["FlightSetup", "case_log", "controller_of", "fly_case", "fly_wind_setting", "truth_record"]
+__all__ = ["IDENTIFICATION_CHANNELS", "FlightSetup", "case_log", "controller_of", "fly_case", "fly_wind_setting",
+           "truth_record"]
 
 
 @dataclass(frozen=True)
@@ -83,19 +84,36 @@ def fly_case(setup: FlightSetup, case: EstimatorCase | str, *, backend: Backend 
                progress=progress, onboard=onboard)
 
 
-def truth_record(record: FlightRecord, origin: tuple[float, float, float] = (44.7260, -93.0750, 0.0)
-                 ) -> FlightTruthRecord:
-    """The exact state the sensor models need, from a flight record (200 Hz)."""
+def truth_record(record: FlightRecord, origin: tuple[float, float, float] = (44.7260, -93.0750, 0.0), *,
+                 sideslip: bool = False) -> FlightTruthRecord:
+    """The exact state the sensor models need, from a flight record (200 Hz); with ``sideslip``, the true
+    sideslip ``record.beta`` for the vane too."""
     return FlightTruthRecord(
         t=record.t, pos_ned=record.pos_ned, vel_ned=record.vel_ned, q_wxyz=record.q_wxyz,
         omega_body=record.omega_body, specific_force_body=record.specific_force_body, airspeed=record.airspeed,
         wind_ned=record.wind_ned, on_ground=record.on_ground, origin_lat_deg=origin[0], origin_lon_deg=origin[1],
-        origin_alt_m=origin[2])
+        origin_alt_m=origin[2], beta=record.beta if sideslip else None)
+
+
+IDENTIFICATION_CHANNELS = ("identification_aileron_rad", "identification_rudder_rad")
+"""The log's extras of a plan with an identification manoeuvre: the injected ``delta_a``, ``delta_r`` [rad]."""
+
+_IDENTIFICATION_NOTE = (
+    "Identification manoeuvre: extras command_aileron and command_rudder are the surface commands sent to the "
+    "actuators in rad, package signs (delta_a > 0 rolls right; delta_r > 0 is trailing edge left, yawing the nose "
+    "left: Ndr < 0), the injected inputs included; identification_aileron_rad and identification_rudder_rad are "
+    "the injected open-loop parts (the rest is the autopilot's own command); events identification_start_<n> / "
+    "identification_end_<n> bound the manoeuvre of each identification leg.")
+_VANE_NOTE = "air.aos is the sideslip vane's reading in rad (true sideslip asin(v_air / V_a) + bias + noise)."
 
 
 def _command_channels(record: FlightRecord) -> dict[str, TimedChannel]:
     names = ("aileron", "elevator", "rudder", "throttle", "brake")
-    return {f"command_{name}": TimedChannel(record.t, record.command(name)) for name in names}
+    channels = {f"command_{name}": TimedChannel(record.t, record.command(name)) for name in names}
+    if record.plan.identifies and record.identification_input is not None:
+        for j, name in enumerate(IDENTIFICATION_CHANNELS):
+            channels[name] = TimedChannel(record.t, record.identification_input[:, j])
+    return channels
 
 
 def case_log(record: FlightRecord, case: EstimatorCase | str, *, seed: int, repetition: int = 0,
@@ -107,8 +125,13 @@ def case_log(record: FlightRecord, case: EstimatorCase | str, *, seed: int, repe
     """
     parsed = parse_case(case)
     config = replace(sensors or SensorConfig(), **sensor_changes)
-    events = record.summary.events
-    return sensor_log(truth_record(record), **parsed.flags(), label=parsed.label, seed=seed, repetition=repetition,
-                      config=config, throttle=record.command("throttle"), commands=_command_channels(record),
-                      events=events, notes=f"plan flown with the {record.controller} roll channel")
+    events = {**record.summary.events, **record.identification_events()}
+    notes = f"plan flown with the {record.controller} roll channel"
+    if record.plan.identifies:
+        notes = f"{notes}. {_IDENTIFICATION_NOTE}"
+    if config.vane:
+        notes = f"{notes} {_VANE_NOTE}"
+    return sensor_log(truth_record(record, sideslip=config.vane), **parsed.flags(), label=parsed.label, seed=seed,
+                      repetition=repetition, config=config, throttle=record.command("throttle"),
+                      commands=_command_channels(record), events=events, notes=notes)
 

@@ -1,9 +1,11 @@
 """Flight-plan files of ``uavtrack fly``: the plan is a TOML file users can edit (docs/theory/nonlinear-flight.md).
 
-The packaged :data:`DEFAULT_PLAN_FILE` (``default_plan.toml`` next to this module) spells out
+The packaged :data:`DEFAULT_PLAN_NAME` (``default_plan.toml`` next to this module) spells out
 :func:`uavtrack.sim.fixed_wing.plan.default_plan`; a user copies and edits it. :func:`load_plan` reads
 a file with :mod:`tomllib` and validates it with
 :func:`~uavtrack.sim.fixed_wing.plan.plan_from_mapping`; every error names the file and the key.
+The packaged plans of :data:`PACKAGED_PLANS` are also flown by name (``uavtrack fly --plan identification``:
+the identification flight, ``identification_plan.toml``).
 """
 
 from __future__ import annotations
@@ -16,15 +18,33 @@ from ..._files import atomic_write_text
 from ...errors import InvalidValueError
 from ...sim.fixed_wing.plan import FlightPlan, plan_from_mapping
 
-__all__ = ["DEFAULT_PLAN_NAME", "default_plan_text", "load_plan", "parse_plan", "write_default_plan"]
+__all__ = ["DEFAULT_PLAN_NAME", "PACKAGED_PLANS", "default_plan_text", "load_plan", "packaged_plan_text", "parse_plan",
+           "write_default_plan"]
 
 DEFAULT_PLAN_NAME = "default_plan.toml"
 """File name of the packaged default plan."""
+PACKAGED_PLANS = {"default": DEFAULT_PLAN_NAME, "identification": "identification_plan.toml"}
+"""Name -> file of the plans packaged next to this module; ``--plan NAME`` flies one (a file of that name in
+the working directory takes precedence)."""
 
 
 def default_plan_text() -> str:
     """Text of the packaged default plan file."""
     return resources.files(__package__).joinpath(DEFAULT_PLAN_NAME).read_text(encoding="utf-8")
+
+
+def packaged_plan_text(name: str) -> str:
+    """Text of the packaged plan ``name`` (a key of :data:`PACKAGED_PLANS`).
+
+    Raises
+    ------
+    InvalidValueError
+        An unknown name.
+    """
+    if name not in PACKAGED_PLANS:
+        raise InvalidValueError(f"packaged plan {name!r} does not exist; the packaged plans are "
+                                f"{', '.join(PACKAGED_PLANS)}")
+    return resources.files(__package__).joinpath(PACKAGED_PLANS[name]).read_text(encoding="utf-8")
 
 
 def write_default_plan(path: Path | str, *, force: bool = False) -> Path:
@@ -78,9 +98,16 @@ def parse_plan(text: str, *, source: str = "<plan>") -> FlightPlan:
 
 
 def load_plan(path: Path | str | None = None) -> FlightPlan:
-    """Read the plan file at ``path`` (``None``: the packaged default plan).
+    """Read the plan file at ``path`` (``None``: the packaged default plan; a name of :data:`PACKAGED_PLANS`
+    with no such file in the working directory: that packaged plan).
 
     Keys left out of the file keep the default plan's values.
+
+    Examples
+    --------
+    >>> plan = load_plan("identification")
+    >>> plan.identifies, [i for i, w in enumerate(plan.waypoints) if w.identification]
+    (True, [1, 4])
 
     Raises
     ------
@@ -90,6 +117,8 @@ def load_plan(path: Path | str | None = None) -> FlightPlan:
     if path is None:
         return parse_plan(default_plan_text(), source=DEFAULT_PLAN_NAME)
     file = Path(path)
+    if str(path) in PACKAGED_PLANS and not file.exists():
+        return parse_plan(packaged_plan_text(str(path)), source=PACKAGED_PLANS[str(path)])
     try:
         text = file.read_text(encoding="utf-8")
     except FileNotFoundError as exc:

@@ -81,12 +81,14 @@ class FlyConfig(BaseModel):
         return self.model_dump(mode="json")
 
     def setup(self) -> FlightSetup:
-        """The flight setup: the plan read, the wind, the sensors."""
+        """The flight setup: the plan read, the wind, the sensors (the sideslip vane on with a plan that has an
+        identification manoeuvre)."""
         severity = {"none": None, "light": 1, "moderate": 3, "severe": 5}[self.turbulence]
-        sensors = SensorConfig(pitot_scale=self.pitot_scale, gps_dropouts=self.gps_dropouts)
         plan = load_plan(self.plan)
         if self.feedback is not None:
             plan = replace(plan, feedback=self.feedback)
+        # a plan with an identification manoeuvre logs the sideslip vane as well (air.aos)
+        sensors = SensorConfig(pitot_scale=self.pitot_scale, gps_dropouts=self.gps_dropouts, vane=plan.identifies)
         return FlightSetup(plan=plan, controller=self.controller, seed=self.seed,
                            wind_speed_mps=self.wind_speed_mps, wind_from_deg=self.wind_from_deg,
                            turbulence=None if severity is None else Turbulence(severity=severity), sensors=sensors)

@@ -22,19 +22,31 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from ..._files import FolderLock, atomic_open, atomic_write_text, prepare_output_dir
-from ...analysis.robustness.corners import parse_levels
+from ..._files import FolderLock, atomic_open, atomic_write_bytes, atomic_write_text, prepare_output_dir
+from ...analysis.robustness.corners import LevelGrid, parse_levels
 from ...errors import InvalidValueError, OutputPathError
+from ...models.ultrastick import SAMPLE_TIME
 from ...option_errors import option_error
+from ..config import model_record
 from ..outputs import write_meta
-from .campaign import RobustnessConfig, assemble_levels, campaign_setup, robustness_chunk, summary_from_levels
+from .campaign import (
+    RobustnessConfig,
+    assemble_levels,
+    campaign_plan,
+    campaign_setup,
+    group_of_block,
+    robustness_chunk,
+    summary_from_levels,
+)
 from .driver import CampaignOutcome, Progress, check_scheduler_timeout, run_campaign
 from .executors import DEFAULT_SCHEDULER_TIMEOUT_S
-from .plan import canonical_json, plan_chunks
+from .plan import canonical_json
 from .store import CampaignError, CampaignStore, NoCampaignError
 
 __all__ = [
     "DEFAULT_ENVELOPE_LEVEL",
+    "DEFAULT_MODEL_LEVELS",
+    "DEFAULT_MODEL_SAMPLES",
     "OPTION_OF_FIELD",
     "export_corners",
     "levels_from_text",
@@ -47,6 +59,10 @@ __all__ = [
 
 DEFAULT_ENVELOPE_LEVEL = 15.0
 """Level [%] of the envelope figure when ``--envelope-level`` is not given (drawn only when in the grid)."""
+DEFAULT_MODEL_LEVELS = "15"
+"""``--levels`` of a model campaign when none is given: the level of the non-identified parameters' rules [%]."""
+DEFAULT_MODEL_SAMPLES = 512
+"""``--samples`` of a model campaign when none is given (derivative samples and points per ellipsoid)."""
 
 OPTION_OF_FIELD = {
     "controller": "--controller",
@@ -59,6 +75,8 @@ OPTION_OF_FIELD = {
     "distribution": "--dist",
     "noise_mode": "--noise-mode",
     "delay": "--delay",
+    "uncertainty": "--uncertainty",
+    "model": "--model",
 }
 """Command-line option of each :class:`RobustnessConfig` field that ``uavtrack robustness run`` sets."""
 
@@ -126,6 +144,11 @@ def robustness_config(**fields: Any) -> RobustnessConfig:
         config = RobustnessConfig(**fields)
     except ValidationError as exc:
         raise option_error(exc, RobustnessConfig, OPTION_OF_FIELD) from exc
+    if config.is_model():
+        return _model_config(config, fields)
+    if config.model is not None:
+        raise InvalidValueError(f"--model {config.model}: a model file's derivatives are campaigned with "
+                                "--uncertainty model only")
     if config.mode != "mc" and config.samples is not None:
         raise InvalidValueError(f"--samples {config.samples}: realisations are drawn in Monte Carlo mode only "
                                 "(--mode mc); corners mode runs every corner (limit them with --limit-corners)")
@@ -135,6 +158,29 @@ def robustness_config(**fields: Any) -> RobustnessConfig:
     return config
 
 
+def _model_config(config: RobustnessConfig, fields: dict[str, Any]) -> RobustnessConfig:
+    """A model campaign's config, checked in one line each: the model, its table, the options it takes."""
+    from ...analysis.robustness.model_uncertainty import check_campaign_model
+
+    if config.model is None:
+        raise InvalidValueError("--uncertainty model needs --model FILE: a model file with an [uncertainty] table "
+                                "(docs/theory/aircraft-models.md)")
+    if config.mode != "corners" or ("distribution" in fields and config.distribution != "uniform"):
+        raise InvalidValueError(f"--mode {config.mode}, --dist {config.distribution}: --uncertainty model draws the "
+                                "derivatives from the model's covariance (--samples N) and flies the thesis' binary "
+                                "corners of the other parameters; leave --mode and --dist out")
+    aircraft = config.aircraft()
+    try:
+        check_campaign_model(aircraft, with_inertias=config.controller == "minimax", sample_time=SAMPLE_TIME)
+    except InvalidValueError as exc:
+        raise InvalidValueError(f"{exc} (--model {config.model})") from None
+    record = model_record(config.model)
+    LevelGrid(config.levels_pct).check_parameters(config.parameters())
+    update = {"samples": DEFAULT_MODEL_SAMPLES if config.samples is None else config.samples,
+              "model_sha256": None if record is None else record["sha256"]}
+    return RobustnessConfig(**{**config.model_dump(), **update})
+
+
 def resume_command(config: RobustnessConfig, out: Path) -> str | None:
     """The ``uavtrack robustness run ... --resume`` command that completes the campaign of ``config`` in ``out``.
 
@@ -142,7 +188,8 @@ def resume_command(config: RobustnessConfig, out: Path) -> str | None:
     """
     defaults = RobustnessConfig()
     for name in RobustnessConfig.model_fields:
-        if name not in OPTION_OF_FIELD and name != "kernel" and getattr(config, name) != getattr(defaults, name):
+        if name not in OPTION_OF_FIELD and name not in ("kernel", "model_sha256") \
+                and getattr(config, name) != getattr(defaults, name):
             return None
 
     def level_text(level: float) -> str:
@@ -260,6 +307,8 @@ def _write_report(store: CampaignStore, config: RobustnessConfig, *, figures: bo
     loaded = store.load_chunks()
     levels = assemble_levels([(spec, loaded[spec.chunk_id]) for spec in plan])
     summary = summary_from_levels(config, levels)
+    if config.is_model():
+        return _write_model_report(store, config, levels, summary, figures=figures)
     from ...reporting.robustness_report import (
         comparison_markdown,
         write_envelope_figure,
@@ -278,6 +327,32 @@ def _write_report(store: CampaignStore, config: RobustnessConfig, *, figures: bo
                          for i, arrays in levels.items()}
             write_envelope_figure(out / "report" / "envelopes.png", scenario_t, envelopes, envelope_level)
         write_model_runs_figure(out / "report" / "mod_runs.png", model_runs(config))
+    return summary
+
+
+def _write_model_report(store: CampaignStore, config: RobustnessConfig, levels: dict[int, dict[str, Any]],
+                        summary: dict[str, Any], *, figures: bool) -> dict[str, Any]:
+    """A model campaign's ``summary.json``, ``comparison.md``, ``envelopes.npz`` and figures (atomically)."""
+    import io
+
+    import numpy as np
+
+    from ...reporting.robustness_report import model_comparison_markdown, write_model_campaign_figures
+
+    out = store.out
+    scenario_t = campaign_setup(_setup_key(config)).scenario.t
+    envelopes: dict[str, tuple[Any, Any]] = {}
+    for block, arrays in levels.items():
+        level, group = group_of_block(config, block)
+        envelopes[f"{group}_L{level:g}"] = (arrays["envelope_min"], arrays["envelope_max"])
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    atomic_write_text(out / "comparison.md", model_comparison_markdown(summary))
+    buffer = io.BytesIO()
+    np.savez(buffer, t=scenario_t, **{f"{key}_{side}": pair[i] for key, pair in envelopes.items()
+                                      for i, side in enumerate(("min", "max"))})
+    atomic_write_bytes(out / "envelopes.npz", buffer.getvalue())
+    if figures:
+        write_model_campaign_figures(out / "report", summary, scenario_t, envelopes)
     return summary
 
 
@@ -390,7 +465,7 @@ def run_robustness(
         raise InvalidValueError("--resume and --force-new exclude each other: --resume completes the campaign in "
                                 "--out, --force-new moves it aside and starts afresh; give one of them")
     check_scheduler_timeout(scheduler_timeout)
-    plan = plan_chunks(config.levels_pct, config.corners_per_level(), config.chunk_size)
+    plan = campaign_plan(config)
     folder = prepare_output_dir(out)
     other = _other_command(folder)
     if other is not None:
@@ -406,11 +481,23 @@ def run_robustness(
         store.resume_hint = _hint(config, folder)
         try:
             summary = _write_report(store, config, figures=figures, envelope_level=_envelope_level(config, None))
-            write_meta(folder, "robustness run", config.to_json(), seed=config.seed)
+            write_meta(folder, "robustness run", meta_config(config), seed=config.seed)
         except OutputPathError as exc:
             raise OutputPathError(f"{exc} (every chunk is stored: `uavtrack robustness report {folder}` writes the "
                                   "report again)") from exc
     return outcome, summary
+
+
+def meta_config(config: RobustnessConfig) -> dict[str, Any]:
+    """The ``config`` of a campaign's ``meta.json``: the config, and for a model campaign the model's record
+    (``model``: name, source, sha256) and the uncertainty mode."""
+    data = config.to_json()
+    if not config.is_model():
+        return data
+    record = model_record(str(config.model)) or {}
+    data.pop("model_sha256", None)
+    data["model"] = {"name": record.get("name"), "source": config.model, "sha256": config.model_sha256}
+    return data
 
 
 def replay_corner(out: Path, level_position: int, corner: int) -> dict[str, Any]:
@@ -425,9 +512,9 @@ def replay_corner(out: Path, level_position: int, corner: int) -> dict[str, Any]
     from ...sim.robust.engine import simulate_corners
 
     store, config = _campaign_store(out)
-    if not 0 <= level_position < len(config.levels_pct):
-        raise InvalidValueError(f"--corner: level position must be in 0..{len(config.levels_pct) - 1}, "
-                                f"found {level_position}")
+    blocks = len(config.levels_pct) * max(1, len(config.groups()))
+    if not 0 <= level_position < blocks:
+        raise InvalidValueError(f"--corner: level position must be in 0..{blocks - 1}, found {level_position}")
     if not 0 <= corner < config.corners_per_level():
         raise InvalidValueError(f"--corner: corner must be in 0..{config.corners_per_level() - 1}, found {corner}")
     holder = [spec.chunk_id for spec in store.plan()
@@ -435,15 +522,17 @@ def replay_corner(out: Path, level_position: int, corner: int) -> dict[str, Any]
     check = store.check_chunks(store.load_manifest()["campaign_hash"], holder)
     if check.damaged:
         raise store.damaged_error(*next(iter(check.damaged.items())))
-    level = config.levels_pct[level_position]
+    level, group = group_of_block(config, level_position)
     setup = campaign_setup(_setup_key(config))
     ids = np.array([corner], dtype=np.int64)
-    values = setup.values(level, ids)
+    values = setup.values(level, ids, group)
     named = {p.name: values[:, j] for j, p in enumerate(setup.parameters)}
     run = simulate_corners(setup.plants(named), setup.controller, setup.scenario,
-                           noise=setup.noise_for(level, ids), saw=setup.saw, keep=np.array([0]), form=setup.form)
+                           noise=setup.noise_for(level, ids, group), saw=setup.saw, keep=np.array([0]),
+                           form=setup.form, layout=setup.layout)
     return {
         "level_pct": level,
+        **({} if group is None else {"group": group}),
         "corner": corner,
         "parameters": {name: float(v[0]) for name, v in named.items()},
         "settling_s": [float(v) for v in run.settling[0]],
@@ -495,16 +584,19 @@ def export_corners(out: Path, path: Path) -> int:
     target = check_csv_target(path)
     loaded = store.load_chunks()
     rows = 0
+    model = config.is_model()
     with atomic_open(target, "w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(EXPORT_COLUMNS)
+        writer.writerow(("level_pct", "group", *EXPORT_COLUMNS[1:]) if model else EXPORT_COLUMNS)
         for spec in store.plan():
             a = loaded[spec.chunk_id]
+            level, group = group_of_block(config, spec.level_index)
+            where = [level, group] if model else [level]
             for k in range(a["corner"].size):
                 rho, *metrics = (("" if np.isnan(v) else repr(float(v)))
                                  for v in (a["rho"][k], *a["settling"][k], *a["norms"][k], *a["gain"][k]))
                 flags = [int(a[key][k]) for key in ("valid", "stable", "marginal")]
-                writer.writerow([config.levels_pct[spec.level_index], int(a["corner"][k]), *flags, rho,
+                writer.writerow([*where, int(a["corner"][k]), *flags, rho,
                                  int(a["diverged"][k]), int(a["saturated"][k]), *metrics])
                 rows += 1
     return rows

@@ -16,6 +16,10 @@ Sensors (every rate a whole number of record steps):
   declination (default 0.54 G, 72°, 0°: Thor's in-flight values, docs/theory/attitude-filters.md);
 * pitot at the IMU times: ``IAS = V_a / k_pitot + n``, clipped at 0, so that the wind filter's
   ``TAS = k·IAS`` (docs/theory/attitude-filters.md, wind EKF) estimates ``k_pitot``;
+* sideslip vane at the IMU times, when ``SensorConfig.vane`` is on (off by default, so that the logs
+  without it stay as they were): ``β_m = β + b_vane + n``, with ``β = asin(v_air / V_a)`` the record's
+  true sideslip (:attr:`FlightTruthRecord.beta`), the bias ``vane_bias_deg`` in the B cases and the
+  noise ``vane_noise_deg`` in the N cases;
 * GPS at ``gps_rate_hz`` (4 Hz: every 50th record sample): NED velocity ``v + n`` and the position ``p + n``
   (NED, m) as flat-earth latitude, longitude and altitude about the runway origin
   (:func:`uavtrack.models.earth.ned_to_geodetic`), a time of week ``tow0 + t`` and fix 3; the epochs inside
@@ -37,6 +41,8 @@ with ``code = 4·noise + 2·bias + wind`` (:func:`stream_code`) and ``k`` the po
 :data:`SENSOR_STREAMS` = (gyro, accel, mag, gps_pos, gps_vel, airspeed). :func:`sensor_streams` builds
 them directly from the spawn key ``(code, repetition, k)``, which is the same sequence. A new sensor
 gets the next ``k``, so adding one, or changing one sensor's σ, leaves the other streams' noise unchanged.
+The optional sensors of :data:`OPTIONAL_STREAMS` (the sideslip vane) follow at ``k = 6, 7, ...`` and are
+drawn only when the sensor is on (:func:`vane_stream`).
 Each stream draws all its samples at once (GPS: for every epoch tick, before the dropouts are removed),
 so a dropout does not shift the noise of the remaining epochs either.
 """
@@ -66,6 +72,7 @@ from ..earth import (
 __all__ = [
     "CASE_BIAS_RAD_S",
     "GPS_FIX_3D",
+    "OPTIONAL_STREAMS",
     "SENSOR_STREAMS",
     "FlightTruthRecord",
     "SensorConfig",
@@ -73,10 +80,15 @@ __all__ = [
     "sensor_streams",
     "simulate_sensors",
     "stream_code",
+    "vane_stream",
 ]
 
 SENSOR_STREAMS: tuple[str, ...] = ("gyro", "accel", "mag", "gps_pos", "gps_vel", "airspeed")
 """The noise streams in spawn order (append new sensors at the end; never reorder)."""
+
+OPTIONAL_STREAMS: tuple[str, ...] = ("vane",)
+"""The noise streams of the optional sensors, spawned after :data:`SENSOR_STREAMS` (``k = 6, ...``; append,
+never reorder): drawn only when the sensor is on, so that the logs without it are those of before."""
 
 CASE_BIAS_RAD_S = (0.010, 0.008, 0.011)
 """Gyro bias (p, q, r) [rad/s] of the B cases (thesis Section 4.5)."""
@@ -176,6 +188,9 @@ class FlightTruthRecord:
         True while a wheel touches the ground (0/1 numbers are accepted).
     origin_lat_deg, origin_lon_deg, origin_alt_m : float
         Geodetic position of the NED origin (the runway); ``|origin_lat_deg| < 89``.
+    beta : numpy.ndarray (N,) or None
+        True sideslip [rad], ``asin(v_air / V_a)`` of the body velocity relative to the air (JSBSim's
+        ``aero/beta-rad``); needed only by the sideslip vane (``SensorConfig.vane``).
     """
 
     t: FloatArray
@@ -190,6 +205,7 @@ class FlightTruthRecord:
     origin_lat_deg: float
     origin_lon_deg: float
     origin_alt_m: float
+    beta: FloatArray | None = None
 
     def __post_init__(self) -> None:
         t = _record_array("t", self.t, None, None, "times in s")
@@ -246,6 +262,8 @@ class FlightTruthRecord:
         object.__setattr__(self, "origin_lon_deg", lon)
         alt = finite_number("FlightTruthRecord.origin_alt_m", self.origin_alt_m, "altitude in m")
         object.__setattr__(self, "origin_alt_m", alt)
+        if self.beta is not None:
+            object.__setattr__(self, "beta", _record_array("beta", self.beta, None, n, "sideslip angles in rad"))
 
     @property
     def size(self) -> int:
@@ -348,6 +366,13 @@ class SensorConfig:
         GPS outages: the epochs with ``start <= t < start + duration`` are removed.
     gps_tow0_s : float
         GPS time of week [s] at t = 0.
+    vane : bool
+        Log a sideslip vane at the IMU times into ``AirStream.aos`` (off by default; on in the flights of a
+        plan with an identification manoeuvre). Its keys enter :meth:`to_json` only when it is on.
+    vane_noise_deg : float
+        Vane noise [deg] (0.5, a small-UAV vane), applied in the N cases.
+    vane_bias_deg : float
+        Vane bias [deg] (0.5: its alignment on the airframe), applied in the B cases.
     """
 
     imu_rate_hz: float = 50.0
@@ -367,6 +392,9 @@ class SensorConfig:
     pitot_scale: float = 1.0
     gps_dropouts: tuple[tuple[float, float], ...] = ()
     gps_tow0_s: float = GPS_TOW0_S
+    vane: bool = False
+    vane_noise_deg: float = 0.5
+    vane_bias_deg: float = 0.5
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "imu_rate_hz", _positive("imu_rate_hz", self.imu_rate_hz, "a rate in Hz"))
@@ -392,6 +420,12 @@ class SensorConfig:
         object.__setattr__(self, "gps_dropouts", _dropouts(self.gps_dropouts))
         tow0 = finite_number("SensorConfig.gps_tow0_s", self.gps_tow0_s, "a time of week in s")
         object.__setattr__(self, "gps_tow0_s", tow0)
+        object.__setattr__(self, "vane", _flag("SensorConfig.vane", self.vane))
+        object.__setattr__(self, "vane_noise_deg", _sigma("vane_noise_deg", self.vane_noise_deg))
+        bias_deg = finite_number("SensorConfig.vane_bias_deg", self.vane_bias_deg, "a vane bias in deg")
+        if abs(bias_deg) > 10.0:
+            raise InvalidValueError(f"SensorConfig.vane_bias_deg must lie within [-10, 10] deg; got {bias_deg}")
+        object.__setattr__(self, "vane_bias_deg", bias_deg)
 
     def sigmas(self, noise: bool) -> dict[str, float]:
         """The noise levels applied, keyed by :data:`SENSOR_STREAMS`; ``noise=False`` (NN): GPS position only.
@@ -443,7 +477,24 @@ class SensorConfig:
         values = asdict(self)
         values["gyro_bias"] = list(self.gyro_bias)
         values["gps_dropouts"] = [list(window) for window in self.gps_dropouts]
+        if not self.vane:  # a log without the vane keeps the meta of before
+            for name in ("vane", "vane_noise_deg", "vane_bias_deg"):
+                del values[name]
         return values
+
+    def vane_sigma_bias(self, noise: bool, bias: bool) -> tuple[float, float]:
+        """The vane's noise σ and bias [rad] applied in a case: ``vane_noise_deg`` with ``noise``, ``vane_bias_deg``
+        with ``bias``, else 0.
+
+        Examples
+        --------
+        >>> sigma, b = SensorConfig().vane_sigma_bias(noise=True, bias=False)
+        >>> round(float(np.degrees(sigma)), 6), b
+        (0.5, 0.0)
+        """
+        sigma = np.radians(self.vane_noise_deg) if _flag("noise", noise) else 0.0
+        offset = np.radians(self.vane_bias_deg) if _flag("bias", bias) else 0.0
+        return float(sigma), float(offset)
 
     def to_dict(self) -> dict[str, Any]:
         """Deprecated name of :meth:`to_json`."""
@@ -475,6 +526,8 @@ class SensorReadings:
         The earth field [G] in NED.
     sigmas : dict
         The noise levels applied, keyed by :data:`SENSOR_STREAMS`.
+    aos : numpy.ndarray (M,) or None
+        The sideslip vane's reading at the IMU times [rad] (``None`` without ``SensorConfig.vane``).
     """
 
     imu_index: NDArray[np.intp]
@@ -494,6 +547,7 @@ class SensorReadings:
     bias: FloatArray
     field_ned: FloatArray
     sigmas: dict[str, float]
+    aos: FloatArray | None = None
 
     def __post_init__(self) -> None:
         for item in fields(self):
@@ -548,6 +602,35 @@ def sensor_streams(
     }
 
 
+def vane_stream(seed: int, *, noise: bool, bias: bool, wind: bool, repetition: int = 0) -> np.random.Generator:
+    """The sideslip vane's noise generator: spawn key ``(code, repetition, 6)``, the first of :data:`OPTIONAL_STREAMS`
+    after the six :data:`SENSOR_STREAMS` (module docstring, "Randomness"), independent of them.
+
+    Examples
+    --------
+    >>> first = vane_stream(3, noise=True, bias=True, wind=False).standard_normal(2)
+    >>> bool(np.array_equal(first, vane_stream(3, noise=True, bias=True, wind=False).standard_normal(2)))
+    True
+    """
+    code = stream_code(noise, bias, wind)
+    root = whole_number("seed", seed)
+    rep = whole_number("repetition", repetition)
+    k = len(SENSOR_STREAMS) + OPTIONAL_STREAMS.index("vane")
+    return np.random.default_rng(np.random.SeedSequence(root, spawn_key=(code, rep, k)))
+
+
+def _vane(record: FlightTruthRecord, imu: NDArray[np.intp], config: SensorConfig, *, noise: bool, bias: bool,
+          wind: bool, seed: int, repetition: int) -> FloatArray | None:
+    """The vane's sideslip at the IMU rows [rad], or ``None`` with the vane off."""
+    if not config.vane:
+        return None
+    if record.beta is None:
+        raise InvalidValueError("SensorConfig.vane needs the true sideslip FlightTruthRecord.beta; the record has none")
+    sigma, offset = config.vane_sigma_bias(noise, bias)
+    rng = vane_stream(seed, noise=noise, bias=bias, wind=wind, repetition=repetition)
+    return record.beta[imu] + offset + _draw(rng, sigma, (imu.size,))
+
+
 def _draw(rng: np.random.Generator, sigma: float, shape: tuple[int, ...]) -> FloatArray:
     """White noise of ``sigma``; the draw is made even for sigma 0 so the stream's use does not depend on it."""
     return sigma * rng.standard_normal(shape)
@@ -591,7 +674,8 @@ def simulate_sensors(
     ------
     InvalidValueError
         A record that is not a :class:`FlightTruthRecord`, a config that is not a :class:`SensorConfig`, a
-        rate that is not a whole number of record steps, a flag that is not a bool, a bad seed or repetition.
+        rate that is not a whole number of record steps, a flag that is not a bool, a bad seed or repetition,
+        or the vane on (``config.vane``) with a record without its true sideslip ``beta``.
     """
     if not isinstance(record, FlightTruthRecord):
         raise InvalidValueError(f"record must be a FlightTruthRecord; got {type(record).__name__}")
@@ -644,4 +728,5 @@ def simulate_sensors(
         bias=bias_truth,
         field_ned=field_n,
         sigmas=sigma,
+        aos=_vane(record, imu, config, noise=noise, bias=bias, wind=wind, seed=seed, repetition=repetition),
     )

@@ -22,7 +22,10 @@ The phases of the plan, in order:
 ``cruise`` / ``doublet``
     Waypoint legs at ``cruise_speed_mps``; on a leg with ``doublets`` the roll reference is the
     plan's doublet schedule (``+A`` then ``-A``) in its windows, counted from the time the aircraft
-    is established on the leg, and the guidance's command elsewhere.
+    is established on the leg, and the guidance's command elsewhere. On a leg with
+    ``identification`` (phase ``cruise``) the plan's open-loop aileron and rudder sequences
+    (:func:`identification_input`), counted from the same instant, are added to the surface commands
+    the roll channel sends; the roll channel keeps flying the leg and works against them.
 ``approach``
     After the last waypoint: the straight final approach on the runway centre line, a linear glide
     path to the aim point, ``approach_speed_mps``, sink rate bounded by the plan's limit.
@@ -68,6 +71,7 @@ __all__ = [
     "AutopilotMemory",
     "NavInput",
     "doublet_reference",
+    "identification_input",
 ]
 
 PHASES = ("stand", "takeoff", "climb", "cruise", "doublet", "approach", "flare", "rollout", "final-stand", "done")
@@ -285,6 +289,12 @@ class AutopilotCommand:
         The roll controller's saturated command of this sample (before the delay) [rad]; zero on the ground.
     lateral_saturated : (bool, bool)
         Where its demand reached the limits.
+    identification : (float, float)
+        The identification manoeuvre's open-loop ``(delta_a, delta_r)`` added to ``aileron`` and ``rudder``
+        at this sample [rad]; zero outside it.
+    identifying : bool
+        The sample lies in an identification manoeuvre (from its first pulse to the end of the gap after its
+        last sequence).
     """
 
     aileron: float
@@ -295,6 +305,8 @@ class AutopilotCommand:
     phi_ref: float
     lateral_command: tuple[float, float]
     lateral_saturated: tuple[bool, bool]
+    identification: tuple[float, float] = (0.0, 0.0)
+    identifying: bool = False
 
 
 _MEMORY_FIELDS = frozenset(AutopilotMemory.__dataclass_fields__)
@@ -328,6 +340,50 @@ def doublet_reference(time_on_leg: float, plan: FlightPlan) -> float | None:
         if start + hold <= time_on_leg < start + 2.0 * hold:
             return -plan.doublet_amplitude_deg * DEG
     return None
+
+
+def identification_input(time_on_leg: float, plan: FlightPlan) -> tuple[float, float] | None:
+    """Open-loop ``(delta_a, delta_r)`` of the identification manoeuvre ``time_on_leg`` seconds into an
+    identification leg [rad] (docs/theory/nonlinear-flight.md, identification manoeuvre).
+
+    The manoeuvre starts at ``identification_lead_s`` and repeats ``identification_count`` times: the aileron
+    sequence, ``identification_gap_s`` of quiet, the rudder sequence, the gap again. A sequence is the plan's
+    pulses (:attr:`~uavtrack.sim.fixed_wing.plan.FlightPlan.identification_pulses`, e.g. ``+3T, -2T, +T, -T``)
+    of the surface's amplitude. Returns ``(0, 0)`` in the gaps and ``None`` outside the manoeuvre.
+
+    Examples
+    --------
+    >>> from uavtrack.sim.fixed_wing.plan import default_plan
+    >>> plan = default_plan()  # 3-2-1-1 of T = 0.32 s, aileron 3 deg, rudder 2 deg, 3 s lead, 5 s gaps
+    >>> [round(math.degrees(a), 6) for a in identification_input(3.0, plan)]
+    [3.0, 0.0]
+    >>> [round(math.degrees(a), 6) for a in identification_input(3.0 + 0.32 * 3.5, plan)]
+    [-3.0, 0.0]
+    >>> [round(math.degrees(a), 6) for a in identification_input(3.0 + 2.24 + 5.0 + 0.1, plan)]
+    [0.0, 2.0]
+    >>> identification_input(2.9, plan) is None
+    True
+    """
+    t = time_on_leg - plan.identification_lead_s
+    if t < 0.0 or t >= plan.identification_duration_s:
+        return None
+    pulse, sequence = plan.identification_pulse_s, plan.identification_sequence_s
+    block = sequence + plan.identification_gap_s
+    index = int(t // block)
+    t -= index * block
+    if t >= sequence:
+        return (0.0, 0.0)
+    start = 0.0
+    value = 0.0
+    for count in plan.identification_pulses:
+        end = start + abs(count) * pulse
+        if t < end:
+            value = math.copysign(1.0, count)
+            break
+        start = end
+    if index % 2 == 0:
+        return (value * plan.identification_aileron_deg * DEG, 0.0)
+    return (0.0, value * plan.identification_rudder_deg * DEG)
 
 
 class Autopilot:
@@ -428,7 +484,8 @@ class Autopilot:
                     if memory.lifted_off and self.height(memory, nav) >= target.altitude_m - 3.0:
                         return self._enter(memory, CRUISE, t)
                     return memory
-                if target.doublets and math.isnan(memory.established_since) and self._established(memory, nav):
+                if ((target.doublets or target.identification) and math.isnan(memory.established_since)
+                        and self._established(memory, nav)):
                     memory = _evolve(memory, established_since=t)
                 wanted = DOUBLET if (target.doublets and doublet_reference(t - memory.established_since, plan)
                                      is not None) else CRUISE
@@ -494,12 +551,20 @@ class Autopilot:
     def _command(self, memory: AutopilotMemory, *, aileron: float, elevator: float, rudder: float, throttle: float,
                  brake: float, phi_ref: float = math.nan, lateral_command: tuple[float, float] = (0.0, 0.0),
                  lateral_saturated: tuple[bool, bool] = (False, False),
-                 changes: dict[str, object] | None = None) -> tuple[AutopilotCommand, AutopilotMemory]:
-        """The command of this sample and the memory with ``applied`` (and ``changes``) set."""
-        command = AutopilotCommand(
-            aileron=float(aileron), elevator=float(elevator), rudder=float(rudder), throttle=float(throttle),
-            brake=float(brake), phi_ref=float(phi_ref),
-            lateral_command=lateral_command, lateral_saturated=lateral_saturated)
+                 changes: dict[str, object] | None = None,
+                 identification: tuple[float, float] | None = None) -> tuple[AutopilotCommand, AutopilotMemory]:
+        """The command of this sample and the memory with ``applied`` (and ``changes``) set; ``identification``
+        (the manoeuvre's input, already in ``aileron`` and ``rudder``) marks a sample of the manoeuvre."""
+        if identification is None:
+            command = AutopilotCommand(
+                aileron=float(aileron), elevator=float(elevator), rudder=float(rudder), throttle=float(throttle),
+                brake=float(brake), phi_ref=float(phi_ref),
+                lateral_command=lateral_command, lateral_saturated=lateral_saturated)
+        else:
+            command = AutopilotCommand(
+                aileron=float(aileron), elevator=float(elevator), rudder=float(rudder), throttle=float(throttle),
+                brake=float(brake), phi_ref=float(phi_ref), lateral_command=lateral_command,
+                lateral_saturated=lateral_saturated, identification=identification, identifying=True)
         return command, _evolve(memory, **(changes or {}), applied=(float(aileron), float(rudder)))
 
     def _standing(self, memory: AutopilotMemory, nav: NavInput) -> tuple[AutopilotCommand, AutopilotMemory]:
@@ -622,8 +687,21 @@ class Autopilot:
             theta_max=theta_max, throttle_override=throttle_override, climb_rate_ref=climb_rate_ref,
             flare=phase == FLARE, theta_bias=theta_bias)
         aileron, rudder = out.applied
+        injected = self._identification(memory, nav)
+        if injected is not None:
+            aileron, rudder = aileron + injected[0], rudder + injected[1]
         return self._command(memory, aileron=aileron, elevator=command.elevator,
                              rudder=rudder, throttle=command.throttle, brake=0.0, phi_ref=phi_ref,
                              lateral_command=out.command, lateral_saturated=out.saturated,
-                             changes={"lateral": lateral, "longitudinal": longitudinal, "phi_ref": phi_ref})
+                             changes={"lateral": lateral, "longitudinal": longitudinal, "phi_ref": phi_ref},
+                             identification=injected)
+
+    def _identification(self, memory: AutopilotMemory, nav: NavInput) -> tuple[float, float] | None:
+        """The identification manoeuvre's input at this sample, on an identification leg in ``cruise`` once
+        established (``None`` elsewhere)."""
+        waypoints = self.plan.waypoints
+        if (memory.phase != CRUISE or math.isnan(memory.established_since) or memory.waypoint >= len(waypoints)
+                or not waypoints[memory.waypoint].identification):
+            return None
+        return identification_input(nav.t - memory.established_since, self.plan)
 

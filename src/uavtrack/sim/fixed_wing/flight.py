@@ -202,9 +202,10 @@ def fly(aircraft: FlightAircraft, plan: FlightPlan, controller: Controller, *,
                    None if onboard is None else onboard.track())
 
 
-Control = tuple[int, int, float, float, float, bool, bool, bool]
+Control = tuple[int, int, float, float, float, bool, bool, bool, float, float, bool]
 """What a record keeps of a control sample: phase, waypoint, ``phi_ref``, lateral command (2), saturated (2),
-and whether the roll channel held the wings level for want of an estimate."""
+whether the roll channel held the wings level for want of an estimate, the identification manoeuvre's input (2)
+and whether the sample lies in the manoeuvre."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,7 +217,7 @@ class _LoopResult:
     commands: Any
     """``(T, 5)`` held commands (rows or an array)."""
     controls: Any
-    """``(T, 8)`` control records (rows or an array)."""
+    """``(T, 11)`` control records (rows or an array)."""
     memory: AutopilotMemory
     wall_s: float
     status: RunStatus
@@ -229,8 +230,9 @@ def _control_sample(autopilot: Autopilot, memory: AutopilotMemory, nav: NavInput
     command, memory = autopilot.step(memory, nav)
     held = (command.aileron, command.elevator, command.rudder, command.throttle, command.brake)
     (aileron, rudder), (aileron_saturated, rudder_saturated) = command.lateral_command, command.lateral_saturated
+    injected_aileron, injected_rudder = command.identification
     control = (memory.phase, memory.waypoint, command.phi_ref, aileron, rudder, aileron_saturated, rudder_saturated,
-               nav.hold_level)
+               nav.hold_level, injected_aileron, injected_rudder, command.identifying)
     return held, control, memory
 
 
@@ -239,7 +241,7 @@ def _timeout_reason(plan: FlightPlan, memory: AutopilotMemory) -> str:
 
 
 _STANDING: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 1.0)
-_NO_CONTROL: Control = (0, 0, math.nan, 0.0, 0.0, False, False, False)
+_NO_CONTROL: Control = (0, 0, math.nan, 0.0, 0.0, False, False, False, 0.0, 0.0, False)
 
 
 def _loop_on_states(aircraft: FlightAircraft, autopilot: Autopilot, plan: FlightPlan, decimation: int,
@@ -400,7 +402,9 @@ def _record(times: Any, rows: dict[str, Any], command_rows: Any, control_rows: A
         lateral_command=readonly(control[:, 3:5], float, copy=False),
         lateral_saturated=readonly(control[:, 5:7], bool, copy=False), summary=summary, plan=plan,
         controller=str(getattr(controller, "name", type(controller).__name__)), waypoints_reached=memory.passed,
-        extra=extra, estimate_held=readonly(control[:, 7], bool, copy=False), onboard=onboard)
+        extra=extra, estimate_held=readonly(control[:, 7], bool, copy=False), onboard=onboard,
+        identification_input=readonly(control[:, 8:10], float, copy=False),
+        identifying=readonly(control[:, 10], bool, copy=False))
 
 
 def _numeric(value: Any) -> bool:

@@ -28,6 +28,7 @@ from ...errors import InvalidValueError
 __all__ = [
     "DEFAULT_RUNWAY_HEADING_DEG",
     "FEEDBACK_MODES",
+    "IDENTIFICATION_SHAPES",
     "MIN_FINAL_STAND_S",
     "MIN_STAND_S",
     "FlightPlan",
@@ -45,7 +46,11 @@ MIN_FINAL_STAND_S = 10.0
 FEEDBACK_MODES = ("truth", "estimate")
 """What the roll channel is fed: the true roll angle or the estimator's."""
 
+IDENTIFICATION_SHAPES = ("3211", "doublet")
+"""Pulse shapes of the identification manoeuvre: the 3-2-1-1 (``+3T, -2T, +T, -T``) or a doublet (``+T, -T``)."""
+
 Feedback = Literal["truth", "estimate"]
+IdentificationShape = Literal["3211", "doublet"]
 
 
 def _number(key: str, value: object, *, low: float | None = None, high: float | None = None,
@@ -78,6 +83,9 @@ class Waypoint:
         Acceptance radius [m].
     doublets : bool
         Fly the plan's roll doublets on the leg towards this waypoint.
+    identification : bool
+        Fly the plan's identification manoeuvre (open-loop aileron and rudder sequences added to the
+        autopilot's surface commands) on the leg towards this waypoint; not together with ``doublets``.
     """
 
     north_m: float
@@ -85,14 +93,20 @@ class Waypoint:
     altitude_m: float
     radius_m: float = 25.0
     doublets: bool = False
+    identification: bool = False
 
     def __post_init__(self) -> None:
         for name in ("north_m", "east_m"):
             object.__setattr__(self, name, _number(f"waypoints.{name}", getattr(self, name)))
         object.__setattr__(self, "altitude_m", _number("waypoints.altitude_m", self.altitude_m, low=10.0))
         object.__setattr__(self, "radius_m", _number("waypoints.radius_m", self.radius_m, low=0.0, low_open=True))
-        if not isinstance(self.doublets, bool):
-            raise InvalidValueError(f"plan key 'waypoints.doublets' must be true or false; got {self.doublets!r}")
+        for name in ("doublets", "identification"):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidValueError(
+                    f"plan key 'waypoints.{name}' must be true or false; got {getattr(self, name)!r}")
+        if self.doublets and self.identification:
+            raise InvalidValueError("plan key 'waypoints.identification' cannot be true on a leg with doublets = true; "
+                                    "fly them on different legs")
 
     @property
     def position(self) -> tuple[float, float]:
@@ -137,6 +151,22 @@ class FlightPlan:
         doublet [s].
     doublet_gap_s : float
         Time between the doublets of a leg [s] (guidance).
+    identification_shape : {"3211", "doublet"}
+        Pulse shape of the identification sequences (:data:`IDENTIFICATION_SHAPES`).
+    identification_pulse_s : float
+        Base pulse length ``T`` of the sequences [s] (a 3-2-1-1 lasts ``7 T``, a doublet ``2 T``); the
+        25 Hz autopilot samples it, so a whole number of 0.04 s steps is exact.
+    identification_aileron_deg, identification_rudder_deg : float
+        Amplitudes of the aileron and of the rudder sequence [deg], added to the autopilot's surface
+        commands (package signs: ``delta_a > 0`` rolls right, ``delta_r > 0`` is trailing edge left); 0
+        leaves that surface's sequence out.
+    identification_lead_s : float
+        Time from being established on an identification leg (as for the doublets) to its first
+        sequence [s].
+    identification_gap_s : float
+        Quiet time after each sequence, before the next one and before the manoeuvre's end [s].
+    identification_count : int
+        Repetitions of the pair (aileron sequence, rudder sequence) on each identification leg.
     approach_length_m : float
         Length of the straight final approach before the touchdown point [m].
     approach_altitude_m : float
@@ -178,6 +208,13 @@ class FlightPlan:
     doublet_count: int = 2
     doublet_lead_s: float = 3.0
     doublet_gap_s: float = 5.0
+    identification_shape: IdentificationShape = "3211"
+    identification_pulse_s: float = 0.32
+    identification_aileron_deg: float = 3.0
+    identification_rudder_deg: float = 2.0
+    identification_lead_s: float = 3.0
+    identification_gap_s: float = 5.0
+    identification_count: int = 2
     approach_length_m: float = 450.0
     approach_altitude_m: float = 25.0
     approach_speed_mps: float = 15.0
@@ -211,6 +248,11 @@ class FlightPlan:
             "doublet_hold_s": (0.0, None, True),
             "doublet_lead_s": (0.0, None, False),
             "doublet_gap_s": (0.0, None, False),
+            "identification_pulse_s": (0.0, 2.0, True),
+            "identification_aileron_deg": (0.0, 15.0, False),
+            "identification_rudder_deg": (0.0, 10.0, False),
+            "identification_lead_s": (0.0, None, False),
+            "identification_gap_s": (0.0, None, False),
             "approach_length_m": (0.0, None, True),
             "approach_altitude_m": (1.0, None, False),
             "approach_speed_mps": (5.0, None, False),
@@ -224,10 +266,14 @@ class FlightPlan:
         }
         for key, (low, high, low_open) in bounds.items():
             object.__setattr__(self, key, _number(key, getattr(self, key), low=low, high=high, low_open=low_open))
-        count = self.doublet_count
-        if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 0:
-            raise InvalidValueError(f"plan key 'doublet_count' must be a whole number >= 0; got {count!r}")
-        object.__setattr__(self, "doublet_count", int(count))
+        for key in ("doublet_count", "identification_count"):
+            count = getattr(self, key)
+            if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 0:
+                raise InvalidValueError(f"plan key '{key}' must be a whole number >= 0; got {count!r}")
+            object.__setattr__(self, key, int(count))
+        if self.identification_shape not in IDENTIFICATION_SHAPES:
+            raise InvalidValueError(f"plan key 'identification_shape' must be one of {IDENTIFICATION_SHAPES}; "
+                                    f"got {self.identification_shape!r}")
         if self.feedback not in FEEDBACK_MODES:
             raise InvalidValueError(f"plan key 'feedback' must be one of {FEEDBACK_MODES}; got {self.feedback!r}")
         if self.approach_speed_mps > self.cruise_speed_mps + 5.0:
@@ -265,6 +311,28 @@ class FlightPlan:
     def glide_slope_deg(self) -> float:
         """Angle of the glide path from the approach entry to the aim point [deg]."""
         return math.degrees(math.atan2(self.approach_altitude_m, self.approach_length_m))
+
+    @property
+    def identifies(self) -> bool:
+        """Some waypoint's leg flies the identification manoeuvre."""
+        return any(w.identification for w in self.waypoints)
+
+    @property
+    def identification_pulses(self) -> tuple[int, ...]:
+        """Signed pulse lengths of one sequence in units of ``identification_pulse_s``: ``(3, -2, 1, -1)`` or
+        ``(1, -1)``."""
+        return (3, -2, 1, -1) if self.identification_shape == "3211" else (1, -1)
+
+    @property
+    def identification_sequence_s(self) -> float:
+        """Duration of one sequence (one surface) [s]."""
+        return sum(abs(n) for n in self.identification_pulses) * self.identification_pulse_s
+
+    @property
+    def identification_duration_s(self) -> float:
+        """Duration of a leg's manoeuvre [s], from its first pulse to the end of the gap after its last
+        sequence: ``identification_count`` times (aileron sequence, gap, rudder sequence, gap)."""
+        return self.identification_count * 2.0 * (self.identification_sequence_s + self.identification_gap_s)
 
     def to_mapping(self) -> dict[str, Any]:
         """The plan as the plain mapping :func:`plan_from_mapping` reads (the TOML layout)."""
@@ -413,6 +481,6 @@ def describe(plan: FlightPlan) -> str:
              f"{plan.cruise_speed_mps:g} m/s, {len(plan.waypoints)} waypoints"]
     for i, w in enumerate(plan.waypoints):
         lines.append(f"  {i:2d}: N {w.north_m:8.1f}  E {w.east_m:8.1f}  h {w.altitude_m:5.1f}  r {w.radius_m:4.1f}"
-                     + ("  doublets" if w.doublets else ""))
+                     + ("  doublets" if w.doublets else "") + ("  identification" if w.identification else ""))
     return "\n".join(lines)
 

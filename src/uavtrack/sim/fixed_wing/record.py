@@ -275,6 +275,12 @@ class FlightRecord:
         filter reported no attitude (its initialisation, a numeric fault); all False with the truth fed back.
     onboard : OnboardTrack or None
         With ``feedback = "estimate"`` and the on-board filter: its outputs at the IMU rate.
+    identification_input : (T, 2) or None
+        The identification manoeuvre's open-loop ``(delta_a, delta_r)`` [rad] held over each step: the part of
+        ``commands``' aileron and rudder columns that the plan injected (zero outside the manoeuvre).
+    identifying : (T,) bool or None
+        Samples in an identification manoeuvre, from its first pulse to the end of the gap after its last
+        sequence (:meth:`identification_windows`).
     """
 
     t: FloatArray
@@ -306,6 +312,8 @@ class FlightRecord:
     extra: Mapping[str, FloatArray] = field(default_factory=dict)
     estimate_held: NDArray[np.bool_] | None = None
     onboard: OnboardTrack | None = None
+    identification_input: FloatArray | None = None
+    identifying: NDArray[np.bool_] | None = None
 
     @property
     def on_ground(self) -> NDArray[np.bool_]:
@@ -324,6 +332,30 @@ class FlightRecord:
     def phase_mask(self, name: str) -> NDArray[np.bool_]:
         """Samples in phase ``name``."""
         return np.asarray(self.phase == self.phase_names.index(name))
+
+    def identification_windows(self) -> tuple[tuple[float, float], ...]:
+        """``(start, end)`` [s] of each identification manoeuvre flown, in order (one per identification leg).
+
+        ``start`` is the first sample of the manoeuvre and ``end`` the first sample after it (the last
+        sample where the flight ended inside it); empty without :attr:`identifying`.
+        """
+        if self.identifying is None or not np.any(self.identifying):
+            return ()
+        flags = np.concatenate([[False], np.asarray(self.identifying, dtype=bool), [False]]).astype(np.int8)
+        edges = np.diff(flags)
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+        last = self.t.size - 1
+        return tuple((float(self.t[int(a)]), float(self.t[min(int(b), last)]))
+                     for a, b in zip(starts, ends, strict=True))
+
+    def identification_events(self) -> dict[str, float]:
+        """``{"identification_start_1": s, "identification_end_1": s, ...}``: the times of
+        :meth:`identification_windows`, numbered from 1 in flight order (the log's events)."""
+        out: dict[str, float] = {}
+        for i, (start, end) in enumerate(self.identification_windows(), start=1):
+            out[f"identification_start_{i}"] = start
+            out[f"identification_end_{i}"] = end
+        return out
 
     def phase_times(self) -> dict[str, tuple[float, float]]:
         """``{phase: (first, last time)}`` of the phases that occurred."""

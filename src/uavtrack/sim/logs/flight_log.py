@@ -6,13 +6,15 @@
 readers produce (docs/theory/attitude-filters.md, flight logs), so that the estimators run identically on both:
 
 * ``imu``, ``mag`` (gauss) and ``air`` (IAS) at the IMU rate; ``gps`` at the GPS rate, with time of week and
-  fix; ``throttle`` (the normalized command, 1 = full) at the IMU times when it is given;
+  fix; ``throttle`` (the normalized command, 1 = full) at the IMU times when it is given; with the sideslip
+  vane on (``SensorConfig.vane``), ``air.aos``: the vane's sideslip [rad] at the IMU times;
 * ``truth`` at the record rate: attitude, gyro bias, wind, NED position and velocity, true airspeed and the
   on-ground flag; ``reference``: the true attitude at the IMU times, label ``"truth"``, valid throughout;
 * ``extras``: the surface and throttle commands given by the caller, each with its own time base;
 * ``events``: the flight-phase times given by the caller (``liftoff``, ``touchdown``, ``stop``);
 * ``meta``: ``source`` "uavtrack fly", ``reader`` "sensor_log", the case label, seed and repetition, the sensor
-  configuration, the applied noise levels and bias, the GPS origin, ``declination_deg`` and ``notes``.
+  configuration, the applied noise levels and bias, the GPS origin, ``declination_deg`` and ``notes``; with the
+  vane, ``vane`` (its applied noise and bias in rad) and ``"vane"`` in ``noise_streams``.
 
 The noise, bias and wind are plain flags here; the campaign's case names (``"N/NB/W"``, thesis Section 4.5)
 are parsed one layer up, in :mod:`uavtrack.experiments.fly.cases`, which passes the flags and the label down.
@@ -40,6 +42,7 @@ from ...estimation.logs.types import (
     TruthStream,
 )
 from ...models.flight.sensors import (
+    OPTIONAL_STREAMS,
     SENSOR_STREAMS,
     FlightTruthRecord,
     SensorConfig,
@@ -253,6 +256,11 @@ def sensor_log(
         "wind_peak_mps": peak_wind,
         "notes": f"{description}. {notes}".strip() if notes else description,
     }
+    if config.vane:
+        sigma_vane, bias_vane = config.vane_sigma_bias(noise, bias)
+        meta["noise_streams"] = [*SENSOR_STREAMS, *OPTIONAL_STREAMS]
+        meta["vane"] = {"sigma_rad": sigma_vane, "bias_rad": bias_vane, "unit": "rad",
+                        "model": "air.aos = beta + bias + noise, beta = asin(v_air / V_a) (true, JSBSim)"}
     return FlightLog(
         imu=ImuStream(readings.imu_t, readings.gyro, readings.accel),
         mag=MagStream(readings.imu_t, readings.mag_field, "G"),
@@ -265,7 +273,7 @@ def sensor_log(
             tow=readings.tow,
             fix=readings.fix,
         ),
-        air=AirStream(readings.imu_t, readings.ias, "IAS"),
+        air=AirStream(readings.imu_t, readings.ias, "IAS", aos=readings.aos),
         throttle=None if throttle_value is None else ThrottleStream(readings.imu_t, throttle_value[imu]),
         reference=ReferenceStream(readings.imu_t, record.q_wxyz[imu], np.ones(imu.size, dtype=bool), "truth"),
         truth=truth,

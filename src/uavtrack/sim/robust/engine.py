@@ -25,6 +25,7 @@ from ...errors import DimensionError, InvalidValueError
 from ..linear.batch import PlantBatch
 from ..linear.scenario import Scenario
 from . import kernel as robust_kernel
+from .corner_plants import DEFAULT_LAYOUT, CornerLayout
 from .linear_form import LinearForm
 
 __all__ = ["CornerRun", "closed_loop_matrices", "reference_matrices", "simulate_corners", "spectral_radii"]
@@ -129,6 +130,7 @@ def simulate_corners(
     band: float = 0.05,
     form: LinearForm | None = None,
     compiled: bool | None = None,
+    layout: CornerLayout = DEFAULT_LAYOUT,
 ) -> CornerRun:
     """Saturating closed-loop runs of every corner with streamed metrics (docs/theory/robustness-campaign.md:
     simulation, batched engine).
@@ -148,6 +150,9 @@ def simulate_corners(
         Run the fused numba kernel (:mod:`uavtrack.sim.robust.kernel`) instead of the NumPy loop: None uses it
         when numba is installed and the run qualifies (a linear form, no kept traces, measurements
         ``[x_0, x_1, c·x]``); equal to the NumPy loop to rounding.
+    layout
+        Which plant states are ``phi``, ``r`` and ``p`` (the settling, norm and envelope signals; default the
+        Ultrastick 25e's ``[p, r, phi]``); the measured ``phi`` is always the last measurement.
     """
     N = plants.A.shape[0]
     K = scenario.steps
@@ -189,14 +194,16 @@ def simulate_corners(
                                     "measurement structure")
         assert form is not None
         window_array = np.array(windows, dtype=float).reshape(-1, 3)
+        states = np.array(layout.signal_states, dtype=np.int64)
         last_outside, saturated, sum_squares, env_min, env_max, alive = robust_kernel.fused_run(
             step_matrix, np.ascontiguousarray(plants.G), last_row, form._command, form._update,  # type: ignore[attr-defined]
             form.D_now, form.D_next, form.B_now, form.B_next, limits.astype(float), np.ascontiguousarray(ref),
             np.ascontiguousarray(ref_next), np.ascontiguousarray(disturbance),
             np.zeros((1, K, 3)) if noise is None else np.ascontiguousarray(noise.reshape(-1, K, 3)),
             np.zeros(K) if saw is None else np.ascontiguousarray(saw), window_array, float(band), _GUARD_EVERY,
-            _DIVERGENCE_BOUND)
+            _DIVERGENCE_BOUND, states)
         return _finish(scenario, windows, last_outside, saturated, sum_squares, alive, env_min, env_max, traces)
+    i_phi, i_r, i_p = layout.signal_states
     with np.errstate(all="ignore"):
         for k in range(K):
             if direct:
@@ -211,8 +218,8 @@ def simulate_corners(
                 y[:, 2] += saw[k]
             u, memory = (form or controller).step(memory, y, ref[k], ref_next[k])
             saturated |= np.any(np.abs(u) >= limits * (1.0 - 1e-12), axis=-1) & alive
-            phi = x[:, 2]
-            signals[:, 0], signals[:, 1], signals[:, 2] = phi, x[:, 1], x[:, 0]
+            phi = x[:, i_phi]
+            signals[:, 0], signals[:, 1], signals[:, 2] = phi, x[:, i_r], x[:, i_p]
             signals[:, 3], signals[:, 4] = u[:, 0], u[:, 1]
             np.multiply(signals, signals, out=squares)
             error = phi - ref[k, 0]

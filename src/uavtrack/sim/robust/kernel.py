@@ -29,8 +29,9 @@ def _fused_run(
     step_matrix: np.ndarray, G: np.ndarray, last_row: np.ndarray, command: np.ndarray, update: np.ndarray,
     D_now: np.ndarray, D_next: np.ndarray, B_now: np.ndarray, B_next: np.ndarray, limits: np.ndarray,
     ref: np.ndarray, ref_next: np.ndarray, disturbance: np.ndarray, noise: np.ndarray, saw: np.ndarray,
-    windows: np.ndarray, band: float, guard_every: int, bound: float,
+    windows: np.ndarray, band: float, guard_every: int, bound: float, states: np.ndarray,
 ) -> tuple[Any, Any, Any, Any, Any, Any]:
+    # states: plant indices of the signals phi, r, p (the layout's, e.g. [2, 1, 0] for [p, r, phi])
     N, nx = last_row.shape
     m = limits.shape[0]
     nc = update.shape[0]
@@ -61,6 +62,7 @@ def _fused_run(
     u = np.empty(m)
     signals = np.empty(5)
     shared_noise = noise.shape[0] == 1
+    i_phi, i_r, i_p = states[0], states[1], states[2]
     for n in range(N):
         x[:] = 0.0
         memory[:] = 0.0
@@ -94,8 +96,8 @@ def _fused_run(
                 for j in range(m):
                     value += update[i, nc + 3 + j] * u[j]
                 memory_next[i] = value
-            phi = x[2]
-            signals[0], signals[1], signals[2], signals[3], signals[4] = phi, x[1], x[0], u[0], u[1]
+            phi = x[i_phi]
+            signals[0], signals[1], signals[2], signals[3], signals[4] = phi, x[i_r], x[i_p], u[0], u[1]
             error = phi - ref[k, 0]
             sum_squares[n, 0] += error * error
             for j in range(1, 5):

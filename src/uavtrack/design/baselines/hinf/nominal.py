@@ -13,6 +13,7 @@ from ....errors import DimensionError, InvalidValueError
 from ....models.linear import LinearSystem
 from ...controller import saturate
 from ...json_values import GainsJson
+from ...result import no_estimator
 from .plant import _generalized_plant, _validate_system
 from .result import HinfSynthesisResult, synthesis_fields
 from .search import _search_settings, _synthesize_and_reduce
@@ -34,7 +35,7 @@ class HinfDesign(HinfSynthesisResult, GainsJson):
 
 
     def controller(self, measured: tuple[int, ...] | None = None, input_limits: ArrayLike | None = None,
-                   name: str = "hinf") -> HinfController:
+                   name: str = "hinf", estimator: None = None) -> HinfController:
         """This design on the controller protocol.
 
         Parameters
@@ -50,7 +51,10 @@ class HinfDesign(HinfSynthesisResult, GainsJson):
             are tuned so that the roll doublet does not saturate).
         name
             Controller id.
+        estimator
+            Must be ``None``: the nominal design runs no disturbance estimator.
         """
+        no_estimator(name, estimator)
         if measured is not None and tuple(int(i) for i in measured) != self.measured:
             raise InvalidValueError(
                 f"measured must be the state indices the design used for [p, r, phi], {self.measured}; "

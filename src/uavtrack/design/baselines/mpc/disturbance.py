@@ -18,6 +18,7 @@ from ....models.linear import LinearSystem
 from ....models.ultrastick import INPUT_DELAY_STEPS, SAMPLE_TIME, WASHOUT_CORNER
 from ...controller import ModelBasedController, StateReconstruction
 from ...json_values import GainsJson
+from ...result import fixed_measurement, no_estimator
 from .prediction import (
     CONTROLLED_OUTPUTS,
     _closed_loop,
@@ -136,12 +137,18 @@ class MPCDisturbanceDesign(GainsJson):
         return {name: np.array(getattr(self, name)) for name in names}
 
 
-    def controller(self, *, input_limits: ArrayLike | None = None, name: str = "mpc") -> MPCDisturbanceController:
+    def controller(self, *, input_limits: ArrayLike | None = None, name: str = "mpc",
+                   measured: tuple[int, ...] | None = None, estimator: None = None) -> MPCDisturbanceController:
         """This design with its UDE on the controller protocol (measurement ``[p, r, phi]``).
+
+        ``measured`` must be ``None`` or ``(0, 1, 2)`` (the design states ``p, r, phi``); the UDE is the
+        design's own, so ``estimator`` must be ``None``.
 
         With ``input_limits`` the command is saturated inside the controller; the saturated value is
         what the delay line, ``u[k-1]`` and the UDE's command buffer remember.
         """
+        fixed_measurement(name, measured, (0, 1, 2))
+        no_estimator(name, estimator)
         limits = None if input_limits is None else as_vector(
             "input_limits", input_limits, self.aircraft.m, "(one limit per input)")
         if limits is not None and np.any(limits <= 0.0):

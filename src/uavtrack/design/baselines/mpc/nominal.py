@@ -14,6 +14,7 @@ from ....errors import DimensionError, InvalidValueError
 from ....models.linear import LinearSystem
 from ...controller import ModelBasedController, StateReconstruction
 from ...json_values import GainsJson
+from ...result import no_estimator
 from .prediction import _closed_loop, prediction_matrices, reference_maps, static_gains
 
 DEFAULT_HORIZON = 2
@@ -106,17 +107,20 @@ class MPCDesign(GainsJson):
         return {name: np.array(getattr(self, name)) for name in names}
 
 
-    def controller(self, measured: tuple[int, ...] = (0, 1, 2), input_limits: ArrayLike | None = None,
-                   name: str = "mpc") -> MPCController:
+    def controller(self, measured: tuple[int, ...] | None = (0, 1, 2), input_limits: ArrayLike | None = None,
+                   name: str = "mpc", estimator: None = None) -> MPCController:
         """This design on the controller protocol.
 
-        ``measured`` lists the design states taken from the measurement (default ``p, r, phi``);
+        ``measured`` lists the design states taken from the measurement (default, and for ``None``,
+        ``p, r, phi``; no ``estimator``);
         the others (Padé and washout states) are reconstructed with the design model. The extra
         memory is the previous command ``u[k-1]``; with ``input_limits`` the command is saturated
         inside the controller and the saturated value is what it remembers.
         """
+        no_estimator(name, estimator)
         limits = None if input_limits is None else np.asarray(input_limits, dtype=float)
-        reconstruction = StateReconstruction(self.system.A, self.system.B, tuple(measured))
+        indices = (0, 1, 2) if measured is None else tuple(measured)
+        reconstruction = StateReconstruction(self.system.A, self.system.B, indices)
         return MPCController(self, reconstruction, limits, name)
 
 

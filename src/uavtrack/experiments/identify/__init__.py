@@ -1,0 +1,1 @@
+"""``uavtrack identify``: a lateral model from a flight log (docs/theory/identification.md)."""
