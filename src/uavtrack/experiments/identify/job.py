@@ -9,6 +9,7 @@ output that looks complete; each file is written atomically and ``meta.json`` la
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -108,8 +109,6 @@ def _actuator(base: AircraftModel, settings: IdentifySettings) -> ActuatorSpec:
 
 
 def _check_name(name: str) -> None:
-    import re
-
     if not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", name):
         raise InvalidValueError(f"--name: expected {MODEL_NAME_HELP}, found {name!r}")
 
