@@ -532,11 +532,8 @@ def identify(
 ) -> None:
     """Identify the lateral-directional model of an aircraft from a flight log; write a model file.
 
-    Equation-error start values, then an output-error fit of the 4-state model (3-state without a sideslip
-    vane) on re-initialised windows through the known actuator, the input delay on a grid, standard errors
-    corrected for coloured residuals; derivatives the data do not determine are held at the base model's
-    values and said so. Writes NAME.toml (a model file for --model), identify.json, figures and meta.json.
-    """
+    Equation-error start values, then an output-error fit of the 4-state model (3-state without a sideslip vane) on re-initialised windows through the known servo, the input delay on a grid, standard errors corrected for coloured residuals; derivatives the data do not determine are held at the base model's values and said so. Writes NAME.toml (a model file for --model), identify.json, figures and meta.json (docs/theory/identification.md).
+    """  # noqa: E501 (one paragraph per line: the help rewraps them)
     from ._files import FolderLock
     from .experiments.identify.job import IdentifySettings, parse_segments, run_identify, write_identify
 

@@ -280,3 +280,11 @@ def test_a_surface_that_is_only_feedback_is_not_identified():
     # the 5 % of their own that the rule asks for
     assert feedback_share(channels.delta_a, np.column_stack([channels.p, channels.r, channels.phi]),
                           [(0, 2900)], 25) < IdentificationOptions().max_feedback_share
+
+
+def test_data_that_determine_nothing_are_refused():
+    # a significance no estimate can reach: every derivative is held in turn, then the fit has nothing left
+    channels = simulate(20.0, seed=12)
+    with pytest.raises(InvalidValueError, match="no derivative is determined by these segments"):
+        identify_lateral(channels, [(0.0, 19.0)], actuator=ACTUATOR, base_values=TRUTH,
+                         options=IdentificationOptions(delay_s=0.04, significance=1e12, window_s=2.0))

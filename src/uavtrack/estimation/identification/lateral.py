@@ -389,9 +389,10 @@ def identify_lateral(channels: LateralChannels, segments: list[tuple[float, floa
     probe, _, _ = fit_at(grid[len(grid) // 2], held_values, None, weights0, reweight=2)
     weights = probe.weights
     warm = probe.as_dict()
-    costs: dict[int, float] = {}
-    for _ in range(len(structure.free)):
-        costs = {}
+    while True:
+        if all(name in held_values for name in structure.free):
+            reasons = "; ".join(f"{k}: {v}" for k, v in held_reasons.items())
+            raise InvalidValueError(f"no derivative is determined by these segments ({reasons})")
         step = max(1, int(round(_DELAY_STEP_S / channels.dt)))
         coarse = grid[::step] if len(grid) > 2 * step else grid
         fits: dict[int, OutputErrorFit] = {}
