@@ -9,7 +9,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 LOCK   := requirements.lock
-EXTRAS := test,robust,compare,fast,logs,cluster,sim,docs,ident
+EXTRAS := test,robust,compare,fast,logs,cluster,sim,docs,ident,mpc
 UV_VERSION := 0.13.15
 LATEST := .venv-latest
 
