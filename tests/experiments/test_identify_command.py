@@ -83,6 +83,8 @@ def _log(tmp_path: Path, channels, *, surfaces: bool = True) -> Path:
     (lambda: (simulate(30.0, seed=1), True), ["--segment", "0:20", "--name", "a b"], ("--name",)),
     (lambda: (simulate(30.0, seed=1), True), ["--segment", "0:20", "--delay-s", "-1"], ("--delay-s",)),
     (lambda: (simulate(30.0, seed=1), True), ["--segment", "0:20", "--servo-hz", "0"], ("--servo-hz",)),
+    (lambda: (simulate(30.0, seed=1), True), ["--segment", "0:20", "--window-s", "0"], ("--window-s",)),
+    (lambda: (simulate(30.0, seed=1), True), ["--segment", "0:20", "--max-delay-s", "nan"], ("--max-delay-s",)),
     (lambda: (simulate(30.0, seed=1), True), ["--segment", "0:20", "--base", "NOPE"], ("model",)),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(make, args, mentions, tmp_path):
