@@ -101,21 +101,14 @@ def float_command_bound(form: LinearForm, memory: FloatArray, y: FloatArray, r_n
     >>> bound.shape, bool(np.all(bound > 0) and np.all(bound < 1e-5))
     ((4, 2), True)
     """
-    nc, p, nu = form.A.shape[0], form.D_y.shape[1], form.limits.size
-    terms = nc + p + 2 * form.D_now.shape[1] + nu + 3
-    gamma = terms * FLOAT_UNIT_ROUNDOFF / (1.0 - terms * FLOAT_UNIT_ROUNDOFF)
-    y_signed, r_now_signed, r_next_signed = y, r_now, r_next
-    m, y, rn, rx, u = (np.abs(np.asarray(a, dtype=float)) for a in (memory, y, r_now, r_next, u))
-    du = gamma * (m @ np.abs(form.C).T + y @ np.abs(form.D_y).T + rn @ np.abs(form.D_now).T
-                  + rx @ np.abs(form.D_next).T)
-    dm = gamma * (m @ np.abs(form.A).T + y @ np.abs(form.B_y).T + rn @ np.abs(form.B_now).T
-                  + rx @ np.abs(form.B_next).T + u @ np.abs(form.B_u).T)
+    nu = form.limits.size
+    abs_in = [np.abs(np.asarray(a, dtype=float)) for a in (memory, y, r_now, r_next)]
+    du, dm = _rounding(form, _gamma(form), abs_in, np.abs(np.asarray(u, dtype=float)))
     gains, L = corner_gains(form)
     local = np.linalg.norm((du @ np.abs(form.B_u).T + dm) @ np.abs(L), axis=1)  # || |L^T| w_k ||
     gain_u = np.linalg.norm(form.C @ np.linalg.inv(L.T), axis=1)  # ||C_i L^-T||
-    demand = (np.asarray(memory, dtype=float) @ form.C.T + np.asarray(y_signed, dtype=float) @ form.D_y.T
-              + np.asarray(r_now_signed, dtype=float) @ form.D_now.T + np.asarray(r_next_signed, dtype=float)
-              @ form.D_next.T)
+    demand = (np.asarray(memory, dtype=float) @ form.C.T + np.asarray(y, dtype=float) @ form.D_y.T
+              + np.asarray(r_now, dtype=float) @ form.D_now.T + np.asarray(r_next, dtype=float) @ form.D_next.T)
     margin = np.abs(np.abs(demand) - form.limits)
     inside = np.abs(demand) <= form.limits
     bound = np.empty_like(du)
@@ -136,6 +129,20 @@ _VACUOUS = 1e30
 def _gamma(form: LinearForm) -> float:
     terms = form.A.shape[0] + form.D_y.shape[1] + 2 * form.D_now.shape[1] + form.limits.size + 3
     return terms * FLOAT_UNIT_ROUNDOFF / (1.0 - terms * FLOAT_UNIT_ROUNDOFF)
+
+
+def _rounding(form: LinearForm, gamma: float, abs_in: list[FloatArray], abs_u: FloatArray
+              ) -> tuple[FloatArray, FloatArray]:
+    """The rounding of one float step of ``form``: command ``du`` (T, m) and memory ``dm`` (T, n_c) bounds.
+
+    ``abs_in`` are ``|memory|, |y|, |r_now|, |r_next|`` and ``abs_u`` ``|u|`` along the trajectory.
+    """
+    m, y, rn, rx = abs_in
+    du = gamma * (m @ np.abs(form.C).T + y @ np.abs(form.D_y).T + rn @ np.abs(form.D_now).T
+                  + rx @ np.abs(form.D_next).T)
+    dm = gamma * (m @ np.abs(form.A).T + y @ np.abs(form.B_y).T + rn @ np.abs(form.B_now).T
+                  + rx @ np.abs(form.B_next).T + abs_u @ np.abs(form.B_u).T)
+    return du, dm
 
 
 def piecewise_float_bound(form: PiecewiseForm, memory: FloatArray, y: FloatArray, r_now: FloatArray,
@@ -188,11 +195,7 @@ def piecewise_float_bound(form: PiecewiseForm, memory: FloatArray, y: FloatArray
         linear, touch = form.branch(frozen)
         u_b, next_b = branch_step(linear, touch, memory, y, r_now, r_next)
         demand = memory @ linear.C.T + y @ linear.D_y.T + r_now @ linear.D_now.T + r_next @ linear.D_next.T
-        du = gamma * (abs_in[0] @ np.abs(linear.C).T + abs_in[1] @ np.abs(linear.D_y).T
-                      + abs_in[2] @ np.abs(linear.D_now).T + abs_in[3] @ np.abs(linear.D_next).T)
-        dm = gamma * (abs_in[0] @ np.abs(linear.A).T + abs_in[1] @ np.abs(linear.B_y).T
-                      + abs_in[2] @ np.abs(linear.B_now).T + abs_in[3] @ np.abs(linear.B_next).T
-                      + np.abs(u_b) @ np.abs(linear.B_u).T)
+        du, dm = _rounding(linear, gamma, abs_in, np.abs(u_b))
         gains, _ = corner_gains(linear, L)
         branches[frozen] = {
             "du": du, "gains": gains, "gain_u": np.linalg.norm(linear.C @ L_inv_T, axis=1),
