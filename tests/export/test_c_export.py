@@ -176,21 +176,26 @@ def test_nan_clamp_matches_numpy_clip():
     assert np.isnan(np.clip(np.nan, -1.0, 1.0))  # what the generated comparisons reproduce
 
 
+def _steady_state(model, linear, reference):
+    """Measurement ``y`` and controller memory of the design model's closed-loop steady state for ``reference``."""
+    n, nc = model.n, linear.A.shape[0]
+    C_p = np.eye(n)[:3]
+    A_cl = np.block([[model.A + model.B @ linear.D_y @ C_p, model.B @ linear.C],
+                     [(linear.B_y + linear.B_u @ linear.D_y) @ C_p, linear.A + linear.B_u @ linear.C]])
+    D = linear.D_now + linear.D_next
+    rhs = np.concatenate([model.B @ D @ reference, (linear.B_now + linear.B_next + linear.B_u @ D) @ reference])
+    steady = np.linalg.solve(np.eye(n + nc) - A_cl, rhs)
+    return C_p @ steady[:n], steady[n:]
+
+
 @pytest.mark.parametrize("name", ["lq-tracker", "ff", "mpc", "hinf"])  # simple-lq's steady memory is zero here
 def test_bumpless_start_at_a_trimmed_operating_point(built, name):
     """Engaged at the closed loop's steady state of a constant reference, the first command is the steady one."""
     controller, form, module = built(name, "double")
     model = CONFIGS[name]().model()
     reference = np.array([np.deg2rad(5.0), 0.02])
-    n, nc = model.n, form.A.shape[0]
-    C_p = np.eye(n)[:3]
-    A_cl = np.block([[model.A + model.B @ form.D_y @ C_p, model.B @ form.C],
-                     [(form.B_y + form.B_u @ form.D_y) @ C_p, form.A + form.B_u @ form.C]])
+    y, memory = _steady_state(model, form, reference)
     D = form.D_now + form.D_next
-    rhs = np.concatenate([model.B @ D @ reference, (form.B_now + form.B_next + form.B_u @ D) @ reference])
-    steady = np.linalg.solve(np.eye(n + nc) - A_cl, rhs)
-    x, memory = steady[:n], steady[n:]
-    y = C_p @ x
     u_steady = form.C @ memory + form.D_y @ y + D @ reference
     assert np.all(np.abs(u_steady) < form.limits) and np.abs(memory).max() > 1e-4
     start = module.init(y, reference)
@@ -211,15 +216,9 @@ def test_piecewise_bumpless_start_at_a_trimmed_operating_point(built, name):
     linear = form.integrating
     model = CONFIGS[name]().model()
     reference = np.array([np.deg2rad(5.0), 0.0])
-    n, nc = model.n, form.n_memory
-    C_p = np.eye(n)[:3]
-    A_cl = np.block([[model.A + model.B @ linear.D_y @ C_p, model.B @ linear.C],
-                     [(linear.B_y + linear.B_u @ linear.D_y) @ C_p, linear.A + linear.B_u @ linear.C]])
+    assert linear.A.shape[0] == form.n_memory
+    y, memory = _steady_state(model, linear, reference)
     D = linear.D_now + linear.D_next
-    rhs = np.concatenate([model.B @ D @ reference, (linear.B_now + linear.B_next + linear.B_u @ D) @ reference])
-    steady = np.linalg.solve(np.eye(n + nc) - A_cl, rhs)
-    x, memory = steady[:n], steady[n:]
-    y = C_p @ x
     assert abs(y[2] - reference[0]) < 1e-12  # phi = phi_ref
     # the design model holds a bank angle without aileron trim: the PID's steady integrator is 0 there (and its
     # steady command too), the state-feedback integrators are not
