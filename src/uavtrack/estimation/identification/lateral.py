@@ -370,9 +370,17 @@ def identify_lateral(channels: LateralChannels, segments: list[tuple[float, floa
     else:
         grid = [int(round(opts.delay_s / channels.dt))]
 
+    runs: dict[int, tuple[FloatArray, FloatArray, FloatArray]] = {}
+
+    def actuator_runs(delay: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The identification ranges' actuator runs at ``delay``, computed once per delay of the grid."""
+        if delay not in runs:
+            runs[delay] = _actuator_runs(channels.commands, ranges, channels.dt, actuator, delay)
+        return runs[delay]
+
     def fit_at(delay: int, held: dict[str, float], start: dict[str, float] | None, weights: FloatArray,
                reweight: int) -> tuple[OutputErrorFit, dict[str, float], WindowData]:
-        u, states, positions = _actuator_runs(channels.commands, ranges, channels.dt, actuator, delay)
+        u, states, positions = actuator_runs(delay)
         ee = equation_error(structure, signals, positions, ranges, channels.dt, held)
         data = window_data(u, outputs, ranges, length, known=states, positions=positions)
         first = {**ee, **(start or {})}
@@ -381,7 +389,7 @@ def identify_lateral(channels: LateralChannels, segments: list[tuple[float, floa
         return fit, ee, data
 
     held_values = {name: base_values[name] for name in held_reasons}
-    _, _, first_positions = _actuator_runs(channels.commands, ranges, channels.dt, actuator, grid[len(grid) // 2])
+    _, _, first_positions = actuator_runs(grid[len(grid) // 2])
     bounds = plausible_ranges(base_values, structure,
                               fallback=equation_error(structure, signals, first_positions, ranges, channels.dt, {}))
     # weights from a first fit at the grid's middle, then the delay, then the standard errors; a derivative
